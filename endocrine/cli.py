@@ -1,0 +1,183 @@
+"""The ``endocrine`` command line (click)."""
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import click
+
+from . import __version__
+from .diagnostics import render
+
+EXIT_OK, EXIT_ERRORS, EXIT_USAGE = 0, 1, 2
+
+
+def _expand(files: tuple[str, ...]) -> list[Path]:
+    out = []
+    for f in files:
+        p = Path(f)
+        if p.is_dir():
+            out += sorted(p.rglob("*.endo"))
+        else:
+            out.append(p)
+    return out
+
+
+def _check_one(path: Path):
+    from .frontend import check_file
+    return check_file(path, str(path))
+
+
+def _print_diags(res, color: bool, stream=None):
+    for d in res.diagnostics:
+        click.echo(render(d, res.sources, color=color), file=stream or sys.stderr)
+
+
+def _need_model(path: str):
+    """Check a file; print its diagnostics and exit 1 if it has errors."""
+    p = Path(path)
+    if not p.exists():
+        raise click.UsageError(f"no such file: {path}")
+    res = _check_one(p)
+    if not res.ok:
+        _print_diags(res, sys.stderr.isatty())
+        n = len(res.errors)
+        click.echo(f"{path}: {n} error{'s' if n != 1 else ''}; nothing written", err=True)
+        sys.exit(EXIT_ERRORS)
+    return res
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="endocrine")
+def main():
+    """endocrine: write virtual-hormone swarm controllers in .endo files, check them,
+    draw them and compile them."""
+
+
+@main.command()
+@click.argument("files", nargs=-1, required=True, type=click.Path())
+@click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text", show_default=True,
+              help="text for people, json for editors and other tools")
+@click.option("--explain", is_flag=True, help="print the static analysis of every hormone as a table")
+@click.option("--color/--no-color", default=None, help="colour the diagnostics (default: when a terminal)")
+def check(files, fmt, explain, color):
+    """Check .endo models (and folders of them): syntax, names, types, host profile, meaning.
+
+    Exit status: 0 when there are no errors (warnings are printed), 1 when there are errors,
+    2 for usage errors.
+    """
+    paths = _expand(files)
+    if not paths:
+        raise click.UsageError("no .endo files found")
+    color = sys.stderr.isatty() if color is None else color
+    results, any_err = [], False
+    for p in paths:
+        if not p.exists():
+            raise click.UsageError(f"no such file: {p}")
+        res = _check_one(p)
+        results.append(res)
+        any_err |= not res.ok
+        if fmt == "text":
+            _print_diags(res, color)
+            if explain and res.model is not None and res.analysis is not None:
+                from .explain import explain_table
+                click.echo(explain_table(res))
+    if fmt == "json":
+        out = [{"file": r.path, "ok": r.ok, "diagnostics": [d.to_json() for d in r.diagnostics]}
+               for r in results]
+        if explain:
+            from .explain import explain_json
+            for o, r in zip(out, results):
+                if r.model is not None:
+                    o["analysis"] = explain_json(r)
+        click.echo(json.dumps(out, indent=2))
+    else:
+        errs = sum(len(r.errors) for r in results)
+        warns = sum(len(r.diagnostics) - len(r.errors) for r in results)
+        click.echo(f"checked {len(results)} file{'s' if len(results) != 1 else ''}: "
+                   f"{errs} error{'s' if errs != 1 else ''}, {warns} warning{'s' if warns != 1 else ''}",
+                   err=True)
+    sys.exit(EXIT_ERRORS if any_err else EXIT_OK)
+
+
+@main.command()
+@click.argument("file", type=click.Path())
+@click.option("--format", "fmt", type=click.Choice(["dot", "json", "svg", "png"]), default=None,
+              help="default: from the extension of -o, else dot")
+@click.option("-o", "--output", type=click.Path(), default=None, help="where to write (default: stdout for dot/json)")
+@click.option("--params", is_flag=True, help="also draw the parameters")
+def graph(file, fmt, output, params):
+    """Draw the hormone network: inputs, derived values, hormones, memories, states, outputs.
+
+    Stimulus edges are green, inhibitor edges red with a bar, previous-tick edges dashed.
+    """
+    if fmt is None:
+        fmt = Path(output).suffix.lstrip(".").lower() if output else "dot"
+        if fmt not in ("dot", "json", "svg", "png"):
+            raise click.UsageError(f"cannot tell the format from '{output}'; give --format dot|json|svg|png")
+    if fmt in ("svg", "png") and not output:
+        raise click.UsageError(f"--format {fmt} needs -o FILE")
+    res = _need_model(file)
+    from .drawing import draw, to_dot
+    from .graph import to_json
+    if fmt == "dot":
+        text = to_dot(res.graph, params)
+    elif fmt == "json":
+        text = json.dumps(to_json(res.graph), indent=2)
+    else:
+        draw(res.graph, output, fmt, params, title=f"{res.model.name}: {res.model.doc or ''}".strip(": "))
+        click.echo(f"wrote {output}", err=True)
+        return
+    if output:
+        Path(output).write_text(text, encoding="utf-8")
+        click.echo(f"wrote {output}", err=True)
+    else:
+        click.echo(text, nl=False)
+
+
+@main.command()
+@click.argument("file", type=click.Path())
+@click.option("--target", type=click.Choice(["ir"]), default="ir", show_default=True,
+              help="ir: the validated intermediate representation as JSON")
+@click.option("-o", "--output", type=click.Path(), default=None, help="where to write (default: stdout)")
+def compile(file, target, output):
+    """Compile a model to a target."""
+    res = _need_model(file)
+    text = res.model.model_dump_json(indent=2)
+    if output:
+        Path(output).write_text(text + "\n", encoding="utf-8")
+        click.echo(f"wrote {output}", err=True)
+    else:
+        click.echo(text)
+
+
+@main.command()
+@click.option("-o", "--output", type=click.Path(), default=None)
+def schema(output):
+    """Print the JSON schema of the IR that `compile --target ir` writes."""
+    from .ir import json_schema
+    text = json.dumps(json_schema(), indent=2)
+    if output:
+        Path(output).write_text(text + "\n", encoding="utf-8")
+    else:
+        click.echo(text)
+
+
+@main.command()
+def profiles():
+    """List the host profiles and what each provides."""
+    from .profiles import available_profiles, load_profile
+    for name in available_profiles():
+        p = load_profile(name)
+        click.echo(f"{name}: {p.doc}")
+        click.echo(f"  inputs:     {', '.join(f'{k}: {v.type}' for k, v in p.inputs.items())}")
+        click.echo(f"  outputs:    {', '.join(f'{k}: {v.type}' for k, v in p.outputs.items()) or '-'}")
+        click.echo(f"  behaviours: {', '.join(p.behaviours)}")
+        if p.families:
+            click.echo(f"  families:   {', '.join(p.families)}")
+        click.echo(f"  messages:   {'yes' if p.messages else 'no'}")
+
+
+if __name__ == "__main__":
+    main()

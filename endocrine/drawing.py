@@ -1,0 +1,217 @@
+"""Pictures of a model's hormone network: DOT text (for Graphviz users), and SVG / PNG drawn
+with matplotlib (no Graphviz binary needed).
+
+Nodes are laid out in layers from the host's inputs (left) through derived values and
+hormones to memories, outputs and messages, with the state machine on the right. Stimulus
+edges are green arrows, inhibitor edges red with a bar, previous-tick edges dashed, and
+guard dependencies dotted grey.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import networkx as nx
+
+KIND_STYLE = {
+    "input": ("#e8eef7", "#4a6fa5", "box"),
+    "param": ("#f4f4f4", "#999999", "box"),
+    "hormone": ("#fde9d9", "#c0504d", "ellipse"),
+    "let": ("#eaf1dd", "#77933c", "box"),
+    "memory": ("#e5dfec", "#8064a2", "box"),
+    "emit": ("#daeef3", "#31859c", "cds"),
+    "output": ("#fff2cc", "#b8860b", "box"),
+    "state": ("#ffffff", "#333333", "circle"),
+}
+EDGE_STYLE = {  # role -> (colour, arrow)
+    "stimulus": ("#2e7d32", "normal"),
+    "inhibitor": ("#c62828", "tee"),
+}
+
+
+def _label(g, n) -> str:
+    d = g.nodes[n]
+    name = ("msg:" if d["kind"] == "emit" else "") + d["name"]
+    return f"{name}[{d['family']}]" if d.get("family") else name
+
+
+def _visible(g: nx.DiGraph, params: bool) -> nx.DiGraph:
+    keep = [n for n, d in g.nodes(data=True) if params or d["kind"] != "param"]
+    return g.subgraph(keep)
+
+
+def to_dot(g: nx.DiGraph, params: bool = False) -> str:
+    g = _visible(g, params)
+    q = lambda s: '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    lines = [f"digraph {q(g.graph.get('name', 'model'))} {{", "  rankdir=LR;",
+             '  node [fontname="Helvetica", fontsize=11];', '  edge [fontname="Helvetica", fontsize=9];']
+    states = [n for n, d in g.nodes(data=True) if d["kind"] == "state"]
+    for n, d in g.nodes(data=True):
+        if d["kind"] == "state":
+            continue
+        fill, line, shape = KIND_STYLE[d["kind"]]
+        lines.append(f"  {q(n)} [label={q(_label(g, n))}, shape={shape}, style=filled, "
+                     f"fillcolor={q(fill)}, color={q(line)}];")
+    if states:
+        lines.append('  subgraph cluster_states { label="state machine"; style=rounded; color="#999999";')
+        for n in states:
+            lines.append(f"    {q(n)} [label={q(_label(g, n))}, shape=circle];")
+        lines.append("  }")
+    for u, v, d in g.edges(data=True):
+        attrs = []
+        colour, head = EDGE_STYLE.get(d["role"], ("#555555", "normal"))
+        if d["role"] in ("guard", "entry", "state", "condition", "range", "init"):
+            colour, head = "#9e9e9e", "normal"
+            attrs.append("style=dotted")
+        elif d["timing"] == "prev":
+            attrs.append("style=dashed")
+        if d["role"] == "transition":
+            colour = "#333333"
+            attrs.append("penwidth=1.5")
+        attrs += [f"color={q(colour)}", f"arrowhead={head}"]
+        if d["role"] in ("stimulus", "inhibitor", "message"):
+            attrs.append(f"label={q(d['role'])}")
+        lines.append(f"  {q(u)} -> {q(v)} [{', '.join(attrs)}];")
+    lines.append("}")
+    return "\n".join(lines) + "\n"
+
+
+def _layers(g: nx.DiGraph) -> dict[str, int]:
+    """Column per node: longest path from the inputs over non-state nodes, states last."""
+    values = [n for n, d in g.nodes(data=True) if d["kind"] != "state"]
+    sub = nx.DiGraph()
+    sub.add_nodes_from(values)
+    same = [(u, v) for u, v, d in g.edges(data=True) if u in sub and v in sub and d["timing"] == "same" and u != v]
+    sub.add_edges_from(same)
+    # previous-tick edges also order the columns where they do not close a cycle
+    for u, v, d in g.edges(data=True):
+        if u in sub and v in sub and u != v and d["timing"] == "prev" and not sub.has_edge(u, v) \
+                and not nx.has_path(sub, v, u):
+            sub.add_edge(u, v)
+    # break any remaining cycles (cannot happen in a checked model, but drawings of broken
+    # models should still come out)
+    while True:
+        try:
+            cyc = nx.find_cycle(sub)
+            sub.remove_edge(*cyc[-1][:2])
+        except nx.NetworkXNoCycle:
+            break
+    layer: dict[str, int] = {}
+    for n in nx.topological_sort(sub):
+        kind = g.nodes[n]["kind"]
+        preds = [layer[p] + 1 for p in sub.predecessors(n)]
+        base = 0 if kind in ("input", "param") else 1
+        layer[n] = max([base] + preds)
+    last = max(layer.values(), default=0)
+    for n in values:
+        if g.nodes[n]["kind"] in ("output", "emit", "memory"):
+            layer[n] = max(layer[n], last if g.nodes[n]["kind"] != "memory" else layer[n])
+    top = max(layer.values(), default=0) + 1
+    for n, d in g.nodes(data=True):
+        if d["kind"] == "state":
+            layer[n] = top
+    return layer
+
+
+def draw(g: nx.DiGraph, path: str | Path, fmt: str, params: bool = False, title: str | None = None) -> None:
+    """Draw the network to ``path`` as ``svg`` or ``png``."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import FancyArrowPatch, FancyBboxPatch, Circle
+
+    g = _visible(g, params)
+    layer = _layers(g)
+    cols: dict[int, list[str]] = {}
+    order = {n: i for i, n in enumerate(g.nodes)}
+    for n, l in sorted(layer.items(), key=lambda kv: (kv[1], order[kv[0]])):
+        cols.setdefault(l, []).append(n)
+    ncol = max(cols) + 1 if cols else 1
+    nrow = max((len(v) for v in cols.values()), default=1)
+    xgap, ygap = 3.2, 1.3
+    pos = {}
+    for c, nodes in cols.items():
+        states = g.nodes[nodes[0]]["kind"] == "state"
+        if states and len(nodes) > 2:   # the state machine as a ring
+            r = max(1.2, 0.45 * len(nodes))
+            cx, cy = c * xgap + r * 0.6, -(nrow - 1) * ygap / 2
+            for i, n in enumerate(nodes):
+                a = math.pi / 2 - 2 * math.pi * i / len(nodes)
+                pos[n] = (cx + r * math.cos(a), cy + r * math.sin(a))
+            continue
+        off = (nrow - len(nodes)) * ygap / 2
+        for i, n in enumerate(nodes):
+            pos[n] = (c * xgap, -(off + i * ygap))
+    xs = [p[0] for p in pos.values()] or [0]
+    ys = [p[1] for p in pos.values()] or [0]
+    w = max(6.0, (max(xs) - min(xs)) * 0.9 + 3.5)
+    h = max(3.5, (max(ys) - min(ys)) * 0.75 + 2.5)
+    fig, ax = plt.subplots(figsize=(w, h))
+    ax.set_aspect("equal")
+    ax.axis("off")
+    boxes = {}
+    for n, (x, y) in pos.items():
+        d = g.nodes[n]
+        fill, line, shape = KIND_STYLE[d["kind"]]
+        label = _label(g, n)
+        bw = max(1.2, 0.13 * len(label) + 0.5)
+        if d["kind"] == "state":
+            ax.add_patch(Circle((x, y), 0.55, fc=fill, ec=line, lw=1.4, zorder=3))
+            boxes[n] = ("circle", 0.55)
+        else:
+            style = "round,pad=0.08,rounding_size=0.3" if d["kind"] == "hormone" else "round,pad=0.05,rounding_size=0.05"
+            ax.add_patch(FancyBboxPatch((x - bw / 2, y - 0.28), bw, 0.56, boxstyle=style, fc=fill, ec=line,
+                                        lw=1.6 if d["kind"] == "hormone" else 1.0, zorder=3))
+            boxes[n] = ("box", bw)
+        ax.text(x, y, label, ha="center", va="center", fontsize=9, zorder=4,
+                fontweight="bold" if d["kind"] == "hormone" else "normal")
+
+    def anchor(n, toward):
+        x, y = pos[n]
+        tx, ty = toward
+        kind, size = boxes[n]
+        dx, dy = tx - x, ty - y
+        dist = math.hypot(dx, dy) or 1.0
+        if kind == "circle":
+            return (x + dx / dist * size, y + dy / dist * size)
+        hw, hh = size / 2 + 0.08, 0.36
+        s = min(hw / abs(dx) if dx else math.inf, hh / abs(dy) if dy else math.inf)
+        return (x + dx * s, y + dy * s)
+
+    for u, v, d in g.edges(data=True):
+        if u not in pos or v not in pos:
+            continue
+        role = d["role"]
+        colour, head = EDGE_STYLE.get(role, ("#616161", "normal"))
+        ls = "-"
+        if role in ("guard", "entry", "state", "condition", "range", "init"):
+            colour, ls = "#b0b0b0", ":"
+        elif d["timing"] == "prev":
+            ls = "--"
+        if role == "transition":
+            colour = "#222222"
+        style = "-[,widthB=0.35,lengthB=0.0" if head == "tee" else "-|>,head_width=0.18,head_length=0.3"
+        if u == v:
+            x, y = pos[u]
+            ax.add_patch(FancyArrowPatch((x - 0.3, y + 0.3), (x + 0.3, y + 0.3), connectionstyle="arc3,rad=-1.6",
+                                         arrowstyle=style, color=colour, ls=ls, lw=1.1, zorder=2))
+            continue
+        a, b = anchor(u, pos[v]), anchor(v, pos[u])
+        rad = 0.25 if role == "transition" else (0.12 if g.has_edge(v, u) else 0.0)
+        ax.add_patch(FancyArrowPatch(a, b, connectionstyle=f"arc3,rad={rad}", arrowstyle=style,
+                                     mutation_scale=10, color=colour, ls=ls, lw=1.3 if role in EDGE_STYLE else 1.0,
+                                     zorder=2))
+    from matplotlib.lines import Line2D
+    legend = [Line2D([0], [0], color="#2e7d32", lw=1.5, label="stimulus"),
+              Line2D([0], [0], color="#c62828", lw=1.5, label="inhibitor"),
+              Line2D([0], [0], color="#616161", lw=1.2, ls="--", label="previous tick"),
+              Line2D([0], [0], color="#b0b0b0", lw=1.2, ls=":", label="guard / condition"),
+              Line2D([0], [0], color="#222222", lw=1.5, label="transition")]
+    ax.legend(handles=legend, loc="lower left", fontsize=8, frameon=False, ncol=5, bbox_to_anchor=(0, -0.08))
+    ax.set_title(title or g.graph.get("name", ""), fontsize=12)
+    ax.set_xlim(min(xs) - 1.8, max(xs) + 1.8)
+    ax.set_ylim(min(ys) - 1.3, max(ys) + 1.0)
+    fig.tight_layout()
+    fig.savefig(path, format=fmt, dpi=150 if fmt == "png" else None, bbox_inches="tight",
+                metadata={"Date": None} if fmt == "svg" else None)
+    plt.close(fig)
