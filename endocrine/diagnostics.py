@@ -143,6 +143,12 @@ class Diagnostic:
         }
 
 
+def too_deep(span: Span | None) -> Diagnostic:
+    """E007 for input deeper than Python can walk (a huge expression chain)."""
+    return Diagnostic.make("E007", "an expression is nested too deeply (or is too long) to process", span,
+                           hint="split long expressions into several 'let' values")
+
+
 def sort_diagnostics(diags: Iterable[Diagnostic]) -> list[Diagnostic]:
     """Sorted by position, duplicates (same code, span and message) removed."""
     seen, out = set(), []

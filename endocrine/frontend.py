@@ -3,8 +3,8 @@
 >>> res = check_text('''model m host foraging
 ... input avoiding: bool
 ... hormone a in 0..250 { decay 0.999 stimulus 0.2 * avoidng }''')
->>> [(d.code, d.span.line, d.hint) for d in res.diagnostics]
-[('E104', 3, "did you mean 'avoiding'?"), ('W603', 3, 'use it in a guard, a stimulus, an output or an emit, or remove it')]
+>>> [(d.code, d.span.line, d.span.col, d.hint) for d in res.errors]
+[('E104', 3, 50, "did you mean 'avoiding'?")]
 """
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ import networkx as nx
 from . import ir
 from .analysis import Analysis, analyse
 from .checks import CheckContext, run_checks
-from .diagnostics import Diagnostic, has_errors, sort_diagnostics
+from .diagnostics import Diagnostic, Span, has_errors, sort_diagnostics, too_deep
 from .graph import build_graph
 from .profiles import Profile, ProfileError, load_profile
 from .resolve import Loader, resolve
@@ -48,9 +48,7 @@ def check_file(path: str | Path, display: str | None = None) -> CheckResult:
     try:
         merged = loader.load_path(Path(path), name)
     except RecursionError:
-        from .diagnostics import Diagnostic as _D
-        return CheckResult(name, None, [_D.make("E007", "the model is nested too deeply to process", None)],
-                           loader.sources)
+        return CheckResult(name, None, [too_deep(_file_span(name))], loader.sources)
     return _finish(name, loader, merged)
 
 
@@ -78,10 +76,13 @@ def _finish(name: str, loader: Loader, merged) -> CheckResult:
         analysis = analyse(model, profile)
         diags += run_checks(CheckContext(model, graph, profile, perr, analysis))
     except RecursionError:
-        diags.append(Diagnostic.make("E007", "the model is nested too deeply to process", None,
-                                     hint="name intermediate values with 'let'"))
+        diags.append(too_deep(_file_span(name)))
         return CheckResult(name, None, sort_diagnostics(diags), loader.sources)
     return CheckResult(name, model, sort_diagnostics(diags), loader.sources, graph, profile, analysis)
+
+
+def _file_span(name: str) -> Span:
+    return Span(file=name, line=1, col=1, end_line=1, end_col=2)
 
 
 def load_model(path: str | Path) -> ir.Model:

@@ -30,7 +30,7 @@ from typing import Any
 
 from . import ir
 from . import syntax as S
-from .diagnostics import Diagnostic, Span, did_you_mean
+from .diagnostics import Diagnostic, Span, did_you_mean, too_deep
 from .lower import lower
 from .parse import parse
 from .source import Source, read_source
@@ -141,7 +141,7 @@ class Loader:
         try:
             module, d = lower(tree, src.path)
         except RecursionError:
-            module, d = None, [Diagnostic.make("E007", "the model is nested too deeply to process", None)]
+            module, d = None, [too_deep(Span(file=src.path, line=1, col=1, end_line=1, end_col=2))]
         self.diags += d
         if module is None:
             return None
