@@ -138,18 +138,62 @@ def graph(file, fmt, output, params):
 
 @main.command()
 @click.argument("file", type=click.Path())
-@click.option("--target", type=click.Choice(["ir"]), default="ir", show_default=True,
-              help="ir: the validated intermediate representation as JSON")
-@click.option("-o", "--output", type=click.Path(), default=None, help="where to write (default: stdout)")
-def compile(file, target, output):
+@click.option("--target", type=click.Choice(["ir", "numba"]), default="ir", show_default=True,
+              help="ir: the validated IR as JSON; numba: the generated kernel module (Python source)")
+@click.option("-o", "--output", type=click.Path(), default=None,
+              help="ir: a file (default stdout); numba: a directory")
+@click.option("--checked", is_flag=True, help="numba: the variant that traps NaN and infinities")
+def compile(file, target, output, checked):
     """Compile a model to a target."""
     res = _need_model(file)
-    text = res.model.model_dump_json(indent=2)
-    if output:
-        Path(output).write_text(text + "\n", encoding="utf-8")
-        click.echo(f"wrote {output}", err=True)
-    else:
-        click.echo(text)
+    if target == "ir":
+        text = res.model.model_dump_json(indent=2)
+        if output:
+            Path(output).write_text(text + "\n", encoding="utf-8")
+            click.echo(f"wrote {output}", err=True)
+        else:
+            click.echo(text)
+        return
+    from .codegen import generate
+    source, _ = generate(res.model, checked)
+    if not output:
+        click.echo(source, nl=False)
+        return
+    out = Path(output)
+    if out.exists() and not out.is_dir():
+        raise click.UsageError(f"--target numba writes into a directory; '{output}' is a file")
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / f"{res.model.name}_kernel.py"
+    path.write_text(source, encoding="utf-8")
+    click.echo(f"wrote {path}", err=True)
+
+
+@main.command()
+@click.argument("file", type=click.Path())
+@click.option("--target", type=click.Choice(["numba", "reference"]), default="numba", show_default=True)
+@click.option("--robots", type=click.IntRange(1, 100_000), default=16, show_default=True)
+@click.option("--ticks", type=click.IntRange(1, 10_000_000), default=300, show_default=True)
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--family", "families", multiple=True, metavar="NAME=K",
+              help="size of a family the host defines (default 3)")
+def verify(file, target, robots, ticks, seed, families):
+    """Drive a target and the reference interpreter with the same random admissible inputs and
+    print the largest difference per hormone, memory and output. Exit 1 above 1e-12."""
+    res = _need_model(file)
+    sizes = {}
+    for f in families:
+        name, _, k = f.partition("=")
+        if not k.isdigit() or int(k) < 1:
+            raise click.UsageError(f"--family wants NAME=K with K >= 1, got '{f}'")
+        sizes[name] = int(k)
+    from .verify import verify as run_verify
+    try:
+        rep = run_verify(res.model, target, robots, ticks, seed, families=sizes)
+    except (ValueError, ZeroDivisionError) as e:
+        click.echo(f"error: {e}", err=True)
+        sys.exit(EXIT_ERRORS)
+    click.echo(rep.table())
+    sys.exit(EXIT_OK if rep.ok else EXIT_ERRORS)
 
 
 @main.command()

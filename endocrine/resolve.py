@@ -1011,8 +1011,15 @@ class Resolver:
                     self.err("E105", f"{op} needs no default", kws["default"].span)
                 default = self.expr(kws["default"].value, c)
                 self.numeric(default, kws["default"].span)
+        elif where is not None and op in ("min", "max"):
+            if "default" not in kws:
+                self.err("E105", f"{op} over a filtered family needs a default for when no member passes",
+                         e.span, hint=f"add ', default=VALUE' inside {op}(...)")
+                return ir.Num(span=e.span, value=0, type=ERROR)
+            default = self.expr(kws["default"].value, c)
+            self.numeric(default, kws["default"].span)
         elif "default" in kws:
-            self.err("E105", "a family is never empty; no default is needed", kws["default"].span)
+            self.err("E105", "a whole family is never empty; no default is needed", kws["default"].span)
         t = {"any": "bool", "all": "bool", "argmax": f"index:{source}", "argmin": f"index:{source}"}.get(op, "float")
         if body is not None and body.type == ERROR and op not in ("count", "any", "all"):
             t = ERROR

@@ -1,0 +1,565 @@
+"""The compiled-controller interface shared by every target (reference interpreter, Numba).
+
+A *kernel* updates every robot of a batch for one tick. All kernels have one signature, on
+struct-of-arrays state (each row of a 2-D array is one hormone, memory, input or output,
+contiguous over robots)::
+
+    kernel(n, tick, P, F, I, X, O, EP, EN, off, fam, msg_off, msg_src, msg_dist, msg_bearing, err)
+
+    n        int64             robots in the batch (replicates may be concatenated)
+    tick     int64             the tick being computed (0, 1, ...)
+    P        float64[np]       parameter values, then the parameter-only constants
+    F        float64[nf, n]    hormones, float/bool memories, previous values of derived values
+    I        int64[ni, n]      the state machine's state, family-index memories, robot seeds
+    X        float64[nx, n]    inputs of this tick (bool as 0/1, family members as 0..K-1)
+    O        float64[no, n]    outputs, written by the kernel
+    EP, EN   float64[ne, n]    emitted fields: last tick's (read) and this tick's (written)
+    off      int64[]           first row of every slot (families make rows depend on K)
+    fam      int64[nfam]       size of every family
+    msg_*    CSR list of the messages each robot receives this tick: robot r's are entries
+             msg_off[r] .. msg_off[r+1]-1; msg_src is the sender's index in the batch
+    err      int64[4]          checked mode: robot, tick, value id, kind (0 = no error)
+
+F and I are updated in place. :class:`Controller` wraps a kernel for plain-Python hosts.
+"""
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, field
+from typing import Callable, Mapping
+
+import numpy as np
+
+from . import ir
+from .analysis import const_value, param_values
+from .diagnostics import did_you_mean
+
+PARAM_ONLY_FUNCS = {"min", "max", "clamp", "abs", "sign", "exp", "log", "sqrt", "floor", "relevance",
+                    "weight_for", "base_for"}
+
+
+# ---- what is where -----------------------------------------------------------------------
+@dataclass(frozen=True)
+class Slot:
+    """One named value in the state arrays."""
+    name: str
+    kind: str                 # hormone memory prevlet state seed input output emit
+    array: str                # F I X O E
+    index: int                # entry in `off` (F, I, E) or the row itself (X, O)
+    family: str | None
+    dtype: str                # bool float index:<family> state
+    lo: float | None = None
+    hi: float | None = None
+    doc: str | None = None
+
+
+@dataclass
+class Layout:
+    """Names, arrays, rows and types of everything a model keeps, reads and writes."""
+    model: str
+    families: list[str]
+    F: list[Slot]
+    I: list[Slot]
+    X: list[Slot]
+    O: list[Slot]
+    E: list[Slot]
+    params: list[str]
+    consts: list[ir.Node]     # parameter-only subexpressions, appended to P in this order
+    states: list[str]
+    behaviours: list[str]
+    initial: int
+
+    @property
+    def inputs(self) -> list[Slot]:
+        return self.X
+
+    @property
+    def outputs(self) -> list[Slot]:
+        return self.O
+
+    @property
+    def hormones(self) -> list[Slot]:
+        return [s for s in self.F if s.kind == "hormone"]
+
+    @property
+    def memories(self) -> list[Slot]:
+        return [s for s in self.F + self.I if s.kind == "memory"]
+
+    def slot_order(self) -> list[Slot]:
+        """The slots of `off`, in order: F slots, then I slots, then E slots."""
+        return self.F + self.I + self.E
+
+    def rows(self, fam_sizes: Mapping[str, int]) -> tuple[np.ndarray, int, int, int]:
+        """(off, rows of F, rows of I, rows of E) for the given family sizes."""
+        off = []
+        counts = {"F": 0, "I": 0, "E": 0}
+        for s in self.slot_order():
+            off.append(counts[s.array])
+            counts[s.array] += fam_sizes[s.family] if s.family else 1
+        return np.asarray(off, dtype=np.int64), counts["F"], counts["I"], counts["E"]
+
+    def describe(self) -> str:
+        lines = [f"layout of {self.model}:"]
+        for title, group in (("inputs", self.X), ("outputs", self.O), ("hormones", self.hormones),
+                             ("memories", self.memories)):
+            lines.append(f"  {title}:")
+            for s in group:
+                shape = f"(n_robots, {s.family})" if s.family else "(n_robots,)"
+                rng = f" in {s.lo:g}..{s.hi:g}" if s.lo is not None and s.hi is not None else ""
+                lines.append(f"    {s.name}: {s.dtype}{rng} {shape}")
+        lines.append(f"  states: {', '.join(f'{n} ({b})' for n, b in zip(self.states, self.behaviours))}")
+        return "\n".join(lines)
+
+    def __repr__(self) -> str:
+        return self.describe()
+
+
+def is_param_only(e) -> bool:
+    """An expression of literals, parameters and pure functions of them."""
+    if isinstance(e, (ir.Num, ir.BoolConst)):
+        return True
+    if isinstance(e, ir.Ref):
+        return e.target in ("param", "member") and e.index is None
+    if isinstance(e, ir.Unary):
+        return is_param_only(e.operand)
+    if isinstance(e, ir.Binary):
+        return is_param_only(e.left) and is_param_only(e.right)
+    if isinstance(e, ir.IfElse):
+        return is_param_only(e.cond) and is_param_only(e.then) and is_param_only(e.other)
+    if isinstance(e, ir.Call):
+        return e.func in PARAM_ONLY_FUNCS and all(is_param_only(a) for a in e.args)
+    return False
+
+
+def const_key(e) -> str:
+    return e.model_dump_json(exclude={"span"}) if hasattr(e, "model_dump_json") else repr(e)
+
+
+def hoisted_constants(m: ir.Model) -> list[ir.Node]:
+    """Maximal parameter-only subexpressions that are not a bare literal or parameter:
+    evaluated once per step in Python, identically for every target."""
+    out, seen = [], set()
+
+    def visit(e):
+        if e is None:
+            return
+        if is_param_only(e):
+            if not isinstance(e, (ir.Num, ir.BoolConst)) and not (isinstance(e, ir.Ref) and e.target == "param") \
+                    and not (isinstance(e, ir.Ref) and e.target == "member"):
+                k = _strip_key(e)
+                if k not in seen:
+                    seen.add(k)
+                    out.append(e)
+            return
+        for child in _children(e):
+            visit(child)
+
+    for owner, role, e in ir.model_exprs(m):
+        if isinstance(owner, ir.Param) or role in ("lo", "hi", "init") and isinstance(owner, (ir.Hormone, ir.Memory)):
+            continue
+        visit(e)
+    for h in m.hormones:
+        visit(h.lo)
+        visit(h.hi)
+    return out
+
+
+def _strip_key(e) -> str:
+    import json
+    def strip(d):
+        if isinstance(d, dict):
+            return {k: strip(v) for k, v in d.items() if k != "span"}
+        if isinstance(d, list):
+            return [strip(v) for v in d]
+        return d
+    return json.dumps(strip(e.model_dump()), sort_keys=True)
+
+
+def _children(e):
+    if isinstance(e, ir.Ref):
+        return [e.index]
+    if isinstance(e, ir.Field_):
+        return [e.index]
+    if isinstance(e, ir.Unary):
+        return [e.operand]
+    if isinstance(e, ir.Binary):
+        return [e.left, e.right]
+    if isinstance(e, ir.IfElse):
+        return [e.cond, e.then, e.other]
+    if isinstance(e, ir.Call):
+        return list(e.args)
+    if isinstance(e, ir.Reduce):
+        return [e.where, e.body, e.default]
+    return []
+
+
+def prev_lets(m: ir.Model) -> list[str]:
+    names = []
+    for owner, role, e in ir.model_exprs(m):
+        for n in ir.walk(e):
+            if isinstance(n, ir.Ref) and n.target == "let" and n.prev and n.name not in names:
+                names.append(n.name)
+    return [l.name for l in m.lets if l.name in names]
+
+
+def layout_of(m: ir.Model) -> Layout:
+    lets = {l.name: l for l in m.lets}
+    F, I, E, X, O = [], [], [], [], []
+    for h in m.hormones:
+        F.append(Slot(h.name, "hormone", "F", 0, h.family, "float", doc=h.doc))
+    for mem in m.memories:
+        if mem.type.startswith("index:"):
+            I.append(Slot(mem.name, "memory", "I", 0, None, mem.type, doc=mem.doc))
+        else:
+            F.append(Slot(mem.name, "memory", "F", 0, None, mem.type, doc=mem.doc))
+    for name in prev_lets(m):
+        F.append(Slot(name, "prevlet", "F", 0, lets[name].family, lets[name].type))
+    I.insert(0, Slot("state", "state", "I", 0, None, "state"))
+    I.append(Slot("seed", "seed", "I", 0, None, "seed"))
+    for em in m.emits:
+        E.append(Slot(em.name, "emit", "E", 0, em.family, em.type))
+    j = 0
+    numbered = []
+    for s in F + I + E:
+        numbered.append(Slot(**{**s.__dict__, "index": j}))
+        j += 1
+    F, I, E = numbered[:len(F)], numbered[len(F):len(F) + len(I)], numbered[len(F) + len(I):]
+    for k, i in enumerate(m.inputs):
+        X.append(Slot(i.name, "input", "X", k, None, i.type, i.lo, i.hi, i.doc))
+    for k, o in enumerate(m.outputs):
+        O.append(Slot(o.name, "output", "O", k, None, o.type, doc=o.doc))
+    states = [s.name for s in m.states]
+    return Layout(model=m.name, families=[f.name for f in m.families], F=F, I=I, X=X, O=O, E=E,
+                  params=[p.name for p in m.params], consts=hoisted_constants(m), states=states,
+                  behaviours=[s.behaviour for s in m.states],
+                  initial=states.index(m.initial) if m.initial in states else 0)
+
+
+# ---- seeds and random numbers --------------------------------------------------------------
+MASK64 = (1 << 64) - 1
+
+
+def _mix64(z: int) -> int:
+    z &= MASK64
+    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & MASK64
+    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & MASK64
+    return z ^ (z >> 31)
+
+
+def robot_seeds(seed: int, n_robots: int, replicates: int = 1) -> np.ndarray:
+    """Per-robot stream seeds: replicate k gets numpy SeedSequence(seed, spawn_key=(k,)), and
+    robot i of it a seed derived from that and i; independent of batching and order."""
+    out = np.empty(replicates * n_robots, dtype=np.int64)
+    for k in range(replicates):
+        base = int(np.random.SeedSequence(seed, spawn_key=(k,)).generate_state(1, dtype=np.uint64)[0])
+        for i in range(n_robots):
+            v = _mix64(base ^ _mix64(i + 0x9E3779B97F4A7C15))
+            out[k * n_robots + i] = v - (1 << 64) if v >= (1 << 63) else v
+    return out
+
+
+# ---- per-batch state ---------------------------------------------------------------------
+@dataclass
+class State:
+    """Everything a batch of robots keeps between ticks. Arrays are (rows, n_robots)."""
+    layout: Layout
+    n: int
+    families: dict[str, int]
+    off: np.ndarray
+    F: np.ndarray
+    I: np.ndarray
+    EP: np.ndarray
+    EN: np.ndarray
+    tick: int = 0
+
+    def _slot(self, name: str, kinds: tuple[str, ...]) -> Slot:
+        for s in self.layout.slot_order():
+            if s.name == name and s.kind in kinds:
+                return s
+        names = [s.name for s in self.layout.slot_order() if s.kind in kinds]
+        raise KeyError(f"no {'/'.join(kinds)} '{name}'" + (f"; {did_you_mean(name, names)}" if did_you_mean(name, names) else ""))
+
+    def _rows(self, s: Slot) -> np.ndarray:
+        arr = {"F": self.F, "I": self.I, "E": self.EP}[s.array]
+        start = int(self.off[s.index])
+        if s.family:
+            return arr[start:start + self.families[s.family]].T
+        return arr[start]
+
+    def hormone(self, name: str) -> np.ndarray:
+        """This hormone's values, shape (n,) or (n, K) for a family; a view."""
+        return self._rows(self._slot(name, ("hormone",)))
+
+    def memory(self, name: str) -> np.ndarray:
+        return self._rows(self._slot(name, ("memory",)))
+
+    @property
+    def state(self) -> np.ndarray:
+        """The state index of each robot (see ``layout.states``)."""
+        return self.I[int(self.off[self.layout.I[0].index])]
+
+    def state_names(self) -> list[str]:
+        return [self.layout.states[i] for i in self.state]
+
+    def copy(self) -> "State":
+        return State(self.layout, self.n, dict(self.families), self.off.copy(), self.F.copy(), self.I.copy(),
+                     self.EP.copy(), self.EN.copy(), self.tick)
+
+
+@dataclass
+class Messages:
+    """The messages each robot receives this tick, as a CSR list.
+
+    ``offsets`` has n+1 entries; robot r receives entries offsets[r]..offsets[r+1]-1, each from
+    robot ``sender`` (an index in the batch) at ``distance`` (cm) and ``bearing`` (radians,
+    positive to the left)."""
+    offsets: np.ndarray
+    sender: np.ndarray
+    distance: np.ndarray
+    bearing: np.ndarray
+
+    @staticmethod
+    def none(n: int) -> "Messages":
+        return Messages(np.zeros(n + 1, np.int64), np.zeros(0, np.int64), np.zeros(0), np.zeros(0))
+
+    @staticmethod
+    def from_lists(per_robot: list[list[tuple[int, float, float]]]) -> "Messages":
+        """From [[(sender, distance, bearing), ...] for each robot]."""
+        counts = [len(x) for x in per_robot]
+        offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+        flat = [m for x in per_robot for m in x]
+        return Messages(offsets, np.array([m[0] for m in flat], np.int64),
+                        np.array([m[1] for m in flat], float), np.array([m[2] for m in flat], float))
+
+
+class KernelError(RuntimeError):
+    """A value became NaN or infinite (checked mode), with its .endo location."""
+
+
+# ---- the controller -----------------------------------------------------------------------
+class Controller:
+    """A compiled model with a small, stable step interface for any host.
+
+    >>> import endocrine, numpy as np
+    >>> ctl = endocrine.compile_model("models/ch4/sleep.endo", target="reference")
+    >>> state = ctl.init(n_robots=3, seed=1)
+    >>> out = ctl.step(state, {"avoiding": [1, 0, 0], "delivered": [0, 0, 0], "item_visible": [0, 0, 0],
+    ...                        "holding": [0, 0, 0], "at_nest": [0, 0, 0]})
+    >>> state.hormone("avoidance").tolist()
+    [0.2, 0.0, 0.0]
+    >>> [ctl.layout.states[s] for s in out["state"]]
+    ['retreat', 'search', 'search']
+    """
+
+    def __init__(self, model: ir.Model, kernel: Callable, target: str, params: Mapping[str, float] | None = None,
+                 checked: bool = False, source: str | None = None, spans: list | None = None):
+        self.model = model
+        self.kernel = kernel
+        self.target = target
+        self.checked = checked
+        self.source = source           # generated source (numba target)
+        self.spans = spans or []       # value id -> (what, name, span) for error reports
+        self.layout = layout_of(model)
+        self._defaults = param_values(model)
+        self.params = dict(self._defaults)
+        if params:
+            self.set_params(params)
+
+    # -- parameters --
+    def set_params(self, params: Mapping[str, float]) -> None:
+        """Change parameter values; never recompiles."""
+        unknown = [k for k in params if k not in self._defaults]
+        if unknown:
+            k = unknown[0]
+            hint = did_you_mean(k, self._defaults)
+            raise ValueError(f"model '{self.model.name}' has no parameter '{k}'" + (f"; {hint}" if hint else
+                             f"; its parameters are {', '.join(self._defaults)}"))
+        vals = dict(self.params)
+        for k, v in params.items():
+            if isinstance(v, (bool, np.bool_)):
+                v = float(v)
+            try:
+                v = float(v)
+            except (TypeError, ValueError):
+                raise ValueError(f"parameter '{k}' must be a number, got {v!r}") from None
+            if not np.isfinite(v):
+                raise ValueError(f"parameter '{k}' must be finite, got {v}")
+            vals[k] = v
+        p = {q.name: q for q in self.model.params}
+        # recompute defaults that depend on changed parameters (unless given explicitly)
+        fixed = {k: v for k, v in vals.items() if k in params or self.params.get(k) != self._defaults.get(k)}
+        resolved = param_values(self.model, fixed)
+        for k in params:
+            q = p[k]
+            lo = const_value(q.lo, resolved) if q.lo is not None else None
+            hi = const_value(q.hi, resolved) if q.hi is not None else None
+            if (lo is not None and resolved[k] < lo) or (hi is not None and resolved[k] > hi):
+                raise ValueError(f"parameter '{k}' = {resolved[k]:g} is outside its range {lo:g}..{hi:g}")
+        for h in self.model.hormones:
+            lam = const_value(h.decay, resolved)
+            if lam is not None and not 0 < lam <= 1:
+                raise ValueError(f"with these parameters the decay of hormone '{h.name}' is {lam:g}, "
+                                 f"outside (0, 1] ({h.decay.span})")
+        self.params = resolved
+
+    def param_vector(self) -> np.ndarray:
+        vals = [self.params[n] for n in self.layout.params]
+        for e in self.layout.consts:
+            v = const_value(e, self.params)
+            vals.append(np.nan if v is None else v)
+        return np.asarray(vals, dtype=np.float64)
+
+    # -- state --
+    def family_sizes(self, families: Mapping[str, int] | None) -> dict[str, int]:
+        sizes = {}
+        families = dict(families or {})
+        for f in self.model.families:
+            if f.members is not None:
+                sizes[f.name] = len(f.members)
+                if f.name in families and families[f.name] != len(f.members):
+                    raise ValueError(f"family '{f.name}' has {len(f.members)} members declared in the model")
+            else:
+                if f.name not in families:
+                    raise ValueError(f"family '{f.name}' comes from the host: give its size, e.g. "
+                                     f"init(..., families={{'{f.name}': 2}})")
+                k = families[f.name]
+                if not isinstance(k, (int, np.integer)) or k < 1:
+                    raise ValueError(f"family '{f.name}' needs a whole number of members >= 1, got {k!r}")
+                sizes[f.name] = int(k)
+        extra = [k for k in families if k not in sizes]
+        if extra:
+            raise ValueError(f"model '{self.model.name}' has no family '{extra[0]}'")
+        return sizes
+
+    def init(self, n_robots: int, seed: int = 0, families: Mapping[str, int] | None = None,
+             replicates: int = 1) -> State:
+        """Fresh state for ``replicates`` x ``n_robots`` robots (replicates concatenated)."""
+        if not isinstance(n_robots, (int, np.integer)) or n_robots < 1:
+            raise ValueError(f"n_robots must be a whole number >= 1, got {n_robots!r}")
+        if not isinstance(replicates, (int, np.integer)) or replicates < 1:
+            raise ValueError(f"replicates must be a whole number >= 1, got {replicates!r}")
+        sizes = self.family_sizes(families)
+        n = int(n_robots) * int(replicates)
+        off, nf, ni, ne = self.layout.rows(sizes)
+        F = np.zeros((nf, n))
+        I = np.zeros((ni, n), dtype=np.int64)
+        hormones = {h.name: h for h in self.model.hormones}
+        mems = {m.name: m for m in self.model.memories}
+        for s in self.layout.F:
+            rows = slice(off[s.index], off[s.index] + (sizes[s.family] if s.family else 1))
+            if s.kind == "hormone":
+                h = hormones[s.name]
+                v = const_value(h.init if h.init is not None else h.lo, self.params)
+                F[rows] = v
+            elif s.kind == "memory":
+                F[rows] = const_value(mems[s.name].init, self.params)
+        for s in self.layout.I:
+            if s.kind == "state":
+                I[off[s.index]] = self.layout.initial
+            elif s.kind == "memory":
+                I[off[s.index]] = int(const_value(mems[s.name].init, self.params))
+            elif s.kind == "seed":
+                I[off[s.index]] = robot_seeds(int(seed), int(n_robots), int(replicates))
+        EP = np.zeros((ne, n))
+        return State(self.layout, n, sizes, off, F, I, EP, np.zeros_like(EP))
+
+    # -- one tick --
+    def inputs_array(self, state: State, inputs: Mapping[str, object]) -> np.ndarray:
+        """Validate the inputs of a tick into the X array; ValueError naming what is wrong."""
+        n = state.n
+        X = np.empty((len(self.layout.X), n))
+        names = {s.name for s in self.layout.X}
+        for k in inputs:
+            if k not in names:
+                hint = did_you_mean(k, names)
+                raise ValueError(f"model '{self.model.name}' has no input '{k}'" +
+                                 (f"; {hint}" if hint else f"; its inputs are {', '.join(sorted(names)) or 'none'}"))
+        for s in self.layout.X:
+            if s.name not in inputs:
+                raise ValueError(f"missing input '{s.name}' ({_dtype_word(s)}, shape ({n},))")
+            a = np.asarray(inputs[s.name])
+            if a.shape != (n,):
+                raise ValueError(f"input '{s.name}' has shape {a.shape}, expected ({n},)")
+            if a.dtype.kind not in "biuf":
+                raise ValueError(f"input '{s.name}' has dtype {a.dtype}, expected {_dtype_word(s)}")
+            a = a.astype(np.float64)
+            if not np.all(np.isfinite(a)):
+                raise ValueError(f"input '{s.name}' contains NaN or infinity")
+            if s.dtype == "bool" and not np.all((a == 0) | (a == 1)):
+                raise ValueError(f"input '{s.name}' is bool: values must be 0/1 or False/True")
+            if s.dtype.startswith("index:"):
+                k = state.families[s.dtype[6:]]
+                if not np.all((a == np.floor(a)) & (a >= 0) & (a < k)):
+                    raise ValueError(f"input '{s.name}' is a member of '{s.dtype[6:]}': whole numbers 0..{k - 1}")
+            if s.lo is not None and s.hi is not None and (np.any(a < s.lo) or np.any(a > s.hi)):
+                raise ValueError(f"input '{s.name}' has values outside its range {s.lo:g}..{s.hi:g}")
+            X[s.index] = a
+        return X
+
+    def messages_arrays(self, state: State, messages) -> Messages:
+        n = state.n
+        if messages is None:
+            return Messages.none(n)
+        if not isinstance(messages, Messages):
+            try:
+                messages = Messages(*messages) if not isinstance(messages, Mapping) else Messages(**messages)
+            except TypeError:
+                raise ValueError("messages must be endocrine.Messages(offsets, sender, distance, bearing)") from None
+        off = np.asarray(messages.offsets)
+        src = np.asarray(messages.sender)
+        if off.shape != (n + 1,) or off.dtype.kind not in "iu":
+            raise ValueError(f"messages.offsets must be integers of shape ({n + 1},), got {off.dtype} {off.shape}")
+        if off[0] != 0 or np.any(np.diff(off) < 0):
+            raise ValueError("messages.offsets must start at 0 and never decrease")
+        nnz = int(off[-1])
+        for name in ("sender", "distance", "bearing"):
+            a = np.asarray(getattr(messages, name))
+            if a.shape != (nnz,):
+                raise ValueError(f"messages.{name} must have shape ({nnz},) (offsets[-1]), got {a.shape}")
+        if src.dtype.kind not in "iu" or (nnz and (src.min() < 0 or src.max() >= n)):
+            raise ValueError(f"messages.sender must be robot indices 0..{n - 1}")
+        return Messages(off.astype(np.int64), src.astype(np.int64), np.asarray(messages.distance, np.float64),
+                        np.asarray(messages.bearing, np.float64))
+
+    def step(self, state: State, inputs: Mapping[str, object], messages=None) -> dict[str, np.ndarray]:
+        """Advance every robot one tick. Returns the outputs by name, and "state"."""
+        if not isinstance(state, State) or state.layout is not self.layout and state.layout.model != self.model.name:
+            raise ValueError("state must come from this controller's init()")
+        X = self.inputs_array(state, inputs)
+        msgs = self.messages_arrays(state, messages)
+        O = np.zeros((len(self.layout.O), state.n))
+        self.raw_step(state, X, O, msgs)
+        out = {s.name: O[s.index].copy() for s in self.layout.O}
+        out["state"] = state.state.copy()
+        return out
+
+    def raw_step(self, state: State, X: np.ndarray, O: np.ndarray, msgs: Messages) -> None:
+        """One tick on already-validated arrays (what a fast host calls)."""
+        err = np.zeros(4, dtype=np.int64)
+        fam = np.asarray([state.families[f] for f in self.layout.families], dtype=np.int64)
+        self.kernel(state.n, state.tick, self.param_vector(), state.F, state.I, X, O, state.EP, state.EN,
+                    state.off, fam, msgs.offsets, msgs.sender, msgs.distance, msgs.bearing, err)
+        if err[3] != 0:
+            self._raise(err, state)
+        state.EP, state.EN = state.EN, state.EP
+        state.tick += 1
+
+    def _raise(self, err, state: State):
+        robot, tick, vid, kind = (int(x) for x in err)
+        what, name, span = self.spans[vid] if 0 <= vid < len(self.spans) else ("value", "?", None)
+        loc = f"{span.file}:{span.line}:{span.col}" if span else self.model.name
+        raise KernelError(f"{loc}: {what} '{name}' became {'NaN' if kind == 1 else 'infinite'} "
+                          f"at tick {tick} for robot {robot}")
+
+
+def _dtype_word(s: Slot) -> str:
+    if s.dtype.startswith("index:"):
+        return f"a member of '{s.dtype[6:]}' (0..K-1)"
+    return {"bool": "bool", "float": "float"}.get(s.dtype, s.dtype)
+
+
+def ir_hash(m: ir.Model, *extra: str) -> str:
+    h = hashlib.sha256(m.model_dump_json().encode())
+    for x in extra:
+        h.update(b"\0" + x.encode())
+    return h.hexdigest()[:20]

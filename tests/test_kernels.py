@@ -1,0 +1,247 @@
+"""Kernels: the Numba target agrees with the reference interpreter; the Python API."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import endocrine
+from endocrine import KernelError, Messages, check_text, compile_model, load_model
+from endocrine.codegen import generate
+from endocrine.runtime import Controller
+from endocrine.targets import numba_module
+from endocrine.verify import verify
+from conftest import MODELS, ROOT, run_cli
+
+FIXTURE_MODELS = sorted((ROOT / "tests/fixtures/check/valid").glob("*.endo"))
+SLEEP = ROOT / "models/ch4/sleep.endo"
+HIBAS = ROOT / "models/ch5/hibas.endo"
+
+
+@pytest.fixture(autouse=True)
+def private_cache(tmp_path_factory, monkeypatch):
+    monkeypatch.setenv("ENDOCRINE_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "kernel-cache"))
+
+
+def sleep_inputs(n, **over):
+    base = {k: np.zeros(n, bool) for k in ("avoiding", "delivered", "item_visible", "holding", "at_nest")}
+    base.update({k: np.asarray(v) for k, v in over.items()})
+    return base
+
+
+@pytest.mark.parametrize("path", MODELS + FIXTURE_MODELS, ids=lambda p: p.stem)
+def test_numba_matches_reference(path):
+    rep = verify(load_model(path), "numba", robots=12, ticks=250, seed=1)
+    assert rep.ok, rep.table()
+    assert rep.states_visited or not load_model(path).states
+
+
+def test_verify_cli_on_every_model():
+    for path in MODELS:
+        code, out, err = run_cli("verify", path, "--robots", "8", "--ticks", "100")
+        assert code == 0, out + err
+        assert "OK" in out.splitlines()[-1]
+
+
+def test_verify_catches_a_wrong_kernel():
+    """A kernel off by 1e-9 in one hormone must fail verification."""
+    m = load_model(SLEEP)
+    good = compile_model(m)
+
+    def off_by_a_little(n, tick, P, F, I, *rest):
+        good.kernel(n, tick, P, F, I, *rest)
+        F[2] += 1e-9                                  # the sleep hormone's row
+    bad = Controller(m, off_by_a_little, "broken")
+    rep = verify(m, controller=bad, robots=4, ticks=20)
+    assert not rep.ok and rep.diffs["hormone sleep"] > 1e-12
+    assert rep.diffs["hormone hunger"] == 0.0
+    code, out, _ = run_cli("verify", SLEEP, "--ticks", "5")
+    assert code == 0
+
+
+def test_verify_catches_a_wrong_transition():
+    m = load_model(SLEEP)
+    good = compile_model(m)
+
+    def stuck(n, tick, P, F, I, *rest):
+        before = I[0].copy()
+        good.kernel(n, tick, P, F, I, *rest)
+        I[0] = before                                 # never changes state
+    rep = verify(m, controller=Controller(m, stuck, "stuck"), robots=6, ticks=100)
+    assert rep.state_mismatches > 0 and not rep.ok and rep.first_mismatch
+
+
+def test_hand_computed_ticks_both_targets():
+    for target in ("numba", "reference"):
+        ctl = compile_model(SLEEP, target=target)
+        st = ctl.init(n_robots=2, seed=1)
+        for _ in range(3):
+            out = ctl.step(st, sleep_inputs(2, avoiding=[1, 0]))
+        # avoidance: 0.2, 0.3998, 0.5994002; sleep reads the previous tick's avoidance
+        np.testing.assert_allclose(st.hormone("avoidance"), [0.5994002, 0.0], rtol=1e-15)
+        np.testing.assert_allclose(st.hormone("sleep"), [0.05 * 0.2 * 0.999 + 0.05 * 0.3998, 0.0], rtol=1e-15)
+        np.testing.assert_allclose(st.hormone("hunger"), [0.005 * (1 + 0.999 + 0.999 ** 2)] * 2, rtol=1e-15)
+        assert [ctl.layout.states[s] for s in out["state"]] == ["retreat", "search"]
+
+
+def test_layout_describes_the_interface():
+    ctl = compile_model(HIBAS)
+    L = ctl.layout
+    assert [s.name for s in L.inputs][:2] == ["collision", "picked_up"]
+    assert [s.name for s in L.outputs] == ["target_area"]
+    assert {s.name: s.family for s in L.hormones} == {"food": "area", "preference": "area", "collision_h": None}
+    assert L.states == ["outbound", "search", "approach", "carry", "retreat"]
+    st = ctl.init(5, seed=2, families={"area": 3})
+    assert st.hormone("preference").shape == (5, 3)
+    assert "preference: float (n_robots, area)" in repr(L)
+
+
+def test_api_errors_name_the_field():
+    ctl = compile_model(SLEEP)
+    st = ctl.init(3, seed=0)
+    with pytest.raises(ValueError, match="missing input 'at_nest'"):
+        ctl.step(st, {k: v for k, v in sleep_inputs(3).items() if k != "at_nest"})
+    with pytest.raises(ValueError, match="no input 'avoidng'.*did you mean 'avoiding'"):
+        ctl.step(st, {**sleep_inputs(3), "avoidng": np.zeros(3)})
+    with pytest.raises(ValueError, match=r"input 'holding' has shape \(2,\), expected \(3,\)"):
+        ctl.step(st, sleep_inputs(3, holding=[0, 1]))
+    with pytest.raises(ValueError, match="input 'holding' is bool"):
+        ctl.step(st, sleep_inputs(3, holding=[0, 2, 1]))
+    with pytest.raises(ValueError, match="input 'holding' has dtype"):
+        ctl.step(st, sleep_inputs(3, holding=np.array(["a", "b", "c"])))
+    with pytest.raises(ValueError, match="NaN"):
+        ctl.step(st, sleep_inputs(3, holding=[0, np.nan, 1]))
+    with pytest.raises(ValueError, match="no parameter 'gama_A'.*did you mean 'gamma_A'"):
+        compile_model(SLEEP, params={"gama_A": 0.1})
+    with pytest.raises(ValueError, match="outside its range"):
+        compile_model(SLEEP, params={"lambda_A": 1.5})
+    with pytest.raises(ValueError, match="n_robots"):
+        ctl.init(0)
+    hib = compile_model(HIBAS)
+    with pytest.raises(ValueError, match="family 'area' comes from the host"):
+        hib.init(4)
+    st = hib.init(2, families={"area": 2})
+    inputs = {s.name: np.zeros(2) for s in hib.layout.inputs}
+    with pytest.raises(ValueError, match="input 'floor' is a member of 'area'"):
+        hib.step(st, {**inputs, "floor": np.array([0, 2])})
+    with pytest.raises(ValueError, match="messages.offsets"):
+        hib.step(st, inputs, Messages(np.array([0, 1]), np.array([1]), np.array([1.0]), np.array([0.0])))
+    with pytest.raises(ValueError, match="messages.sender"):
+        hib.step(st, inputs, Messages(np.array([0, 1, 1]), np.array([5]), np.array([1.0]), np.array([0.0])))
+
+
+def test_parameters_change_without_recompiling():
+    a = compile_model(SLEEP)
+    b = compile_model(SLEEP, params={"gamma_A": 0.5})
+    assert a.kernel is b.kernel                      # the same compiled function
+    sa, sb = a.init(1), b.init(1)
+    a.step(sa, sleep_inputs(1, avoiding=[1]))
+    b.step(sb, sleep_inputs(1, avoiding=[1]))
+    assert sa.hormone("avoidance")[0] == 0.2 and sb.hormone("avoidance")[0] == 0.5
+    a.set_params({"gamma_A": 0.5})
+    sa = a.init(1)
+    a.step(sa, sleep_inputs(1, avoiding=[1]))
+    assert sa.hormone("avoidance")[0] == 0.5
+
+
+def test_derived_parameters_follow_their_inputs():
+    ctl = compile_model(ROOT / "tests/fixtures/check/valid/helpers_and_memory.endo")
+    base = ctl.param_vector()
+    ctl.set_params({"window": 100})
+    assert ctl.params["decay_A"] == pytest.approx((1 / 250) ** (1 / 100))
+    assert not np.array_equal(base, ctl.param_vector())
+
+
+def test_cache_hit_on_second_compile():
+    m = load_model(HIBAS)
+    mod1, src1, _, hit1 = numba_module(m)
+    mod2, src2, _, hit2 = numba_module(m)
+    assert hit2 and src1 == src2 and mod1 is mod2
+    assert Path(mod1.__file__).read_text() == src1
+
+
+def test_compile_numba_cli_writes_module(tmp_path):
+    code, _, err = run_cli("compile", SLEEP, "--target", "numba", "-o", tmp_path)
+    assert code == 0
+    text = (tmp_path / "sleep_arbitration_kernel.py").read_text()
+    assert "def step(" in text and "models/ch4/sleep.endo:36 hormone sleep" in text.replace(str(ROOT) + "/", "")
+
+
+BAD_DIV = '''model div host foraging
+input demand: float
+let ratio = 1 / demand
+output speed = clamp(ratio, 0, 50)
+'''
+
+
+def test_division_by_zero_points_at_the_endo_line(tmp_path):
+    p = tmp_path / "div.endo"
+    p.write_text(BAD_DIV)
+    res = endocrine.check_file(p)
+    assert [d.code for d in res.diagnostics] == ["E503"]       # the checker sees it ...
+    m = res.model                                              # ... but a host can still run it
+    for target in ("numba", "reference"):
+        ctl = endocrine.targets.make_controller(m, target)
+        st = ctl.init(2)
+        with pytest.raises(ZeroDivisionError, match=rf"div.endo:3:17: division by zero"):
+            ctl.step(st, {"demand": np.array([1.0, 0.0])})
+
+
+def test_checked_mode_reports_robot_tick_value_and_line(tmp_path):
+    res = check_text('''model blowup host foraging
+input demand: float
+let boom = exp(demand * 10)
+output speed = clamp(boom, 0, 50)
+''', str(tmp_path / "blowup.endo"))
+    assert res.ok
+    for target in ("numba", "reference"):
+        if target == "reference":
+            continue
+        ctl = endocrine.targets.make_controller(res.model, target, checked=True)
+        st = ctl.init(3)
+        ctl.step(st, {"demand": np.array([1.0, 2.0, 3.0])})
+        with pytest.raises(KernelError, match=r"blowup.endo:3:5: derived value 'boom' became infinite at tick 1 for robot 2"):
+            ctl.step(st, {"demand": np.array([1.0, 2.0, 80.0])})
+
+
+def test_batches_of_replicates_equal_separate_runs():
+    """Determinism: a replicate's numbers do not depend on what else is in the batch."""
+    m = load_model(ROOT / "tests/fixtures/check/valid/random_choice.endo")
+    ctl = compile_model(m)
+    n, R, T = 4, 3, 400
+    rng = np.random.default_rng(5)
+    trace = [{"collision": rng.random(n) < 0.3, "at_nest": rng.random(n) < 0.3, "in_area": rng.random(n) < 0.5,
+              "floor": rng.integers(0, 3, n)} for _ in range(T)]
+    batch = ctl.init(n, seed=9, families={"area": 3}, replicates=R)
+    for t in range(T):
+        ctl.step(batch, {k: np.tile(v, R) for k, v in trace[t].items()})
+    for k in range(R):
+        from endocrine.runtime import robot_seeds
+        single = ctl.init(n, seed=9, families={"area": 3})
+        single.I[-1] = robot_seeds(9, n, R)[k * n:(k + 1) * n]
+        for t in range(T):
+            ctl.step(single, trace[t])
+        np.testing.assert_array_equal(single.F, batch.F[:, k * n:(k + 1) * n])
+        np.testing.assert_array_equal(single.I, batch.I[:, k * n:(k + 1) * n])
+    # and the replicates really differ from each other (their own random streams)
+    assert not np.array_equal(batch.I[:2, :n], batch.I[:2, n:2 * n])
+
+
+def test_random_streams_are_uniform_and_shared_by_targets():
+    from endocrine.reference import uniform
+    seeds = endocrine.runtime.robot_seeds(1, 20000)
+    u = uniform(seeds, 7, 3)
+    assert 0 <= u.min() and u.max() < 1 and abs(u.mean() - 0.5) < 0.01
+    mod, *_ = numba_module(load_model(ROOT / "tests/fixtures/check/valid/random_choice.endo"))
+    assert [mod._uniform(int(s), 7, 3) for s in seeds[:50]] == list(u[:50])
+
+
+GOLDEN = {"sleep": SLEEP, "composed": ROOT / "tests/fixtures/check/valid/modules/speedy.endo"}
+
+
+@pytest.mark.parametrize("name", sorted(GOLDEN))
+def test_golden_generated_source(name, update_golden):
+    src, _ = generate(load_model(GOLDEN[name].relative_to(ROOT)))
+    path = ROOT / "tests/golden" / f"{name}_kernel.py.txt"
+    if update_golden or not path.exists():
+        path.write_text(src)
+    assert src == path.read_text(), "generated source changed; rerun with --update-golden if intended"
