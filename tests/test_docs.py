@@ -42,3 +42,18 @@ def test_lexer_registered_and_highlights():
     tokens = list(lexer.get_tokens(text))
     assert not [t for t in tokens if t[0] is Error]
     assert highlight(text, lexer, NullFormatter()) == text
+
+
+def endo_blocks():
+    for doc in [Path("README.md")] + sorted(Path("docs").glob("*.md")):
+        for i, m in enumerate(re.finditer(r"```endo\n(.*?)```", doc.read_text(), re.S)):
+            yield doc, i, m.group(1)
+
+
+def test_endo_examples_in_docs_check_cleanly():
+    from endocrine import check_text
+    blocks = list(endo_blocks())
+    assert len(blocks) >= 2
+    for doc, i, text in blocks:
+        res = check_text(text, f"{doc}#{i}")
+        assert res.ok, (doc, i, [(d.code, d.message) for d in res.errors])
