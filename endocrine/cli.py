@@ -223,5 +223,15 @@ def profiles():
         click.echo(f"  messages:   {'yes' if p.messages else 'no'}")
 
 
+def _register_simulator():
+    try:
+        from sim.cli import register
+    except ImportError:   # the simulator is optional for the compiler
+        return
+    register(main)
+
+
+_register_simulator()
+
 if __name__ == "__main__":
     main()

@@ -1,0 +1,208 @@
+"""The simulator's commands: ``endocrine run``, ``endocrine plot-trace``, ``endocrine bench``
+(registered on the ``endocrine`` CLI)."""
+from __future__ import annotations
+
+import csv
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import click
+import numpy as np
+
+from . import engine as E
+
+
+def _params(pairs) -> dict:
+    out = {}
+    for p in pairs:
+        name, eq, value = p.partition("=")
+        if not eq or not name:
+            raise click.UsageError(f"--param wants NAME=VALUE, got '{p}'")
+        v = value.strip().lower()
+        if v in ("true", "false"):
+            out[name] = 1.0 if v == "true" else 0.0
+            continue
+        try:
+            out[name] = float(value)
+        except ValueError:
+            raise click.UsageError(f"--param {name}: '{value}' is not a number (or true/false)") from None
+    return out
+
+
+def load_everything(model, scenario, params, robots=None, ticks=None):
+    """(controller, simulation), or a click error naming what is wrong."""
+    import endocrine
+    from .runner import ScenarioMismatch, Simulation
+    from .scenario import ScenarioError, load
+    try:
+        sc = load(scenario)
+    except ScenarioError as e:
+        raise click.ClickException(str(e))
+    if not Path(model).exists():
+        raise click.UsageError(f"no such model file: {model}")
+    res = endocrine.check_file(model)
+    if not res.ok:
+        from endocrine.diagnostics import render
+        for d in res.diagnostics:
+            click.echo(render(d, res.sources), err=True)
+        raise click.ClickException(f"{model} has errors; nothing run")
+    try:
+        ctl = endocrine.compile_model(res.model, params=params)
+    except ValueError as e:
+        raise click.ClickException(str(e))
+    try:
+        sim = Simulation(ctl, sc, robots=robots, ticks=ticks)
+    except (ScenarioMismatch, ValueError) as e:
+        raise click.ClickException(str(e))
+    return ctl, sim
+
+
+def final_metrics(sim, r) -> dict:
+    row = r.samples[-1] if len(r.samples) else np.zeros(len(E.METRICS))
+    out = {m: float(row[k]) for k, m in enumerate(E.METRICS) if m != "tick"}
+    out["stop_tick"] = r.stop_tick
+    for k, s in enumerate(sim.ctl.layout.states):
+        out[f"occupancy:{s}"] = float(row[len(E.METRICS) + k])
+    return out
+
+
+def series(sim, r) -> dict:
+    cols = list(E.METRICS) + [f"occupancy:{s}" for s in sim.ctl.layout.states]
+    return {c: r.samples[:, k].tolist() for k, c in enumerate(cols)}
+
+
+def register(main: click.Group):
+    @main.command()
+    @click.argument("model", type=click.Path())
+    @click.option("--scenario", "scenario", required=True, help="a scenario name (e.g. ch4/octagon) or a TOML file")
+    @click.option("--robots", type=click.IntRange(1, 100_000), default=None, help="swarm size (default: the scenario's)")
+    @click.option("--trials", type=click.IntRange(1, 100_000), default=1, show_default=True, help="replicates")
+    @click.option("--seed", type=int, default=0, show_default=True)
+    @click.option("--param", "params", multiple=True, metavar="NAME=VALUE", help="override a model parameter")
+    @click.option("--ticks", type=click.IntRange(1, 10_000_000), default=None, help="default: the scenario's")
+    @click.option("--workers", type=click.IntRange(1, 256), default=1, show_default=True, help="threads over replicates")
+    @click.option("--json", "as_json", is_flag=True, help="one JSON object: config and every metric per replicate")
+    @click.option("--trace", type=click.Path(), default=None, help="CSV of chosen robots' values every tick (replicate 0)")
+    @click.option("--trace-robots", default="0", show_default=True, help="robots to trace, e.g. 0,1,2")
+    @click.option("--render", type=click.Path(), default=None, help="picture (.png/.svg) or animation (.gif) of replicate 0")
+    def run(model, scenario, robots, trials, seed, params, ticks, workers, as_json, trace, trace_robots, render):
+        """Run a model in a scenario of the simulator and print the metrics."""
+        ctl, sim = load_everything(model, scenario, _params(params), robots, ticks)
+        try:
+            tids = [int(x) for x in trace_robots.split(",") if x.strip()] if trace else []
+        except ValueError:
+            raise click.UsageError(f"--trace-robots wants numbers like 0,1,2, got '{trace_robots}'")
+        bad = [t for t in tids if not 0 <= t < sim.n_robots]
+        if bad:
+            raise click.UsageError(f"--trace-robots: robot {bad[0]} is not in a swarm of {sim.n_robots}")
+        if render and Path(render).suffix.lower() not in (".png", ".svg", ".gif"):
+            raise click.UsageError("--render wants a .png, .svg or .gif file")
+        path_every = 0
+        if render:
+            path_every = 10 if Path(render).suffix.lower() != ".gif" else max(10, sim.n_ticks // 200)
+        t0 = time.perf_counter()
+        results = _run_with_progress(sim, seed, trials, workers, tids, path_every)
+        wall = time.perf_counter() - t0
+        if trace:
+            write_trace(sim, results[0], tids, trace)
+            click.echo(f"wrote {trace}", err=True)
+        if render:
+            from .render import render_run
+            render_run(sim, results[0], render, seed)
+            click.echo(f"wrote {render}", err=True)
+        config = {"model": str(model), "model_name": ctl.model.name, "scenario": sim.scenario.name,
+                  "robots": sim.n_robots, "ticks": sim.n_ticks, "trials": trials, "seed": seed,
+                  "params": ctl.params, "sample_every": sim.scenario.sample_every}
+        reps = [{"replicate": r.replicate, "final": final_metrics(sim, r), "series": series(sim, r)} for r in results]
+        if as_json:
+            click.echo(json.dumps({"config": config, "replicates": reps}, sort_keys=True))
+            return
+        keys = ["items_delivered", "energy", "energy_efficiency", "food_per_energy", "target_pct", "mapped_points",
+                "correct_pct", "stop_tick"]
+        shown = [k for k in keys if k in ("items_delivered", "energy", "stop_tick") or
+                 any(rep["final"][k] for rep in reps)]
+        head = ["replicate"] + shown
+        rows = [[str(rep["replicate"])] + [_fmt(rep["final"][k]) for k in shown] for rep in reps]
+        if len(reps) > 1:
+            rows.append(["median"] + [_fmt(float(np.median([rep["final"][k] for rep in reps]))) for k in shown])
+        widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(head)]
+        click.echo(f"{ctl.model.name} in {sim.scenario.name}: {sim.n_robots} robots, {sim.n_ticks} ticks, seed {seed}")
+        click.echo("  ".join(h.rjust(w) for h, w in zip(head, widths)))
+        for r in rows:
+            click.echo("  ".join(c.rjust(w) for c, w in zip(r, widths)))
+        click.echo(f"({wall:.1f} s)", err=True)
+
+    @main.command("plot-trace")
+    @click.argument("trace", type=click.Path(exists=True, dir_okay=False))
+    @click.option("-o", "--output", type=click.Path(), required=True, help="PNG or SVG")
+    def plot_trace(trace, output):
+        """Draw a trace CSV written by `endocrine run --trace`: hormones over time, states shaded."""
+        from .render import plot_trace_file
+        try:
+            plot_trace_file(trace, output)
+        except ValueError as e:
+            raise click.ClickException(str(e))
+        click.echo(f"wrote {output}", err=True)
+
+    @main.command()
+    @click.option("--model", "model", default=None, type=click.Path(), help="default: models/ch4/sleep.endo")
+    @click.option("--scenario", default="ch4/octagon", show_default=True)
+    @click.option("--robots", "sizes", multiple=True, type=click.IntRange(1, 200_000), help="sizes (repeatable)")
+    @click.option("--ticks", type=click.IntRange(10, 1_000_000), default=None, help="ticks per size (default: ~2e6 robot-ticks)")
+    def bench(model, scenario, sizes, ticks):
+        """Robot-ticks per second per core for growing swarms at constant density, and the
+        scaling exponent of the cost per tick from the smallest to the largest size."""
+        from endocrine._resources import models_dir
+        from .scenario import load, scaled
+        from .runner import Simulation
+        import endocrine
+        model = model or str(models_dir() / "ch4" / "sleep.endo")
+        sizes = sorted(sizes or (20, 200, 2000, 20000))
+        sc0 = load(scenario)
+        ctl = endocrine.compile_model(model)
+        rows = []
+        for n in sizes:
+            sc = scaled(sc0, n)
+            T = ticks or max(20, int(2e6 / n))
+            sim = Simulation(ctl, sc, robots=n, ticks=T)
+            Simulation(ctl, sc, robots=n, ticks=5).run_replicate(0, 0)          # compile / warm up
+            t0 = time.perf_counter()
+            sim.run_replicate(0, 1)
+            dt = time.perf_counter() - t0
+            rows.append((n, T, dt, n * T / dt))
+            click.echo(f"{n:>7} robots  {T:>7} ticks  {n * T / dt:>12.3e} robot-ticks/s  {dt / T * 1e3:8.3f} ms/tick")
+        if len(rows) > 1:
+            (n0, T0, d0, _), (n1, T1, d1, _) = rows[0], rows[-1]
+            exp = math.log((d1 / T1) / (d0 / T0)) / math.log(n1 / n0)
+            click.echo(f"scaling exponent of time per tick, {n0} -> {n1} robots: {exp:.2f} (1.00 = linear)")
+
+
+def _fmt(v: float) -> str:
+    if float(v).is_integer() and abs(v) < 1e9:
+        return str(int(v))
+    return f"{v:.4g}"
+
+
+def _run_with_progress(sim, seed, trials, workers, tids, path_every):
+    if not sys.stderr.isatty() or trials * sim.n_robots * sim.n_ticks < 2e6:
+        return sim.run(seed, trials, workers, tids, path_every)
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+    with Progress(TextColumn("replicates"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                  TimeRemainingColumn(), transient=True) as prog:
+        task = prog.add_task("run", total=trials)
+        return sim.run(seed, trials, workers, tids, path_every, progress=lambda: prog.advance(task))
+
+
+def write_trace(sim, r, tids, path):
+    cols = sim.trace_columns()
+    states = sim.ctl.layout.states
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["tick", "robot"] + cols[:-1] + ["state"])
+        for t in range(r.trace.shape[0]):
+            for q, rid in enumerate(tids):
+                vals = r.trace[t, q]
+                w.writerow([t, rid] + [repr(float(v)) for v in vals[:-1]] + [states[int(vals[-1])] if states else ""])

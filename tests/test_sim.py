@@ -1,0 +1,249 @@
+"""The simulator: geometry, collisions, energy, metrics, events, determinism, bad input."""
+import json
+import math
+
+import numpy as np
+import pytest
+
+import endocrine
+from sim import engine as E
+from sim.runner import ScenarioMismatch, Simulation
+from sim.scenario import Scenario, ScenarioError, load, scaled
+from conftest import ROOT, run_cli
+
+IDLE = """model idle "stand still" host foraging
+states { rest: idle }
+initial rest
+"""
+WALKER = """model walker "random walk forever" host foraging
+states { search: random_walk }
+initial search
+"""
+
+
+@pytest.fixture(autouse=True)
+def private_cache(tmp_path_factory, monkeypatch):
+    monkeypatch.setenv("ENDOCRINE_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "kernel-cache"))
+
+
+def controller(text, tmp_path, name="m.endo"):
+    p = tmp_path / name
+    p.write_text(text)
+    return endocrine.compile_model(p)
+
+
+def box_scenario(**over) -> Scenario:
+    data = {"name": "box", "ticks": 500, "sample_every": 50, "boundary": {"rect": [0, 0, 3, 3]},
+            "regions": [{"name": "nest", "kind": "nest", "rect": [0, 0, 3, 0.6]}],
+            "robots": {"count": 30, "start": [0.1, 0.1, 2.9, 2.9]}, "sensors": {"rab": 0.0}}
+    data.update(over)
+    return Scenario.model_validate(data)
+
+
+# ---- geometry ----------------------------------------------------------------------------
+def test_line_of_sight_blocked_by_a_wall(tmp_path):
+    sc = box_scenario(walls=[{"name": "w", "points": [[1.5, 0.5], [1.5, 2.5]]}], robots={"count": 2, "start": [0.1, 0.1, 2.9, 2.9]})
+    sim = Simulation(controller(IDLE, tmp_path), sc)
+    R, _, _ = sim._replicate_arrays(0, 0)
+    assert not E.line_of_sight(sim.W, R, 1.0, 1.5, 2.0, 1.5)      # through the wall
+    assert E.line_of_sight(sim.W, R, 1.0, 1.5, 1.4, 1.5)          # short of it
+    assert E.line_of_sight(sim.W, R, 1.0, 2.7, 2.0, 2.7)          # above its end
+    R.wall_on[-1] = False
+    assert E.line_of_sight(sim.W, R, 1.0, 1.5, 2.0, 1.5)          # removed
+
+
+def test_message_bearing_sign_and_distance(tmp_path):
+    text = 'model m host foraging_areas\nemit x = 1\nlet n = count(m in received)\n'
+    sc = box_scenario(robots={"count": 3, "start": [0.1, 0.1, 2.9, 2.9]}, sensors={"rab": 5.0},
+                      regions=[{"name": "nest", "kind": "nest", "rect": [0, 0, 3, 0.6]},
+                               {"name": "a", "kind": "area", "rect": [0, 2, 3, 3], "floor": "wood"}])
+    sim = Simulation(controller(text, tmp_path), sc)
+    R, _, _ = sim._replicate_arrays(0, 0)
+    R.x[:3] = [1.0, 1.0, 2.0]
+    R.y[:3] = [1.0, 2.0, 1.0]
+    R.th[:3] = [0.0, 0.0, 0.0]                # robot 0 faces +x
+    E.sense(sim.W, R, 0, True)
+    got = {int(R.msg_src[j]): (R.msg_dist[j], R.msg_bear[j]) for j in range(R.msg_off[0], R.msg_off[1])}
+    assert got[1][0] == pytest.approx(100.0) and got[1][1] == pytest.approx(math.pi / 2)    # to the left: +
+    assert got[2][0] == pytest.approx(100.0) and got[2][1] == pytest.approx(0.0)
+    R.y[1] = 0.0
+    E.sense(sim.W, R, 1, True)
+    got = {int(R.msg_src[j]): R.msg_bear[j] for j in range(R.msg_off[0], R.msg_off[1])}
+    assert got[1] == pytest.approx(-math.pi / 2)                                            # to the right: -
+
+
+def test_rab_blocked_by_walls(tmp_path):
+    text = 'model m host foraging_areas\nemit x = 1\n'
+    sc = box_scenario(robots={"count": 2, "start": [0.1, 0.1, 2.9, 2.9]}, sensors={"rab": 5.0},
+                      walls=[{"name": "w", "points": [[1.5, 0.0], [1.5, 3.0]]}])
+    sim = Simulation(controller(text, tmp_path), sc)
+    R, _, _ = sim._replicate_arrays(0, 0)
+    R.x[:2], R.y[:2] = [1.0, 2.0], [1.0, 1.0]
+    E.sense(sim.W, R, 0, True)
+    assert R.msg_off[2] == 0
+
+
+# ---- collisions --------------------------------------------------------------------------
+def test_bodies_never_overlap(tmp_path):
+    # proximity 2 cm: avoidance nearly off, so bodies bump all the time and only the
+    # collision rule keeps them apart
+    sc = box_scenario(ticks=3000, boundary={"rect": [0, 0, 4, 4]}, robots={"count": 40, "start": [0.1, 0.1, 3.9, 3.9]},
+                      sensors={"rab": 0.0, "proximity": 0.02})
+    sim = Simulation(controller(WALKER, tmp_path), sc)
+    r = sim.run_replicate(0, 3, path_every=1)
+    P = r.paths[:3000]
+    rad = sc.robots.radius
+    d = np.hypot(P[:, :, None, 0] - P[:, None, :, 0], P[:, :, None, 1] - P[:, None, :, 1])
+    d[:, np.arange(40), np.arange(40)] = np.inf
+    assert d.min() >= 2 * rad - 1e-9
+    assert P[:, :, 0].min() >= rad - 1e-9 and P[:, :, 0].max() <= 4 - rad + 1e-9
+    assert P[:, :, 1].min() >= rad - 1e-9 and P[:, :, 1].max() <= 4 - rad + 1e-9
+    moved = np.hypot(np.diff(P[:, :, 0], axis=0), np.diff(P[:, :, 1], axis=0))
+    assert moved.sum() > 40 * 3000 * 0.01 * 0.1          # they really move (10% of the ticks at least)
+    assert (d.min(axis=(1, 2)) < 2 * rad + 0.011).mean() > 0.25  # and some pair is in contact in over a quarter of ticks
+
+
+# ---- energy ------------------------------------------------------------------------------
+def test_energy_of_standing_still(tmp_path):
+    ctl = controller(IDLE, tmp_path)
+    sim = Simulation(ctl, box_scenario(ticks=400, robots={"count": 5, "start": [0.1, 0.1, 2.9, 2.9]}))
+    r = sim.run_replicate(0, 0)
+    assert r.energy == pytest.approx(5 * 400 * 0.1 * 1.0)          # 1 unit per second each (table)
+    sim = Simulation(ctl, box_scenario(ticks=400, robots={"count": 5, "start": [0.1, 0.1, 2.9, 2.9]},
+                                       energy={"model": "polynomial"}))
+    r = sim.run_replicate(0, 0)
+    assert r.energy == pytest.approx(5 * 400 * 0.1 * 2 * 0.05)      # P(0) = 0.05 W per wheel
+
+
+def test_energy_of_driving(tmp_path):
+    """A lone robot in a big empty arena drives straight: 8 units per second (table)."""
+    sc = box_scenario(ticks=100, boundary={"rect": [0, 0, 40, 40]}, robots={"count": 1, "start": [19, 19, 21, 21]},
+                      random_walk={"turn_probability": 0.0})
+    r = Simulation(controller(WALKER, tmp_path), sc).run_replicate(0, 0)
+    assert r.energy == pytest.approx(100 * 0.1 * 8.0)
+
+
+# ---- metrics -----------------------------------------------------------------------------
+def test_mapped_points_fifteen_cm_rule(tmp_path):
+    sim = Simulation(controller(IDLE, tmp_path), box_scenario())
+    R, _, _ = sim._replicate_arrays(0, 0)
+    R.map_x.resize(0, refcheck=False) if False else None
+    R2 = R._replace(map_x=np.zeros(100), map_y=np.zeros(100), map_next=np.zeros(100, np.int64))
+    assert E.record_point(sim.W, R2, 1.0, 1.0)
+    assert not E.record_point(sim.W, R2, 1.1, 1.0)     # 10 cm from a counted point
+    assert not E.record_point(sim.W, R2, 1.0, 1.149)
+    assert E.record_point(sim.W, R2, 1.2, 1.0)         # 20 cm from the first
+    assert E.record_point(sim.W, R2, 2.0, 2.0)
+    assert R2.counters[E.CT_NMAP] == 3
+
+
+def test_energy_efficiency_definition(tmp_path):
+    ctl = controller(IDLE, tmp_path)
+    sc = box_scenario(ticks=100, sample_every=100, items={"count": 10, "place": [[0.2, 1.0, 2.8, 2.8]]},
+                      robots={"count": 2, "start": [0.1, 0.1, 2.9, 0.5]})
+    r = Simulation(ctl, sc).run_replicate(0, 0)
+    e_c = 2 * 100 * 0.1
+    assert r.samples[-1][E.METRICS.index("energy_efficiency")] == pytest.approx((0 - e_c) / (10 * 2000))
+
+
+# ---- events ------------------------------------------------------------------------------
+def test_wall_removal_and_floor_swap_at_their_tick():
+    ctl = endocrine.compile_model(ROOT / "models/ch4/sleep.endo")
+    sim = Simulation(ctl, load("ch4/octagon_dynamic"))
+    R, _, _ = sim._replicate_arrays(0, 0)
+    divider = [k for k, g in enumerate(sim.W.wall_group) if g == sim.wall_groups["divider"]]
+    for t in range(4998, 5002):
+        E.apply_events(sim.W, R, t, *sim.events, sim.start_rect)
+        assert R.wall_on[divider].all() == (t < 5000)
+    ctl5 = endocrine.compile_model(ROOT / "models/ch5/hibas.endo")
+    sim = Simulation(ctl5, load("ch5/two_area_swap"))
+    R, _, _ = sim._replicate_arrays(0, 0)
+    before = R.area_floor.copy()
+    E.apply_events(sim.W, R, 999, *sim.events, sim.start_rect)
+    assert (R.area_floor == before).all()
+    E.apply_events(sim.W, R, 1000, *sim.events, sim.start_rect)
+    assert (R.area_floor == before[::-1]).all()
+
+
+def test_robots_added_and_removed(tmp_path):
+    sc = box_scenario(ticks=300, robots={"count": 10, "start": [0.1, 0.1, 2.9, 2.9]},
+                      events=[{"at": 100, "remove_robots": 4}, {"at": 200, "add_robots": 2}])
+    sim = Simulation(controller(WALKER, tmp_path), sc)
+    r = sim.run_replicate(0, 0, path_every=1)
+    alive = (~np.isnan(r.paths[:, :, 0])).sum(axis=1)
+    assert alive[99] == 10 and alive[100] == 6 and alive[199] == 6 and alive[200] == 8
+
+
+# ---- determinism -------------------------------------------------------------------------
+def test_same_seed_same_json_whatever_the_workers():
+    args = ["run", "models/ch5/hibas.endo", "--scenario", "ch5/two_area", "--ticks", "600", "--seed", "7", "--json"]
+    a = run_cli(*args, "--trials", "3", "--workers", "1")
+    b = run_cli(*args, "--trials", "3", "--workers", "2")
+    c = run_cli(*args, "--trials", "1", "--workers", "1")
+    assert a[0] == b[0] == c[0] == 0, a[2]
+    ja, jb, jc = json.loads(a[1]), json.loads(b[1]), json.loads(c[1])
+    assert ja["replicates"] == jb["replicates"]
+    assert ja["replicates"][0] == jc["replicates"][0]
+    assert ja["replicates"][0] != ja["replicates"][1]      # replicates do differ
+
+
+# ---- the command line and bad input --------------------------------------------------------
+def test_run_table_and_trace(tmp_path):
+    trace = tmp_path / "t.csv"
+    code, out, err = run_cli("run", "models/ch4/sleep.endo", "--scenario", "octagon", "--ticks", "300",
+                             "--trace", trace, "--trace-robots", "0,1", "--render", tmp_path / "a.png")
+    assert code == 0, err
+    assert "items_delivered" in out and "sleep_arbitration in octagon" in out
+    lines = trace.read_text().splitlines()
+    assert lines[0].startswith("tick,robot,avoidance,hunger,sleep,input:avoiding") and lines[0].endswith(",state")
+    assert len(lines) == 1 + 2 * 300
+    assert (tmp_path / "a.png").read_bytes()[:4] == b"\x89PNG"
+    code, _, err = run_cli("plot-trace", trace, "-o", tmp_path / "t.png")
+    assert code == 0 and (tmp_path / "t.png").stat().st_size > 10_000
+
+
+def test_unknown_scenario_lists_the_available_ones():
+    code, _, err = run_cli("run", "models/ch4/sleep.endo", "--scenario", "octogon")
+    assert code == 1 and "unknown scenario 'octogon'" in err and "did you mean 'octagon'" in err
+    assert "ch4/octagon_dynamic" in err and "ch5/two_area" in err
+
+
+def test_invalid_toml_value_names_key_line_and_range(tmp_path):
+    p = tmp_path / "bad.toml"
+    p.write_text(open(ROOT / "models/ch4/scenarios/octagon.toml").read().replace("proximity = 0.5", "proximity = -2"))
+    with pytest.raises(ScenarioError) as e:
+        load(str(p))
+    line = next(k for k, l in enumerate(p.read_text().splitlines(), 1) if l.startswith("proximity"))
+    assert f"bad.toml:{line}: sensors.proximity: Input should be greater than 0" in str(e.value)
+    p.write_text(open(ROOT / "models/ch4/scenarios/octagon.toml").read().replace("[robots]", "[robots]\ncolour = 3"))
+    with pytest.raises(ScenarioError, match="robots.colour: unknown key"):
+        load(str(p))
+
+
+def test_model_the_scenario_cannot_serve_is_refused():
+    code, _, err = run_cli("run", "models/ch5/hibas.endo", "--scenario", "ch4/octagon")
+    assert code == 1
+    assert "cannot run model 'hibas'" in err and "input 'floor'" in err and "behaviour 'go_to_area'" in err
+
+
+def test_unknown_param_gets_a_suggestion():
+    code, _, err = run_cli("run", "models/ch4/sleep.endo", "--scenario", "ch4/octagon", "--param", "gama_A=0.3")
+    assert code == 1 and "no parameter 'gama_A'" in err and "did you mean 'gamma_A'" in err
+    code, _, err = run_cli("run", "models/ch4/sleep.endo", "--scenario", "ch4/octagon", "--param", "gamma_A")
+    assert code == 2
+
+
+def test_every_shipped_scenario_loads():
+    from sim.scenario import available
+    names = available()
+    assert len(names) >= 5
+    for name in names:
+        sc = load(name)
+        assert sc.geometry, f"{name} says nowhere where its geometry comes from"
+
+
+def test_constant_density_scaling():
+    sc = load("ch4/octagon")
+    big = scaled(sc, 40)
+    assert big.robots.count == 40 and big.items.count == 400
+    assert big.boundary.octagon[2] == pytest.approx(16.0)
