@@ -1,5 +1,6 @@
-"""sim: the 2D swarm simulator that hosts compiled .endo controllers.
+"""sim: a fast, deterministic 2D swarm simulator that hosts compiled .endo controllers.
 
-Not built yet: it arrives with the simulator issue. It will use only the public
-compiled-controller interface of :mod:`endocrine`.
+It uses only the public compiled-controller interface of :mod:`endocrine`
+(``Controller.layout``, ``Controller.kernel``, ``Controller.param_vector``, ``Controller.init``).
+See docs/simulator.md.
 """

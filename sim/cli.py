@@ -154,24 +154,34 @@ def register(main: click.Group):
     @click.option("--ticks", type=click.IntRange(10, 1_000_000), default=None, help="ticks per size (default: ~2e6 robot-ticks)")
     def bench(model, scenario, sizes, ticks):
         """Robot-ticks per second per core for growing swarms at constant density, and the
-        scaling exponent of the cost per tick from the smallest to the largest size."""
+        scaling exponent of the cost per tick from the smallest to the largest size.
+
+        The arena, its walls, regions and items are scaled with the swarm (lengths by
+        sqrt(N/N0), item counts by N/N0). Only the compiled tick loop is timed, one replicate,
+        one thread."""
         from endocrine._resources import models_dir
         from .scenario import load, scaled
         from .runner import Simulation
         import endocrine
         model = model or str(models_dir() / "ch4" / "sleep.endo")
+        from pydantic import ValidationError
+        from .scenario import ScenarioError
         sizes = sorted(sizes or (20, 200, 2000, 20000))
-        sc0 = load(scenario)
-        ctl = endocrine.compile_model(model)
+        try:
+            sc0 = load(scenario)
+            ctl = endocrine.compile_model(model)
+        except (ScenarioError, ValueError) as e:
+            raise click.ClickException(str(e))
         rows = []
         for n in sizes:
-            sc = scaled(sc0, n)
+            try:
+                sc = scaled(sc0, n)
+            except ValidationError as e:
+                raise click.ClickException(f"scenario '{sc0.name}' scaled to {n} robots is invalid: {e}")
             T = ticks or max(20, int(2e6 / n))
             sim = Simulation(ctl, sc, robots=n, ticks=T)
             Simulation(ctl, sc, robots=n, ticks=5).run_replicate(0, 0)          # compile / warm up
-            t0 = time.perf_counter()
-            sim.run_replicate(0, 1)
-            dt = time.perf_counter() - t0
+            dt = sim.run_replicate(0, 1).loop_seconds     # the compiled tick loop, not the set-up
             rows.append((n, T, dt, n * T / dt))
             click.echo(f"{n:>7} robots  {T:>7} ticks  {n * T / dt:>12.3e} robot-ticks/s  {dt / T * 1e3:8.3f} ms/tick")
         if len(rows) > 1:

@@ -304,20 +304,13 @@ def sense(W, R, tick, need_msgs):
         R.front_block[i] = block
         R.front_side[i] = side
         # item camera: the nearest free item in range with line of sight
-        best, best_d = -1, cam
+        best = -1
         if cam > 0:
-            icell = cfg[C_ICELL]
-            inx, iny = icfg[K_INX], icfg[K_INY]
-            ix0 = int((xi - W.bbox[0]) / icell)
-            iy0 = int((yi - W.bbox[1]) / icell)
-            for gy in range(max(iy0 - 1, 0), min(iy0 + 2, iny)):
-                for gx in range(max(ix0 - 1, 0), min(ix0 + 2, inx)):
-                    c = gy * inx + gx
-                    for q in range(R.icell_start[c], R.icell_start[c + 1]):
-                        it = R.icell_items[q]
-                        d = math.hypot(R.item_x[it] - xi, R.item_y[it] - yi)
-                        if d < best_d and line_of_sight(W, R, xi, yi, R.item_x[it], R.item_y[it]):
-                            best, best_d = it, d
+            # the nearest item in range; line of sight is tested for it alone, and only if
+            # that fails are all candidates tested (same answer, far fewer tests)
+            best = nearest_item(W, R, xi, yi, cam, False)
+            if best >= 0 and not line_of_sight(W, R, xi, yi, R.item_x[best], R.item_y[best]):
+                best = nearest_item(W, R, xi, yi, cam, True)
         R.vis_item[i] = best
         nest = region_at(W, xi, yi, 0)
         area_reg = region_at(W, xi, yi, 1)
@@ -336,6 +329,26 @@ def sense(W, R, tick, need_msgs):
         HX[I_SWARM_SIZE, i] = float(R.counters[CT_ACTIVE])
     if need_msgs:
         messages(W, R)
+
+
+@njit(cache=True, nogil=True)
+def nearest_item(W, R, xi, yi, cam, need_los):
+    cfg, icfg = W.cfg, W.icfg
+    best, best_d2 = -1, cam * cam
+    icell = cfg[C_ICELL]
+    inx, iny = icfg[K_INX], icfg[K_INY]
+    ix0 = int((xi - W.bbox[0]) / icell)
+    iy0 = int((yi - W.bbox[1]) / icell)
+    for gy in range(max(iy0 - 1, 0), min(iy0 + 2, iny)):
+        for gx in range(max(ix0 - 1, 0), min(ix0 + 2, inx)):
+            c = gy * inx + gx
+            for q in range(R.icell_start[c], R.icell_start[c + 1]):
+                it = R.icell_items[q]
+                dx, dy = R.item_x[it] - xi, R.item_y[it] - yi
+                d2 = dx * dx + dy * dy
+                if d2 < best_d2 and (not need_los or line_of_sight(W, R, xi, yi, R.item_x[it], R.item_y[it])):
+                    best, best_d2 = it, d2
+    return best
 
 
 @njit(cache=True, nogil=True)

@@ -13,6 +13,7 @@ import importlib.util
 import math
 import os
 import sys
+import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -147,6 +148,7 @@ class ReplicateResult:
     paths: np.ndarray | None = None
     items0: np.ndarray | None = None     # item positions at the start
     items_left: np.ndarray | None = None  # item state at the end (0 free, 1 carried, 2 delivered)
+    loop_seconds: float = 0.0            # wall time of the compiled tick loop alone
 
 
 @dataclass
@@ -466,9 +468,11 @@ class Simulation:
         paths = np.full((self.n_ticks // path_every + 1 if path_every else 1, n, 3), np.nan)
         err = np.zeros(4, dtype=np.int64)
         state_row = int(st.off[L.I[0].index])
+        t0 = time.perf_counter()
         stop = runner.run(self.W, R, st.F, st.I, X, O, st.EP, st.EN, st.off, fam, ctl.param_vector(), xmap, omap,
                           bmap, *self.events, self.start_rect, self.n_ticks, self.scenario.sample_every, samples,
                           tids, trace, path_every, paths, state_row, n_states, self.uses_messages, err)
+        loop_seconds = time.perf_counter() - t0
         if err[3] != 0:
             ctl._raise(err, st)
         n_rec = min(stop // self.scenario.sample_every + (1 if stop < self.n_ticks else 0), samples.shape[0])
@@ -481,7 +485,7 @@ class Simulation:
                                delivered=int(R.counters[E.CT_DELIVERED]), energy=float(R.energy.sum()),
                                mapped=int(R.counters[E.CT_NMAP]), messages_dropped=bool(R.counters[E.CT_NMSG] >= cap and self.uses_messages),
                                trace=trace[:stop] if len(tids) else None, paths=paths if path_every else None,
-                               items0=items0, items_left=R.item_state.copy())
+                               items0=items0, items_left=R.item_state.copy(), loop_seconds=loop_seconds)
 
     def run(self, seed: int = 0, replicates: int = 1, workers: int = 1, trace_ids=(), path_every: int = 0,
             progress=None) -> list[ReplicateResult]:

@@ -72,13 +72,13 @@ class Region(_S):
 
 
 class ItemGroup(_S):
-    count: int = Field(ge=0, le=100_000)
+    count: int = Field(ge=0, le=10_000_000)
     rects: list[Rect] = Field(default_factory=list, description="placed uniformly in these rectangles")
     polygon: list[Point] = Field(default_factory=list, description="... and inside this polygon, if given")
 
 
 class Items(_S):
-    count: int = Field(0, ge=0, le=100_000)
+    count: int = Field(0, ge=0, le=10_000_000)
     place: list[Rect] = Field(default_factory=list, description="rectangles to place `count` items in, uniformly")
     groups: list[ItemGroup] = Field(default_factory=list, description="further items, placed group by group")
     per_region: dict[str, int] = Field(default_factory=dict, description="item counts per area region")

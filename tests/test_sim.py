@@ -247,3 +247,17 @@ def test_constant_density_scaling():
     big = scaled(sc, 40)
     assert big.robots.count == 40 and big.items.count == 400
     assert big.boundary.octagon[2] == pytest.approx(16.0)
+
+
+SMOKE = {"ch3": "tests/fixtures/check/valid/wall_mapper.endo", "ch4": "models/ch4/sleep.endo",
+         "ch5": "models/ch5/hibas.endo", "ch6/square": "models/ch4/sleep.endo", "ch6/funnels": "models/ch4/sleep.endo",
+         "ch6/two_terrain": "models/ch5/hibas.endo", "ch6/two_terrain_funnels": "models/ch5/hibas.endo"}
+
+
+@pytest.mark.parametrize("name", sorted(__import__("sim.scenario", fromlist=["available"]).available()))
+def test_every_scenario_runs(name):
+    model = SMOKE.get(name) or SMOKE[name.split("/")[0]]
+    ctl = endocrine.compile_model(ROOT / model)
+    r = Simulation(ctl, load(name), ticks=200).run_replicate(0, 0, path_every=10)
+    assert r.stop_tick == 200 and r.samples.shape[0] == 2
+    assert np.isfinite(r.paths[:, :, :2][~np.isnan(r.paths[:, :, 0])]).all()
