@@ -138,15 +138,32 @@ def graph(file, fmt, output, params):
 
 @main.command()
 @click.argument("file", type=click.Path())
-@click.option("--target", type=click.Choice(["ir", "numba"]), default="ir", show_default=True,
-              help="ir: the validated IR as JSON; numba: the generated kernel module (Python source)")
+@click.option("--target", type=click.Choice(["ir", "numba", "c"]), default="ir", show_default=True,
+              help="ir: the validated IR as JSON; numba: the generated kernel module (Python source); "
+                   "c: one dependency-free C99 header")
 @click.option("-o", "--output", type=click.Path(), default=None,
-              help="ir: a file (default stdout); numba: a directory")
+              help="ir, c: a file (default stdout); numba: a directory")
 @click.option("--checked", is_flag=True, help="numba: the variant that traps NaN and infinities")
-def compile(file, target, output, checked):
+@click.option("--report", is_flag=True, help="print the resources: bytes of state per robot and per message, "
+                                             "operations per tick")
+def compile(file, target, output, checked, report):
     """Compile a model to a target."""
     res = _need_model(file)
+    if report:
+        from .target_c import format_report, resource_report
+        click.echo(format_report(resource_report(res.model)), err=bool(output) or target != "ir")
+    if target == "c":
+        from .codegen_c import generate_c
+        header, _ = generate_c(res.model)
+        if output:
+            Path(output).write_text(header, encoding="utf-8")
+            click.echo(f"wrote {output}", err=True)
+        else:
+            click.echo(header, nl=False)
+        return
     if target == "ir":
+        if report and not output:
+            return
         text = res.model.model_dump_json(indent=2)
         if output:
             Path(output).write_text(text + "\n", encoding="utf-8")
@@ -170,7 +187,8 @@ def compile(file, target, output, checked):
 
 @main.command()
 @click.argument("file", type=click.Path())
-@click.option("--target", type=click.Choice(["numba", "reference"]), default="numba", show_default=True)
+@click.option("--target", type=click.Choice(["numba", "reference", "c"]), default="numba", show_default=True,
+              help="c: compile the C header with the system C compiler and run it through a small adapter")
 @click.option("--robots", type=click.IntRange(1, 100_000), default=16, show_default=True)
 @click.option("--ticks", type=click.IntRange(1, 10_000_000), default=300, show_default=True)
 @click.option("--seed", type=int, default=0, show_default=True)
@@ -187,9 +205,13 @@ def verify(file, target, robots, ticks, seed, families):
             raise click.UsageError(f"--family wants NAME=K with K >= 1, got '{f}'")
         sizes[name] = int(k)
     from .verify import verify as run_verify
+    from .target_c import NoCompiler
     try:
         rep = run_verify(res.model, target, robots, ticks, seed, families=sizes)
-    except (ValueError, ZeroDivisionError) as e:
+    except NoCompiler as e:
+        click.echo(f"error: {e}", err=True)
+        sys.exit(EXIT_USAGE)
+    except (ValueError, ZeroDivisionError, RuntimeError) as e:
         click.echo(f"error: {e}", err=True)
         sys.exit(EXIT_ERRORS)
     click.echo(rep.table())

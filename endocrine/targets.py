@@ -23,7 +23,7 @@ from . import __version__, ir
 from .codegen import CODEGEN_VERSION, generate
 from .runtime import Controller
 
-TARGETS = ("numba", "reference")
+TARGETS = ("numba", "reference", "c")
 
 
 def cache_dir() -> Path:
@@ -61,7 +61,11 @@ def numba_module(m: ir.Model, checked: bool = False):
     return mod, source, spans, hit
 
 
-def make_controller(m: ir.Model, target: str = "numba", params=None, checked: bool = False) -> Controller:
+def make_controller(m: ir.Model, target: str = "numba", params=None, checked: bool = False,
+                    families: dict | None = None) -> Controller:
+    if target == "c":
+        from .target_c import c_controller
+        return c_controller(m, families, params)
     if target == "reference":
         from .reference import Reference
         return Controller(m, Reference(m), "reference", params, checked=checked)

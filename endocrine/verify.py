@@ -124,9 +124,9 @@ def verify(model: ir.Model, target: str = "numba", robots: int = 16, ticks: int 
            controller: Controller | None = None) -> VerifyReport:
     """Compare ``target`` (or a given ``controller``) with the reference interpreter."""
     ref = make_controller(model, "reference")
-    tgt = controller or make_controller(model, target)
     sizes = {f.name: (len(f.members) if f.members is not None else (families or {}).get(f.name, DEFAULT_FAMILY_SIZE))
              for f in model.families}
+    tgt = controller or make_controller(model, target, families=sizes)
     host_sizes = {k: v for k, v in sizes.items()
                   if next(f for f in model.families if f.name == k).members is None}
     s_ref = ref.init(robots, seed=seed, families=host_sizes)

@@ -1,0 +1,215 @@
+"""The C target as a kernel: the generated header, compiled with the system C compiler into a
+shared library together with a small adapter that has the runtime's batch signature, called
+through ctypes. This is what ``endocrine verify --target c`` runs against the reference.
+"""
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+
+from . import ir
+from .codegen_c import CGenerator, cname
+from .runtime import Controller, layout_of
+
+CFLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2"]
+
+
+class NoCompiler(RuntimeError):
+    pass
+
+
+def c_compiler() -> str | None:
+    return os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
+
+
+def adapter_source(m: ir.Model, header_name: str) -> str:
+    """C that unpacks the struct-of-arrays batch into per-robot structs and back."""
+    g = CGenerator(m)
+    L = layout_of(m)
+    p = g.p
+    fam_index = {f: k for k, f in enumerate(L.families)}
+    lines = [f'#include "{header_name}"', "#include <stdlib.h>", "",
+             "int endo_batch_step(int64_t n, int64_t tick, const double *P, double *F, int64_t *I, const double *X,",
+             "                    double *O, const double *EP, double *EN, const int64_t *off, const int64_t *fam,",
+             "                    const int64_t *mo, const int64_t *ms, const double *md, const double *mb, int64_t *err) {",
+             "    (void)P; (void)F; (void)I; (void)X; (void)O; (void)EP; (void)EN; (void)off; (void)fam;",
+             "    (void)ms; (void)md; (void)mb;",
+             f"    {p}_params p;"]
+    for k, q in enumerate(m.params):
+        lines.append(f"    p.{cname(q.name)} = P[{k}];")
+    for k in range(len(L.consts)):
+        lines.append(f"    p.c{k} = P[{len(m.params) + k}];")
+    for f, k in fam_index.items():
+        lines.append(f"    if (fam[{k}] != {g.K(f)}) {{ err[3] = 4; err[2] = fam[{k}]; return 0; }}")
+    lines += ["    int64_t most = 0;", "    for (int64_t r = 0; r < n; ++r) if (mo[r + 1] - mo[r] > most) most = mo[r + 1] - mo[r];",
+              f"    {p}_received *buf = ({p}_received *)malloc((size_t)(most > 0 ? most : 1) * sizeof({p}_received));",
+              "    if (!buf) { err[3] = 5; return 0; }",
+              "    for (int64_t r = 0; r < n; ++r) {",
+              f"        {p}_state s; {p}_inputs in; {p}_outputs out; {p}_message em;",
+              "        (void)in; (void)em;"]
+
+    def loop(slot, body_fn, arr, family):
+        j = slot.index
+        if family:
+            return [f"        for (int k = 0; k < {g.K(family)}; ++k) {body_fn(f'{arr}[(off[{j}] + k) * n + r]', '[k]')}"]
+        return [f"        {body_fn(f'{arr}[off[{j}] * n + r]', '')}"]
+
+    unpack, pack = [], []
+    for s in L.F:
+        name = {"hormone": cname(s.name), "memory": cname(s.name), "prevlet": "prev_" + cname(s.name)}[s.kind]
+        cast = "(int32_t)" if s.dtype.startswith("index:") else ""
+        unpack += loop(s, lambda a, k, name=name, cast=cast: f"s.{name}{k} = {cast}{a};", "F", s.family)
+        pack += loop(s, lambda a, k, name=name: f"{a} = s.{name}{k};", "F", s.family)
+    for s in L.I:
+        if s.kind == "state":
+            unpack.append(f"        s.state = (int32_t)I[off[{s.index}] * n + r];")
+            pack.append(f"        I[off[{s.index}] * n + r] = s.state;")
+        elif s.kind == "seed":
+            unpack.append(f"        s.seed = (uint64_t)I[off[{s.index}] * n + r];")
+        else:
+            unpack.append(f"        s.{cname(s.name)} = (int32_t)I[off[{s.index}] * n + r];")
+            pack.append(f"        I[off[{s.index}] * n + r] = s.{cname(s.name)};")
+    for s in L.X:
+        cast = "(int32_t)" if s.dtype.startswith("index:") else ""
+        unpack.append(f"        in.{cname(s.name)} = {cast}X[{s.index} * n + r];")
+    lines += unpack
+    lines += ["        int64_t cnt = 0;", "        for (int64_t e = mo[r]; e < mo[r + 1]; ++e) {",
+              "            int64_t src = ms[e];"]
+    for s in L.E:
+        f = s.family
+        if f:
+            lines.append(f"            for (int k = 0; k < {g.K(f)}; ++k) buf[cnt].fields.{cname(s.name)}[k] = EP[(off[{s.index}] + k) * n + src];")
+        else:
+            lines.append(f"            buf[cnt].fields.{cname(s.name)} = EP[off[{s.index}] * n + src];")
+    lines += ["            buf[cnt].distance = md[e];", "            buf[cnt].bearing = mb[e];", "            cnt += 1;",
+              "            (void)src;", "        }",
+              f"        int line = {p}_step(&s, &p, &in, buf, (size_t)cnt, tick, &out, &em);",
+              "        if (line != 0) { err[0] = r; err[1] = tick; err[2] = line; err[3] = 3; free(buf); return line; }"]
+    lines += pack
+    for s in L.O:
+        lines.append(f"        O[{s.index} * n + r] = (double)out.{cname(s.name)};")
+    for s in L.E:
+        if s.family:
+            lines.append(f"        for (int k = 0; k < {g.K(s.family)}; ++k) EN[(off[{s.index}] + k) * n + r] = em.{cname(s.name)}[k];")
+        else:
+            lines.append(f"        EN[off[{s.index}] * n + r] = em.{cname(s.name)};")
+    lines += ["    }", "    free(buf);", "    return 0;", "}", ""]
+    return "\n".join(lines)
+
+
+def build(m: ir.Model, families: dict[str, int], cache: Path | None = None) -> tuple[Path, str]:
+    """Compile the header and the adapter into a shared library; (path, header source)."""
+    from .codegen_c import generate_c
+    from .targets import cache_dir
+    cc = c_compiler()
+    if cc is None:
+        raise NoCompiler("no C compiler found (set CC, or install gcc or clang)")
+    header, _ = generate_c(m)
+    g = CGenerator(m)
+    defines = [f"-D{g.K(f.name)}={families[f.name]}" for f in m.families if f.members is None]
+    key = hashlib.sha256((header + repr(defines) + cc).encode()).hexdigest()[:20]
+    d = (cache or cache_dir()) / f"c_{key}"
+    lib = d / "libmodel.so"
+    if not lib.is_file():
+        d.mkdir(parents=True, exist_ok=True)
+        hname = f"{g.p}.h"
+        (d / hname).write_text(header)
+        (d / "adapter.c").write_text(adapter_source(m, hname))
+        cmd = [cc, *CFLAGS, "-shared", "-fPIC", *defines, "-o", str(lib) + ".tmp", str(d / "adapter.c"), "-lm"]
+        res = subprocess.run(cmd, capture_output=True, text=True)
+        if res.returncode != 0:
+            raise RuntimeError(f"the C compiler refused the generated code ({' '.join(cmd)}):\n{res.stderr}")
+        os.replace(str(lib) + ".tmp", lib)
+    return lib, header
+
+
+def c_controller(m: ir.Model, families: dict[str, int] | None = None, params=None) -> Controller:
+    families = dict(families or {})
+    sizes = {}
+    for f in m.families:
+        sizes[f.name] = len(f.members) if f.members is not None else families.get(f.name, 3)
+    lib_path, header = build(m, sizes)
+    lib = ctypes.CDLL(str(lib_path))
+    fn = lib.endo_batch_step
+    dp = ctypes.POINTER(ctypes.c_double)
+    ip = ctypes.POINTER(ctypes.c_int64)
+    fn.argtypes = [ctypes.c_int64, ctypes.c_int64, dp, dp, ip, dp, dp, dp, dp, ip, ip, ip, ip, dp, dp, ip]
+    fn.restype = ctypes.c_int
+
+    def ptr(a, t):
+        assert a.flags["C_CONTIGUOUS"]
+        return a.ctypes.data_as(t)
+
+    files = {s.line: s for s in []}
+
+    def kernel(n, tick, P, F, I, X, O, EP, EN, off, fam, mo, ms, md, mb, err):
+        args = [n, tick, ptr(np.ascontiguousarray(P), dp), ptr(F, dp), ptr(I, ip), ptr(np.ascontiguousarray(X), dp),
+                ptr(O, dp), ptr(np.ascontiguousarray(EP), dp), ptr(EN, dp), ptr(np.ascontiguousarray(off), ip),
+                ptr(np.ascontiguousarray(fam), ip), ptr(np.ascontiguousarray(mo), ip), ptr(np.ascontiguousarray(ms), ip),
+                ptr(np.ascontiguousarray(md), dp), ptr(np.ascontiguousarray(mb), dp), ptr(err, ip)]
+        fn(*args)
+        if err[3] == 3:
+            raise ZeroDivisionError(f"{_file_of_line(m, int(err[2]))}:{int(err[2])}: division by zero")
+        if err[3] == 4:
+            raise ValueError(f"the C kernel was compiled for other family sizes ({sizes}); got {list(fam)}")
+        if err[3] == 5:
+            raise MemoryError("the C adapter could not allocate its message buffer")
+
+    ctl = Controller(m, kernel, "c", params)
+    ctl.source = header
+    ctl.library = lib_path
+    return ctl
+
+
+def _file_of_line(m: ir.Model, line: int) -> str:
+    return m.files[0] if m.files else m.name
+
+
+def resource_report(m: ir.Model, families: dict[str, int] | None = None) -> dict:
+    """Bytes of state per robot, bytes per message, arithmetic operations per tick, for the
+    C target (struct sizes, with C's alignment) and the Numba target (rows of float64/int64)."""
+    from .codegen_c import generate_c
+    L = layout_of(m)
+    sizes = {f.name: (len(f.members) if f.members is not None else (families or {}).get(f.name, 3)) for f in m.families}
+    k = lambda s: sizes[s.family] if s.family else 1
+
+    def struct(fields):   # (size, count) in declaration order -> sizeof with natural alignment
+        off, align = 0, 1
+        for size, count in fields:
+            off = (off + size - 1) // size * size + size * count
+            align = max(align, size)
+        return max(1, (off + align - 1) // align * align)
+    state = [(8, k(s)) for s in L.F if s.kind == "hormone"]
+    state += [(4 if mm.type.startswith("index:") else 8, 1) for mm in m.memories]
+    state += [(4 if s.dtype.startswith("index:") else 8, k(s)) for s in L.F if s.kind == "prevlet"]
+    state += [(4, 1), (8, 1)]
+    message = [(8, k(s)) for s in L.E]
+    _, ops = generate_c(m)
+    return {
+        "model": m.name, "families": sizes,
+        "c": {"state_bytes_per_robot": struct(state), "message_bytes": struct(message) if message else 0,
+              "received_entry_bytes": (struct(message) if message else 1) + 16,
+              "inputs_bytes": struct([(4 if s.dtype.startswith("index:") else 8, 1) for s in L.X]) if L.X else 1,
+              "ops_per_tick": ops["per_tick"], "ops_per_received_message": ops["per_message"]},
+        "numba": {"state_bytes_per_robot": 8 * (sum(k(s) for s in L.F) + len(L.I)),
+                  "message_bytes": 8 * sum(k(s) for s in L.E), "inputs_bytes": 8 * len(L.X)},
+    }
+
+
+def format_report(r: dict) -> str:
+    c, n = r["c"], r["numba"]
+    fam = ", ".join(f"{k}={v}" for k, v in r["families"].items())
+    return "\n".join([
+        f"resources of {r['model']}" + (f" (families: {fam})" if fam else ""),
+        f"  C:     {c['state_bytes_per_robot']} bytes of state per robot, {c['message_bytes']} bytes per message "
+        f"({c['received_entry_bytes']} per received entry), {c['inputs_bytes']} bytes of inputs",
+        f"         about {c['ops_per_tick']} arithmetic operations per tick, plus {c['ops_per_received_message']} per received message",
+        f"  Numba: {n['state_bytes_per_robot']} bytes of state per robot, {n['message_bytes']} bytes per message, "
+        f"{n['inputs_bytes']} bytes of inputs (float64/int64 rows)",
+        "  (operations: arithmetic, comparisons and calls in the generated step, counted once each)"])

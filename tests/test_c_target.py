@@ -1,0 +1,166 @@
+"""The C99 target: compiles cleanly, links with other models, matches the reference."""
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+import endocrine
+from endocrine.codegen_c import generate_c
+from endocrine.target_c import CFLAGS, c_compiler, resource_report
+from endocrine.verify import verify
+from conftest import MODELS, ROOT, run_cli
+
+CC = c_compiler()
+needs_cc = pytest.mark.skipif(CC is None, reason="no C compiler on this machine (set CC or install gcc)")
+FIXTURES = sorted((ROOT / "tests/fixtures/check/valid").glob("*.endo"))
+
+
+@pytest.fixture(autouse=True)
+def private_cache(tmp_path_factory, monkeypatch):
+    monkeypatch.setenv("ENDOCRINE_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "kernel-cache"))
+
+
+def header_of(path):
+    return generate_c(endocrine.load_model(path))[0]
+
+
+def compile_c(tmp_path, files: dict[str, str], main: str, extra=()):
+    for name, text in files.items():
+        (tmp_path / name).write_text(text)
+    (tmp_path / "main.c").write_text(main)
+    exe = tmp_path / "a.out"
+    res = subprocess.run([CC, *CFLAGS, *extra, "-o", str(exe), str(tmp_path / "main.c"), "-lm"],
+                         capture_output=True, text=True, cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    return exe
+
+
+@needs_cc
+@pytest.mark.parametrize("path", MODELS + FIXTURES, ids=lambda p: p.stem)
+def test_header_compiles_with_werror(path, tmp_path):
+    m = endocrine.load_model(path)
+    p = generate_c(m)[0]
+    name = m.name
+    exe = compile_c(tmp_path, {f"{name}.h": p}, f'''#include "{name}.h"
+#include <stdio.h>
+int main(void) {{
+    {name}_params p; {name}_state s; {name}_inputs in = {{0}}; {name}_outputs out; {name}_message em;
+    {name}_default_params(&p);
+    {name}_init(&s, &p, 42u);
+    for (int t = 0; t < 10; ++t) if ({name}_step(&s, &p, &in, NULL, 0, t, &out, &em) != 0) return 1;
+    printf("%d\\n", (int)out.state);
+    return 0;
+}}
+''')
+    assert subprocess.run([str(exe)], capture_output=True).returncode == 0
+
+
+@needs_cc
+@pytest.mark.parametrize("path", MODELS + FIXTURES, ids=lambda p: p.stem)
+def test_c_matches_reference(path):
+    rep = verify(endocrine.load_model(path), "c", robots=10, ticks=200, seed=4)
+    assert rep.ok, rep.table()
+
+
+@needs_cc
+def test_verify_cli_target_c():
+    code, out, err = run_cli("verify", "models/ch5/hibas.endo", "--target", "c", "--ticks", "50", "--family", "area=2")
+    assert code == 0, out + err
+    assert out.strip().endswith("OK")
+
+
+@needs_cc
+def test_two_models_link_into_one_program(tmp_path):
+    main = '''#include "sleep_arbitration.h"
+#include "hibas.h"
+int main(void) {
+    sleep_arbitration_params p1; sleep_arbitration_state s1; sleep_arbitration_inputs i1 = {0};
+    sleep_arbitration_outputs o1; sleep_arbitration_message e1;
+    hibas_params p2; hibas_state s2; hibas_inputs i2 = {0}; hibas_outputs o2; hibas_message e2;
+    hibas_received r[1];
+    sleep_arbitration_default_params(&p1); sleep_arbitration_init(&s1, &p1, 1u);
+    hibas_default_params(&p2); hibas_init(&s2, &p2, 2u);
+    i1.avoiding = 1.0;
+    r[0].fields = e2; r[0].distance = 50.0; r[0].bearing = 0.3;
+    for (int t = 0; t < 5; ++t) {
+        if (sleep_arbitration_step(&s1, &p1, &i1, NULL, 0, t, &o1, &e1)) return 1;
+        if (hibas_step(&s2, &p2, &i2, t ? r : NULL, t ? 1 : 0, t, &o2, &e2)) return 1;
+        r[0].fields = e2;
+    }
+    return s1.avoidance > 0.9 && s1.avoidance < 1.0 ? 0 : 2;   /* 0.2 * (1 + .999 + ... ) over 5 ticks */
+}
+'''
+    exe = compile_c(tmp_path, {"sleep_arbitration.h": header_of(ROOT / "models/ch4/sleep.endo"),
+                               "hibas.h": header_of(ROOT / "models/ch5/hibas.endo")}, main, ["-DHIBAS_AREA_SIZE=2"])
+    assert subprocess.run([str(exe)]).returncode == 0
+
+
+@needs_cc
+def test_struct_sizes_match_the_report(tmp_path):
+    m = endocrine.load_model(ROOT / "models/ch5/hibas.endo")
+    rep = resource_report(m, {"area": 3})
+    exe = compile_c(tmp_path, {"hibas.h": generate_c(m)[0]}, '''#include "hibas.h"
+#include <stdio.h>
+int main(void) { printf("%zu %zu\\n", sizeof(hibas_state), sizeof(hibas_message)); return 0; }
+''')
+    out = subprocess.run([str(exe)], capture_output=True, text=True).stdout.split()
+    assert [int(x) for x in out] == [rep["c"]["state_bytes_per_robot"], rep["c"]["message_bytes"]]
+
+
+@needs_cc
+def test_division_by_zero_returns_the_line(tmp_path):
+    src = tmp_path / "div.endo"
+    src.write_text("model div host foraging\ninput demand: float\nlet ratio = 1 / demand\noutput speed = clamp(ratio, 0, 50)\n")
+    m = endocrine.check_file(src).model
+    exe = compile_c(tmp_path, {"div.h": generate_c(m)[0]}, '''#include "div.h"
+int main(void) {
+    div_params p; div_state s; div_inputs in; div_outputs o; div_message e;
+    div_default_params(&p); div_init(&s, &p, 1u);
+    in.demand = 2.0;
+    if (div_step(&s, &p, &in, NULL, 0, 0, &o, &e) != 0 || o.speed != 0.5) return 1;
+    in.demand = 0.0;
+    return div_step(&s, &p, &in, NULL, 0, 1, &o, &e);
+}
+''')
+    assert subprocess.run([str(exe)]).returncode == 3          # the .endo line of the division
+
+
+def test_names_are_prefixed_and_mangled():
+    res = endocrine.check_text('model int host foraging\ninput avoiding: bool\nparam double = 0.5\n'
+                               'hormone _x in 0..1 { decay double stimulus avoiding }\noutput speed = _x\n', "kw.endo")
+    assert res.ok
+    text = generate_c(res.model)[0]
+    assert "typedef struct" in text and "uint_params" in text and " double udouble;" in text and "u_x" in text
+
+
+def test_golden_c_header(update_golden):
+    text = header_of(ROOT / "tests/fixtures/check/valid/modules/speedy.endo")
+    text = text.replace(str(ROOT) + "/", "")
+    path = ROOT / "tests/golden/speedy.h.txt"
+    if update_golden or not path.exists():
+        path.write_text(text)
+    assert text == path.read_text(), "generated C changed; rerun with --update-golden if intended"
+
+
+def test_compile_target_c_and_report(tmp_path):
+    out = tmp_path / "sleep.h"
+    code, _, err = run_cli("compile", "models/ch4/sleep.endo", "--target", "c", "-o", out, "--report")
+    assert code == 0
+    assert "sleep_arbitration_step" in out.read_text()
+    assert "bytes of state per robot" in err and "operations per tick" in err
+
+
+def test_mesa_example_matches_reference(monkeypatch):
+    pytest.importorskip("mesa")
+    monkeypatch.syspath_prepend(str(ROOT / "examples"))
+    import mesa_sleep
+    model = mesa_sleep.main(300)
+    ref = endocrine.compile_model(ROOT / "models/ch4/sleep.endo", target="reference")
+    st = ref.init(n_robots=len(model.robots), seed=1)
+    for inputs in model.inputs_log:
+        ref.step(st, inputs)
+    for h in ("avoidance", "hunger", "sleep"):
+        np.testing.assert_allclose(model.state.hormone(h), st.hormone(h), rtol=1e-12, atol=0)
+    assert (model.state.state == st.state).all()
+    assert len(model.inputs_log) == 300
