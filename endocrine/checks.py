@@ -314,13 +314,17 @@ def states_without_exit(c: CheckContext) -> list[Diagnostic]:
 
 @rule
 def unread_hormones(c: CheckContext) -> list[Diagnostic]:
-    """A hormone that nothing reads: no other value, guard, output or message (warning).
+    """A hormone that nothing reads: no other value, guard, output or message (warning); only
+    hormones declared in the file being checked.
 
         hormone lonely in 0..1 { decay 0.9 }   # W603: nothing reads hormone 'lonely'
     """
     g = c.graph
     out = []
+    root = c.model.files[0] if c.model.files else None
     for h in c.model.hormones:
+        if root is not None and h.span.file != root:
+            continue      # a module's hormone may go unread in a combination
         nid = node_id("hormone", h.name)
         readers = [v for v in g.successors(nid) if v != nid] if nid in g else []
         if not readers:
@@ -356,13 +360,17 @@ def thresholds_never_reached(c: CheckContext) -> list[Diagnostic]:
 
 @rule
 def unused_params(c: CheckContext) -> list[Diagnostic]:
-    """A parameter that nothing uses (warning).
+    """A parameter that nothing uses (warning), declared in the file being checked (a module's
+    parameter may go unused in a combination that overrides what used it).
 
         param spare = 3          # W605: parameter 'spare' is never used
     """
     g = c.graph
     out = []
+    root = c.model.files[0] if c.model.files else None
     for p in c.model.params:
+        if root is not None and p.span.file != root:
+            continue
         nid = node_id("param", p.name)
         if nid in g and g.out_degree(nid) == 0:
             used_by_param = any(

@@ -91,7 +91,7 @@ def _shape(x):
     return x
 
 
-MERGEABLE = {"input", "param", "family", "state"}
+MERGEABLE = {"input", "param", "family", "state", "transition"}
 
 
 class Loader:
