@@ -113,7 +113,8 @@ def _layers(g: nx.DiGraph) -> dict[str, int]:
     return layer
 
 
-def draw(g: nx.DiGraph, path: str | Path, fmt: str, params: bool = False, title: str | None = None) -> None:
+def draw(g: nx.DiGraph, path: str | Path, fmt: str, params: bool = False, title: str | None = None,
+         dpi: int = 150) -> None:
     """Draw the network to ``path`` as ``svg`` or ``png``."""
     import matplotlib
     matplotlib.use("Agg")
@@ -212,6 +213,6 @@ def draw(g: nx.DiGraph, path: str | Path, fmt: str, params: bool = False, title:
     ax.set_xlim(min(xs) - 1.8, max(xs) + 1.8)
     ax.set_ylim(min(ys) - 1.3, max(ys) + 1.0)
     fig.tight_layout()
-    fig.savefig(path, format=fmt, dpi=150 if fmt == "png" else None, bbox_inches="tight",
+    fig.savefig(path, format=fmt, dpi=dpi if fmt == "png" else None, bbox_inches="tight",
                 metadata={"Date": None} if fmt == "svg" else None)
     plt.close(fig)

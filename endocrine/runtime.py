@@ -402,6 +402,16 @@ class Controller:
                                  f"outside (0, 1] ({h.decay.span})")
         self.params = resolved
 
+    def param_vector_for(self, overrides: Mapping[str, float]) -> np.ndarray:
+        """The parameter vector with some parameters changed, leaving this controller as it is
+        (for evaluating many parameter sets at once)."""
+        saved = dict(self.params)
+        try:
+            self.set_params(overrides)
+            return self.param_vector()
+        finally:
+            self.params = saved
+
     def param_vector(self) -> np.ndarray:
         vals = [self.params[n] for n in self.layout.params]
         for e in self.layout.consts:

@@ -15,6 +15,7 @@ import importlib.util
 import os
 import platform
 import sys
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -41,14 +42,22 @@ def cache_key(m: ir.Model, checked: bool) -> str:
     return h.hexdigest()[:24]
 
 
+_LOCK = threading.RLock()
+
+
 def numba_module(m: ir.Model, checked: bool = False):
-    """(module, source, spans, cache hit?) for a model's Numba kernel."""
+    """(module, source, spans, cache hit?) for a model's Numba kernel (thread-safe)."""
+    with _LOCK:
+        return _numba_module(m, checked)
+
+
+def _numba_module(m: ir.Model, checked: bool = False):
     key = cache_key(m, checked)
     source, spans = generate(m, checked)
     path = cache_dir() / f"endo_{key}.py"
     hit = path.is_file() and path.read_text(encoding="utf-8") == source
     if not hit:
-        tmp = path.with_suffix(f".tmp{os.getpid()}")
+        tmp = path.with_suffix(f".tmp{os.getpid()}_{threading.get_ident()}")
         tmp.write_text(source, encoding="utf-8")
         os.replace(tmp, path)
     name = f"endocrine_kernel_{key}"

@@ -82,15 +82,26 @@ def register(main: click.Group):
     @click.option("--trials", type=click.IntRange(1, 100_000), default=1, show_default=True, help="replicates")
     @click.option("--seed", type=int, default=0, show_default=True)
     @click.option("--param", "params", multiple=True, metavar="NAME=VALUE", help="override a model parameter")
+    @click.option("--params-file", type=click.Path(exists=True, dir_okay=False), default=None,
+                  help="parameters from a TOML [params] table (what `endocrine tune` writes); --param wins")
     @click.option("--ticks", type=click.IntRange(1, 10_000_000), default=None, help="default: the scenario's")
     @click.option("--workers", type=click.IntRange(1, 256), default=1, show_default=True, help="threads over replicates")
     @click.option("--json", "as_json", is_flag=True, help="one JSON object: config and every metric per replicate")
     @click.option("--trace", type=click.Path(), default=None, help="CSV of chosen robots' values every tick (replicate 0)")
     @click.option("--trace-robots", default="0", show_default=True, help="robots to trace, e.g. 0,1,2")
     @click.option("--render", type=click.Path(), default=None, help="picture (.png/.svg) or animation (.gif) of replicate 0")
-    def run(model, scenario, robots, trials, seed, params, ticks, workers, as_json, trace, trace_robots, render):
+    def run(model, scenario, robots, trials, seed, params, params_file, ticks, workers, as_json, trace, trace_robots,
+            render):
         """Run a model in a scenario of the simulator and print the metrics."""
-        ctl, sim = load_everything(model, scenario, _params(params), robots, ticks)
+        values = {}
+        if params_file:
+            from .tune import read_params_file
+            try:
+                values = read_params_file(params_file)
+            except ValueError as e:
+                raise click.ClickException(str(e))
+        values.update(_params(params))
+        ctl, sim = load_everything(model, scenario, values, robots, ticks)
         try:
             tids = [int(x) for x in trace_robots.split(",") if x.strip()] if trace else []
         except ValueError:
@@ -134,6 +145,74 @@ def register(main: click.Group):
         for r in rows:
             click.echo("  ".join(c.rjust(w) for c, w in zip(r, widths)))
         click.echo(f"({wall:.1f} s)", err=True)
+
+    @main.command()
+    @click.argument("model", type=click.Path())
+    @click.option("--scenario", required=True, help="a scenario name or a TOML file")
+    @click.option("--param", "ranges", multiple=True, required=True, metavar="NAME=LOW..HIGH", help="a parameter to tune")
+    @click.option("--population", type=click.IntRange(2, 10_000), default=30, show_default=True)
+    @click.option("--generations", type=click.IntRange(0, 10_000), default=30, show_default=True)
+    @click.option("--trials", type=click.IntRange(1, 1000), default=3, show_default=True, help="replicates per evaluation")
+    @click.option("--seed", type=int, default=0, show_default=True)
+    @click.option("--objective", default="energy_efficiency", show_default=True,
+                  type=click.Choice([m for m in E.METRICS if m != "tick"]), help="the final metric to maximise")
+    @click.option("--minimize", is_flag=True, help="minimise the objective instead")
+    @click.option("--robots", type=click.IntRange(1, 100_000), default=None)
+    @click.option("--ticks", type=click.IntRange(1, 10_000_000), default=None)
+    @click.option("--workers", type=click.IntRange(1, 256), default=1, show_default=True)
+    @click.option("--elite", type=click.IntRange(0, 1000), default=1, show_default=True, help="individuals kept unchanged")
+    @click.option("-o", "--output", type=click.Path(), default=None, help="write the best values for `run --params-file`")
+    @click.option("--json", "as_json", is_flag=True, help="print the result and history as JSON")
+    def tune(model, scenario, ranges, population, generations, trials, seed, objective, minimize, robots, ticks,
+             workers, elite, output, as_json):
+        """Tune parameters with an elitist genetic algorithm (DEAP; roulette-wheel selection),
+        evaluating each individual by simulation; prints the best values and the history."""
+        from .tune import params_file_text, tune as run_tune
+        bounds = {}
+        for r in ranges:
+            name, eq, rng = r.partition("=")
+            lo, dots, hi = rng.partition("..")
+            try:
+                lo_v, hi_v = float(lo), float(hi)
+            except ValueError:
+                raise click.UsageError(f"--param wants NAME=LOW..HIGH, got '{r}'") from None
+            if not eq or not dots or not lo_v < hi_v:
+                raise click.UsageError(f"--param wants NAME=LOW..HIGH with LOW < HIGH, got '{r}'")
+            bounds[name] = (lo_v, hi_v)
+        if elite >= population:
+            raise click.UsageError("--elite must be smaller than --population")
+        ctl, sim = load_everything(model, scenario, {}, robots, ticks)
+        try:
+            ctl.param_vector_for({k: v[0] for k, v in bounds.items()})
+            ctl.param_vector_for({k: v[1] for k, v in bounds.items()})
+        except ValueError as e:
+            raise click.ClickException(str(e))
+        total = (population + population * generations) * trials
+        if sys.stderr.isatty():
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+            with Progress(TextColumn("evaluations"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
+                          transient=True) as prog:
+                task = prog.add_task("tune", total=total)
+                res = run_tune(sim, bounds, population, generations, trials, seed, objective, minimize, workers, elite,
+                               progress=lambda: prog.advance(task))
+        else:
+            res = run_tune(sim, bounds, population, generations, trials, seed, objective, minimize, workers, elite)
+        header = (f"endocrine tune {model} --scenario {sim.scenario.name}: {sim.n_robots} robots, "
+                  f"population {population}, {generations} generations, {trials} trials, seed {seed}, "
+                  f"objective {'-' if minimize else ''}{objective}")
+        if output:
+            Path(output).write_text(params_file_text(res, header))
+            click.echo(f"wrote {output}", err=True)
+        if as_json:
+            click.echo(json.dumps({"best": res.best, "fitness": res.fitness, "history": res.history,
+                                   "evaluations": res.evaluations, "config": header}))
+            return
+        click.echo(header)
+        click.echo(f"{'gen':>4} {'best':>12} {'mean':>12}  best parameters")
+        for h in res.history:
+            ps = ", ".join(f"{k}={v:.4g}" for k, v in h["best_params"].items())
+            click.echo(f"{h['generation']:>4} {h['best']:>12.5g} {h['mean']:>12.5g}  {ps}")
+        click.echo("best: " + ", ".join(f"{k} = {v:.6g}" for k, v in res.best.items()) + f"  ({objective} {res.fitness:.6g})")
 
     @main.command("plot-trace")
     @click.argument("trace", type=click.Path(exists=True, dir_okay=False))

@@ -13,6 +13,7 @@ import importlib.util
 import math
 import os
 import sys
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -88,7 +89,15 @@ def source_hash(*paths) -> str:
     return h.hexdigest()[:16]
 
 
+_LOCK = threading.Lock()
+
+
 def runner_module(ctl: Controller):
+    with _LOCK:
+        return _runner_module(ctl)
+
+
+def _runner_module(ctl: Controller):
     if ctl.target != "numba":
         raise ValueError("the simulator runs compiled (numba) controllers; got target " + repr(ctl.target))
     kernel_path = Path(ctl.module_path)
@@ -97,7 +106,7 @@ def runner_module(ctl: Controller):
     path = kernel_path.parent / f"sim_{key}.py"
     text = RUNNER_TEMPLATE.format(kernel_module=kernel_mod)
     if not path.is_file() or path.read_text() != text:
-        tmp = path.with_suffix(f".tmp{os.getpid()}")
+        tmp = path.with_suffix(f".tmp{os.getpid()}_{threading.get_ident()}")
         tmp.write_text(text)
         os.replace(tmp, path)
     name = f"sim_runner_{key}"
@@ -447,7 +456,9 @@ class Simulation:
         cols += [f"input:{s.name}" for s in L.X] + [f"output:{s.name}" for s in L.O] + ["state"]
         return cols
 
-    def run_replicate(self, k: int, seed: int, trace_ids=(), path_every: int = 0) -> ReplicateResult:
+    def run_replicate(self, k: int, seed: int, trace_ids=(), path_every: int = 0, P=None) -> ReplicateResult:
+        """Replicate k of a run with this seed. ``P``: a parameter vector to use instead of the
+        controller's (``ctl.param_vector_for(...)``), so that threads can run different ones."""
         ctl = self.ctl
         L = ctl.layout
         runner = runner_module(ctl)
@@ -469,7 +480,8 @@ class Simulation:
         err = np.zeros(4, dtype=np.int64)
         state_row = int(st.off[L.I[0].index])
         t0 = time.perf_counter()
-        stop = runner.run(self.W, R, st.F, st.I, X, O, st.EP, st.EN, st.off, fam, ctl.param_vector(), xmap, omap,
+        stop = runner.run(self.W, R, st.F, st.I, X, O, st.EP, st.EN, st.off, fam,
+                          ctl.param_vector() if P is None else P, xmap, omap,
                           bmap, *self.events, self.start_rect, self.n_ticks, self.scenario.sample_every, samples,
                           tids, trace, path_every, paths, state_row, n_states, self.uses_messages, err)
         loop_seconds = time.perf_counter() - t0

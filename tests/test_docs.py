@@ -57,3 +57,11 @@ def test_endo_examples_in_docs_check_cleanly():
     for doc, i, text in blocks:
         res = check_text(text, f"{doc}#{i}")
         assert res.ok, (doc, i, [(d.code, d.message) for d in res.errors])
+
+
+def test_gallery_covers_every_model():
+    text = Path("docs/models.md").read_text()
+    for p in sorted(Path("models").glob("ch*/*.endo")):
+        key = f"{p.parent.name}/{p.stem}"
+        assert f"### `{key}.endo`" in text, f"{key} missing from docs/models.md (run python docs/make_gallery.py)"
+        assert Path("docs/models", f"{p.parent.name}_{p.stem}.png").is_file()

@@ -251,7 +251,8 @@ def test_constant_density_scaling():
 
 SMOKE = {"ch3": "tests/fixtures/check/valid/wall_mapper.endo", "ch4": "models/ch4/sleep.endo",
          "ch5": "models/ch5/hibas.endo", "ch6/square": "models/ch4/sleep.endo", "ch6/funnels": "models/ch4/sleep.endo",
-         "ch6/two_terrain": "models/ch5/hibas.endo", "ch6/two_terrain_funnels": "models/ch5/hibas.endo"}
+         "ch6/two_terrain": "models/ch5/hibas.endo", "ch6/two_terrain_funnels": "models/ch5/hibas.endo",
+         "ch6/two_terrain_wear": "models/ch6/amalgamation.endo"}
 
 
 @pytest.mark.parametrize("name", sorted(__import__("sim.scenario", fromlist=["available"]).available()))

@@ -1,0 +1,161 @@
+"""Tuning parameters with a genetic algorithm, as the thesis tuned its timer baseline: elitist,
+fitness-proportionate (roulette-wheel) selection, population 30, 30-50 generations, the
+fitness a metric of the simulation (energy efficiency for Chapter 4). Built on DEAP.
+
+* Genes are the parameters scaled to [0, 1] within their bounds. Variation: blend crossover
+  (DEAP ``cxBlend``, alpha 0.5, probability 0.7) and Gaussian mutation (``mutGaussian``,
+  sigma 0.1, per-gene probability 0.3, individual probability 0.3), clamped to the bounds.
+* Selection: ``selRoulette`` on the fitness shifted to be positive (roulette needs positive
+  weights; energy efficiency can be negative): weight = fitness - min + 1e-9.
+* Elitism: the best ``elite`` individuals pass unchanged to the next generation.
+* Fitness: the mean of the objective over ``trials`` replicates with the same seeds for
+  every individual (common random numbers), so that individuals are compared on the same
+  environments and the run is deterministic for a seed.
+"""
+from __future__ import annotations
+
+import math
+import random
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import engine as E
+from .runner import Simulation
+
+
+@dataclass
+class TuneResult:
+    best: dict[str, float]
+    fitness: float
+    history: list[dict] = field(default_factory=list)
+    evaluations: int = 0
+
+
+def tune(sim: Simulation, bounds: dict[str, tuple[float, float]], population: int = 30, generations: int = 30,
+         trials: int = 3, seed: int = 0, objective: str = "energy_efficiency", minimize: bool = False,
+         workers: int = 1, elite: int = 1, progress=None) -> TuneResult:
+    from deap import base, tools
+
+    if objective not in E.METRICS or objective == "tick":
+        raise ValueError(f"unknown objective '{objective}'; choose from {', '.join(m for m in E.METRICS if m != 'tick')}")
+    from .runner import runner_module
+    runner_module(sim.ctl)          # compile or load once, before any thread starts
+    names = list(bounds)
+    col = E.METRICS.index(objective)
+    sign = -1.0 if minimize else 1.0
+    cache: dict[tuple, float] = {}
+    eval_seed = seed + 1
+
+    def decode(ind) -> dict[str, float]:
+        return {n: bounds[n][0] + g * (bounds[n][1] - bounds[n][0]) for n, g in zip(names, ind)}
+
+    def evaluate_all(inds):
+        todo = []
+        for ind in inds:
+            key = tuple(round(g, 12) for g in ind)
+            if key not in cache:
+                todo.append((key, sim.ctl.param_vector_for(decode(ind))))
+        jobs = [(key, P, k) for key, P in dict(todo).items() for k in range(trials)]
+        results: dict[tuple, list[float]] = {}
+
+        def one(job):
+            key, P, k = job
+            r = sim.run_replicate(k, eval_seed, P=P)
+            return key, float(r.samples[-1, col]) if len(r.samples) else 0.0
+
+        if workers > 1:
+            with ThreadPoolExecutor(max_workers=workers) as pool:
+                for key, v in pool.map(one, jobs):
+                    results.setdefault(key, []).append(v)
+                    if progress:
+                        progress()
+        else:
+            for job in jobs:
+                key, v = one(job)
+                results.setdefault(key, []).append(v)
+                if progress:
+                    progress()
+        for key, vals in results.items():
+            cache[key] = sign * float(np.mean(vals))
+        for ind in inds:
+            ind.fitness.values = (cache[tuple(round(g, 12) for g in ind)],)
+
+    class Fitness(base.Fitness):
+        weights = (1.0,)
+
+    class Individual(list):
+        def __init__(self, *a):
+            super().__init__(*a)
+            self.fitness = Fitness()
+
+    saved = random.getstate()
+    random.seed(seed)
+    try:
+        pop = [Individual(random.random() for _ in names) for _ in range(population)]
+        evaluate_all(pop)
+        history = []
+
+        def record(gen):
+            f = [i.fitness.values[0] * sign for i in pop]
+            best = max(pop, key=lambda i: i.fitness.values[0])
+            history.append({"generation": gen, "best": best.fitness.values[0] * sign, "mean": float(np.mean(f)),
+                            "worst": float(min(f) if not minimize else max(f)), "best_params": decode(best)})
+        record(0)
+        for gen in range(1, generations + 1):
+            elites = [Individual(i) for i in tools.selBest(pop, elite)]
+            for e_, src in zip(elites, tools.selBest(pop, elite)):
+                e_.fitness.values = src.fitness.values
+            lo = min(i.fitness.values[0] for i in pop)
+            shadow = []
+            for i in pop:
+                c = Individual(i)
+                c.fitness.values = (i.fitness.values[0] - lo + 1e-9,)
+                shadow.append(c)
+            chosen = tools.selRoulette(shadow, population - elite)
+            offspring = [Individual(c) for c in chosen]
+            for a, b in zip(offspring[::2], offspring[1::2]):
+                if random.random() < 0.7:
+                    tools.cxBlend(a, b, alpha=0.5)
+            for m in offspring:
+                if random.random() < 0.3:
+                    tools.mutGaussian(m, mu=0.0, sigma=0.1, indpb=0.3)
+            for m in offspring:
+                for k in range(len(m)):
+                    m[k] = min(1.0, max(0.0, m[k]))
+            evaluate_all(offspring)
+            pop = elites + offspring
+            record(gen)
+        best = max(pop, key=lambda i: i.fitness.values[0])
+        return TuneResult(best=decode(best), fitness=best.fitness.values[0] * sign, history=history,
+                          evaluations=len(cache) * trials)
+    finally:
+        random.setstate(saved)
+
+
+def params_file_text(result: TuneResult, header: str) -> str:
+    lines = [f"# {line}" for line in header.splitlines()]
+    lines += [f"# best {result.history[-1]['best']:.6g} after {len(result.history) - 1} generations", "", "[params]"]
+    lines += [f"{k} = {v!r}" for k, v in result.best.items()]
+    return "\n".join(lines) + "\n"
+
+
+def read_params_file(path) -> dict[str, float]:
+    import tomllib
+    with open(path, "rb") as fh:
+        try:
+            data = tomllib.load(fh)
+        except tomllib.TOMLDecodeError as e:
+            raise ValueError(f"{path}: {e}") from None
+    params = data.get("params")
+    if not isinstance(params, dict):
+        raise ValueError(f"{path}: no [params] table")
+    out = {}
+    for k, v in params.items():
+        if isinstance(v, bool):
+            v = float(v)
+        if not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise ValueError(f"{path}: params.{k} must be a number, got {v!r}")
+        out[k] = float(v)
+    return out
