@@ -11,7 +11,8 @@ program:
 * ``<m>_message`` (the fields a robot emits each tick) and ``<m>_received`` (one received
   message: its fields, distance in cm, bearing in radians, positive to the left);
 * ``int <m>_step(state, params, inputs, received, n_received, tick, outputs, emit)``: one tick;
-  returns 0, or the .endo line of a division by zero.
+  returns 0, or an error code whose .endo location ``<m>_error_where(code)`` gives
+  (``"models/x.endo:3:17"``, a division by zero).
 
 No dynamic allocation; families whose size the host decides have a compile-time size,
 ``<M>_<FAMILY>_SIZE`` (default 3, override with -D). Every block cites its .endo line.
@@ -61,6 +62,7 @@ class CGenerator:
         self.order = [n.split(":", 1) for n in evaluation_order(build_graph(m))]
         self.n_tmp = 0
         self.ops = {"per_tick": 0, "per_message": 0}
+        self.sites: list = []          # division sites: code k + 1 is self.sites[k]
 
     def tmp(self, stem="t"):
         self.n_tmp += 1
@@ -151,8 +153,11 @@ class CGenerator:
             return ls + rs, f"pow({a}, {b})"
         if op == "/":
             d = self.tmp("d")
-            line = e.right.span.line
-            return ls + rs + [f"double {d} = {b};", f"if ({d} == 0.0) return {line};  /* division by zero */"], \
+            self.sites.append(e.right.span)
+            code = len(self.sites)
+            sp = e.right.span
+            return ls + rs + [f"double {d} = {b};",
+                              f"if ({d} == 0.0) return {code};  /* division by zero at {_where(sp)}:{sp.col} */"], \
                 f"({a} / {d})"
         return ls + rs, f"({a} {op} {b})"
 
@@ -384,6 +389,10 @@ class CGenerator:
                 f"static inline void {p}_init({p}_state *s, const {p}_params *p, uint64_t seed) {{", "    (void)p;"] + \
             _ind(body) + ["}", ""]
         out += self.step()
+        cases = [f"    case {k + 1}: return {_c_string(f'{sp.file}:{sp.line}:{sp.col}')};" for k, sp in enumerate(self.sites)]
+        out += ["", f"/* where the error code a step returned happened (a division by zero): \"file:line:col\" */",
+                f"static inline const char *{p}_error_where(int code) {{", "    switch (code) {"] + cases + \
+            ["    default: return \"\";", "    }", "}"]
         out += ["", f"#endif  /* ENDOCRINE_{P}_H */", ""]
         return "\n".join(out)
 
@@ -464,7 +473,8 @@ class CGenerator:
         body += ["s->state = st1;", "out->state = st1;", "(void)emit;", "return 0;"]
         sig = (f"static inline int {p}_step({p}_state *s, const {p}_params *p, const {p}_inputs *in, "
                f"const {p}_received *msgs, size_t n_received, int64_t tick, {p}_outputs *out, {p}_message *emit)")
-        return ["/* one tick for one robot; returns 0, or the .endo line of a division by zero */", sig + " {"] + \
+        return ["/* one tick for one robot; returns 0, or an error code: <model>_error_where(code) says where */",
+                sig + " {"] + \
             _ind(body) + ["}"]
 
     def hormone(self, h: ir.Hormone) -> list[str]:
@@ -508,6 +518,12 @@ class CGenerator:
             return out + [f"for (int {k} = 0; {k} < {self.K(l.family)}; ++{k}) {{"] + _ind(s + [f"tl_{n}[{k}] = {x};"]) + ["}"]
         s, x = self.ex(l.expr, Env())
         return out + [f"{ctype} l_{n};", "{"] + _ind(s + [f"l_{n} = {x};"]) + ["}"]
+
+
+def _c_string(text: str) -> str:
+    """A C string literal: ASCII only, quotes and backslashes escaped."""
+    safe = "".join(c if 32 <= ord(c) < 127 else "?" for c in text)
+    return '"' + safe.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
 def _ind(lines, n=1):

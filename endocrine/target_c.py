@@ -146,7 +146,8 @@ def c_controller(m: ir.Model, families: dict[str, int] | None = None, params=Non
         assert a.flags["C_CONTIGUOUS"]
         return a.ctypes.data_as(t)
 
-    files = {s.line: s for s in []}
+    sites = CGenerator(m)
+    sites.generate()
 
     def kernel(n, tick, P, F, I, X, O, EP, EN, off, fam, mo, ms, md, mb, err):
         args = [n, tick, ptr(np.ascontiguousarray(P), dp), ptr(F, dp), ptr(I, ip), ptr(np.ascontiguousarray(X), dp),
@@ -155,7 +156,8 @@ def c_controller(m: ir.Model, families: dict[str, int] | None = None, params=Non
                 ptr(np.ascontiguousarray(md), dp), ptr(np.ascontiguousarray(mb), dp), ptr(err, ip)]
         fn(*args)
         if err[3] == 3:
-            raise ZeroDivisionError(f"{_file_of_line(m, int(err[2]))}:{int(err[2])}: division by zero")
+            sp = sites.sites[int(err[2]) - 1]
+            raise ZeroDivisionError(f"{sp.file}:{sp.line}:{sp.col}: division by zero")
         if err[3] == 4:
             raise ValueError(f"the C kernel was compiled for other family sizes ({sizes}); got {list(fam)}")
         if err[3] == 5:
@@ -167,8 +169,6 @@ def c_controller(m: ir.Model, families: dict[str, int] | None = None, params=Non
     return ctl
 
 
-def _file_of_line(m: ir.Model, line: int) -> str:
-    return m.files[0] if m.files else m.name
 
 
 def resource_report(m: ir.Model, families: dict[str, int] | None = None) -> dict:

@@ -207,7 +207,6 @@ class Simulation:
             if f.members is None and (f.name != "area" or not sc.areas):
                 problems.append(f"family '{f.name}': scenario '{sc.name}' defines "
                                 + ("no foraging areas" if f.name == "area" else "only the family 'area'"))
-        msgs = bool(L.E) or any(True for _ in ())
         if (L.E or "received" in m.model_dump_json()) and not sc.has_messages:
             problems.append(f"messages: scenario '{sc.name}' has no range-and-bearing ([sensors] rab = 0)")
         if problems:

@@ -109,21 +109,26 @@ int main(void) { printf("%zu %zu\\n", sizeof(hibas_state), sizeof(hibas_message)
 
 
 @needs_cc
-def test_division_by_zero_returns_the_line(tmp_path):
+def test_division_by_zero_returns_where_it_happened(tmp_path):
     src = tmp_path / "div.endo"
     src.write_text("model div host foraging\ninput demand: float\nlet ratio = 1 / demand\noutput speed = clamp(ratio, 0, 50)\n")
     m = endocrine.check_file(src).model
-    exe = compile_c(tmp_path, {"div.h": generate_c(m)[0]}, '''#include "div.h"
+    exe = compile_c(tmp_path, {"div.h": generate_c(m)[0]}, r'''#include "div.h"
+#include <stdio.h>
 int main(void) {
     div_params p; div_state s; div_inputs in; div_outputs o; div_message e;
     div_default_params(&p); div_init(&s, &p, 1u);
     in.demand = 2.0;
-    if (div_step(&s, &p, &in, NULL, 0, 0, &o, &e) != 0 || o.speed != 0.5) return 1;
+    if (div_step(&s, &p, &in, NULL, 0, 0, &o, &e) != 0 || o.speed != 0.5) return 9;
     in.demand = 0.0;
-    return div_step(&s, &p, &in, NULL, 0, 1, &o, &e);
+    int code = div_step(&s, &p, &in, NULL, 0, 1, &o, &e);
+    printf("%s\n", div_error_where(code));
+    return code;
 }
 ''')
-    assert subprocess.run([str(exe)]).returncode == 3          # the .endo line of the division
+    res = subprocess.run([str(exe)], capture_output=True, text=True)
+    assert res.returncode == 1                                  # error code 1: the first division site
+    assert res.stdout.strip() == f"{src}:3:17"
 
 
 def test_names_are_prefixed_and_mangled():

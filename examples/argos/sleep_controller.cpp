@@ -52,8 +52,8 @@ public:
       /* 2. one tick of the hormone controller (no messages in Chapter 4: 0 received) */
       sleep_arbitration_outputs out;
       sleep_arbitration_message emitted;                 /* what a robot with messages would broadcast */
-      int line = sleep_arbitration_step(&m_sState, &m_sParams, &in, nullptr, 0, m_nTick++, &out, &emitted);
-      if (line != 0) LOGERR << "sleep.endo:" << line << ": division by zero" << std::endl;
+      int code = sleep_arbitration_step(&m_sState, &m_sParams, &in, nullptr, 0, m_nTick++, &out, &emitted);
+      if (code != 0) LOGERR << sleep_arbitration_error_where(code) << ": division by zero" << std::endl;
 
       /* 3. the state selects the behaviour; the behaviours are yours */
       switch (out.state) {
