@@ -214,6 +214,71 @@ def register(main: click.Group):
             click.echo(f"{h['generation']:>4} {h['best']:>12.5g} {h['mean']:>12.5g}  {ps}")
         click.echo("best: " + ", ".join(f"{k} = {v:.6g}" for k, v in res.best.items()) + f"  ({objective} {res.fitness:.6g})")
 
+    @main.command()
+    @click.argument("file", type=click.Path(exists=True, dir_okay=False))
+    @click.option("--out", "out", type=click.Path(file_okay=False), default=None,
+                  help="results folder (default: out/<experiment name>)")
+    @click.option("--workers", type=click.IntRange(1, 256), default=1, show_default=True, help="local processes")
+    @click.option("--scheduler", default=None, metavar="tcp://HOST:PORT", help="run on a Dask distributed cluster")
+    def experiment(file, out, workers, scheduler):
+        """Run an experiment file: conditions x swarm sizes x values x replicates, into SQLite.
+        Running the same command again resumes: only what is missing runs."""
+        from .experiment import ExperimentError, load, run_experiment
+        try:
+            exp, _ = load(file)
+        except ExperimentError as e:
+            raise click.ClickException(str(e))
+        out = Path(out or Path("out") / exp.name)
+        state = {"bar": None}
+        if sys.stderr.isatty():
+            from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn,
+                                       TimeRemainingColumn, TaskProgressColumn)
+            prog = Progress(TextColumn("replicates"), BarColumn(), MofNCompleteColumn(), TaskProgressColumn(),
+                            TextColumn("{task.speed} /s" if False else ""), TimeElapsedColumn(), TimeRemainingColumn())
+            prog.start()
+            task = prog.add_task("exp", total=None)
+
+            def progress(n, total):
+                if total is not None:
+                    prog.update(task, total=total, completed=n)
+                else:
+                    prog.advance(task, n)
+        else:
+            prog, progress = None, None
+        try:
+            res = run_experiment(file, out, workers, scheduler, progress)
+        except ExperimentError as e:
+            raise click.ClickException(str(e))
+        finally:
+            if prog:
+                prog.stop()
+        rate = res["robot_ticks"] / res["seconds"] if res["seconds"] > 0 else 0
+        click.echo(f"{exp.name}: {res['ran']} replicates run, {res['skipped']} already stored, "
+                   f"{res['jobs']} in all; {res['seconds']:.1f} s, {rate:.3g} robot-ticks/s -> {res['database']}")
+
+    @main.command()
+    @click.argument("db", type=click.Path(exists=True, dir_okay=False))
+    @click.option("--metric", default="energy_efficiency", show_default=True)
+    @click.option("--json", "as_json", is_flag=True)
+    def stats(db, metric, as_json):
+        """Compare the conditions of a results database, per swarm size: medians, the rank-sum
+        p-value and the Vargha-Delaney A-test."""
+        from .experiment import ExperimentError, summarise
+        try:
+            rows = summarise(Path(db), metric)
+        except ExperimentError as e:
+            raise click.ClickException(str(e))
+        if as_json:
+            click.echo(json.dumps(rows))
+            return
+        if not rows:
+            click.echo("fewer than two conditions to compare")
+            return
+        click.echo(f"{'robots':>6}  {'a':<14} {'b':<14} {'median a':>10} {'median b':>10} {'p':>9} {'A':>6}  magnitude  better")
+        for r in rows:
+            click.echo(f"{str(r['robots']):>6}  {r['a']:<14} {r['b']:<14} {r['median_a']:>10.4g} {r['median_b']:>10.4g} "
+                       f"{r['p']:>9.3g} {r['A']:>6.3f}  {r['magnitude']:<10} {r['better']}")
+
     @main.command("plot-trace")
     @click.argument("trace", type=click.Path(exists=True, dir_okay=False))
     @click.option("-o", "--output", type=click.Path(), required=True, help="PNG or SVG")

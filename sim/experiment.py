@@ -1,0 +1,352 @@
+"""Experiments: conditions x swarm sizes x parameter values x replicates, run on a local process
+pool or a Dask cluster, stored in SQLite, resumable.
+
+An experiment file (TOML, validated; every model, scenario, parameter and metric checked
+before anything runs)::
+
+    name = "ch4_sleep_vs_timer"
+    replicates = 25
+    seed = 1
+
+    [[conditions]]
+    name = "hormone"
+    model = "../models/ch4/sleep.endo"     # relative to this file
+    scenario = "ch4/octagon"
+    robots = [5, 10, 15, 20]
+
+    [[conditions]]
+    name = "timer"
+    model = "../models/ch4/timer.endo"
+    scenario = "ch4/octagon"
+    params = { Th_A = 800, Th_S = 1200 }
+
+    [[sweeps]]                               # one condition per value
+    name = "th_b"
+    model = "../models/ch3/system1.endo"
+    scenario = "ch3/obstacles"
+    param = "Th_b"
+    values = { from = 0, to = 500, step = 10 }
+
+Replicate k of a job uses the simulator's replicate k with the experiment's seed: the numbers
+are those of ``endocrine run --seed S`` and do not depend on the executor or the number of
+workers. Every replicate is written in one transaction (its row and its samples); a rerun of
+the same command skips what is stored and never duplicates a row.
+"""
+from __future__ import annotations
+
+import difflib
+import json
+import os
+import platform
+import sqlite3
+import time
+import tomllib
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+from typing import Optional, Union
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from . import engine as E
+
+
+class _S(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Range(_S):
+    from_: float = Field(alias="from")
+    to: float
+    step: float = Field(gt=0)
+
+    def values(self) -> list[float]:
+        n = int(round((self.to - self.from_) / self.step))
+        return [round(self.from_ + k * self.step, 12) for k in range(n + 1)]
+
+
+class Condition(_S):
+    name: str
+    model: str
+    scenario: str
+    params: dict[str, float] = {}
+    robots: list[int] = Field(default_factory=list)
+    ticks: Optional[int] = Field(None, ge=1)
+
+
+class Sweep(_S):
+    name: str
+    model: str
+    scenario: str
+    param: str
+    values: Union[list[float], Range]
+    params: dict[str, float] = {}
+    robots: list[int] = Field(default_factory=list)
+    ticks: Optional[int] = Field(None, ge=1)
+
+
+class Experiment(_S):
+    name: str
+    replicates: int = Field(ge=1, le=100_000)
+    seed: int = 0
+    conditions: list[Condition] = []
+    sweeps: list[Sweep] = []
+    record_samples: bool = True
+
+    @model_validator(mode="after")
+    def _names(self):
+        names = [c.name for c in self.conditions] + [s.name for s in self.sweeps]
+        if len(names) != len(set(names)):
+            raise ValueError("two conditions or sweeps share a name")
+        if not names:
+            raise ValueError("an experiment needs at least one condition or sweep")
+        return self
+
+
+@dataclass(frozen=True)
+class Job:
+    key: str
+    condition: str
+    model: str
+    scenario: str
+    robots: Optional[int]
+    ticks: Optional[int]
+    params: tuple                # sorted (name, value) pairs
+    replicate: int
+    seed: int
+
+
+class ExperimentError(Exception):
+    pass
+
+
+def load(path: str | Path) -> tuple[Experiment, Path]:
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, tomllib.TOMLDecodeError) as e:
+        raise ExperimentError(f"{path}: {e}") from None
+    try:
+        return Experiment.model_validate(data), path.resolve().parent
+    except ValidationError as e:
+        from .scenario import _line_of
+        text = path.read_text()
+        msgs = []
+        for err in e.errors():
+            loc = tuple(err["loc"])
+            line = _line_of(text, loc)
+            msgs.append(f"{path}{':' + str(line) if line else ''}: {'.'.join(map(str, loc))}: {err['msg']}")
+        raise ExperimentError("\n".join(msgs)) from None
+
+
+def jobs_of(exp: Experiment, base: Path) -> list[Job]:
+    out = []
+    units = []
+    for c in exp.conditions:
+        units.append((c.name, c.model, c.scenario, dict(c.params), c.robots or [None], c.ticks))
+    for s in exp.sweeps:
+        vals = s.values.values() if isinstance(s.values, Range) else list(s.values)
+        for v in vals:
+            units.append((f"{s.name}={v:g}", s.model, s.scenario, {**s.params, s.param: v}, s.robots or [None], s.ticks))
+    for name, model, scenario, params, robots, ticks in units:
+        model_path = str((base / model).resolve()) if not Path(model).is_absolute() else model
+        for n in robots:
+            for k in range(exp.replicates):
+                p = tuple(sorted(params.items()))
+                key = json.dumps([name, n, k], separators=(",", ":"))
+                out.append(Job(key, name, model_path, scenario, n, ticks, p, k, exp.seed))
+    return out
+
+
+def validate(exp: Experiment, base: Path) -> list[str]:
+    """Every model checks, every scenario loads and can serve its model, every parameter
+    exists (with a suggestion for typos). Returns the problems, nothing if all is well."""
+    import endocrine
+    from .runner import ScenarioMismatch, Simulation
+    from .scenario import ScenarioError, load as load_scenario
+    problems = []
+    seen = {}
+    entries = [(c.name, c.model, c.scenario, c.params, None) for c in exp.conditions] + \
+              [(s.name, s.model, s.scenario, s.params, s.param) for s in exp.sweeps]
+    for name, model, scenario, params, swept in entries:
+        path = (base / model) if not Path(model).is_absolute() else Path(model)
+        if not path.is_file():
+            problems.append(f"{name}: no model file {path}")
+            continue
+        res = endocrine.check_file(path)
+        if not res.ok:
+            problems.append(f"{name}: {path} has errors (run endocrine check)")
+            continue
+        names = [p.name for p in res.model.params]
+        for k in list(params) + ([swept] if swept else []):
+            if k not in names:
+                close = difflib.get_close_matches(k, names, n=1)
+                problems.append(f"{name}: model '{res.model.name}' has no parameter '{k}'" +
+                                (f"; did you mean '{close[0]}'?" if close else ""))
+        try:
+            sc = load_scenario(scenario)
+            ctl = endocrine.compile_model(res.model) if (model, scenario) not in seen else seen[(model, scenario)]
+            seen[(model, scenario)] = ctl
+            Simulation(ctl, sc, ticks=1)
+        except (ScenarioError, ScenarioMismatch, ValueError) as e:
+            problems.append(f"{name}: {e}")
+    return problems
+
+
+# ---- running one job (in a worker process, a thread or on a Dask worker) ----------------
+@lru_cache(maxsize=32)
+def _simulation(model: str, scenario: str, robots, ticks):
+    import endocrine
+    from .runner import Simulation
+    from .scenario import load as load_scenario
+    ctl = endocrine.compile_model(model)
+    return Simulation(ctl, load_scenario(scenario), robots=robots, ticks=ticks)
+
+
+def run_job(job: Job) -> dict:
+    sim = _simulation(job.model, job.scenario, job.robots, job.ticks)
+    P = sim.ctl.param_vector_for(dict(job.params))
+    t0 = time.perf_counter()
+    r = sim.run_replicate(job.replicate, job.seed, P=P)
+    cols = list(E.METRICS) + [f"occupancy:{s}" for s in sim.ctl.layout.states]
+    final = {c: float(r.samples[-1, k]) for k, c in enumerate(cols)} if len(r.samples) else {}
+    final["stop_tick"] = r.stop_tick
+    return {"key": job.key, "final": final, "samples": r.samples.tolist(), "columns": cols,
+            "robots": sim.n_robots, "ticks": sim.n_ticks, "seconds": time.perf_counter() - t0,
+            "robot_ticks": r.stop_tick * sim.n_robots}
+
+
+# ---- the results database ---------------------------------------------------------------
+SCHEMA = """
+CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS replicates (
+    job TEXT PRIMARY KEY, condition TEXT NOT NULL, robots INTEGER, params TEXT NOT NULL,
+    replicate INTEGER NOT NULL, seed INTEGER NOT NULL, final TEXT NOT NULL, seconds REAL,
+    robot_ticks INTEGER, finished REAL NOT NULL);
+CREATE TABLE IF NOT EXISTS samples (
+    job TEXT NOT NULL REFERENCES replicates(job), sample INTEGER NOT NULL, tick INTEGER NOT NULL,
+    metrics TEXT NOT NULL, PRIMARY KEY (job, sample));
+"""
+
+
+class Store:
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self.db = sqlite3.connect(self.path, isolation_level=None)
+        self.db.execute("PRAGMA journal_mode=WAL")
+        self.db.execute("PRAGMA synchronous=FULL")
+        self.db.executescript(SCHEMA)
+
+    def set_meta(self, exp: Experiment, base: Path):
+        import numba
+
+        from endocrine import __version__
+        meta = {"experiment": exp.model_dump_json(by_alias=True), "base": str(base), "endocrine": __version__,
+                "numba": numba.__version__, "numpy": np.__version__, "python": platform.python_version()}
+        old = dict(self.db.execute("SELECT key, value FROM meta").fetchall())
+        if old.get("experiment") and old["experiment"] != meta["experiment"]:
+            raise ExperimentError(f"{self.path} holds results of a different experiment; use another --out")
+        with self.db:
+            self.db.execute("BEGIN")
+            for k, v in meta.items():
+                self.db.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)", (k, v))
+
+    def done(self) -> set[str]:
+        return {r[0] for r in self.db.execute("SELECT job FROM replicates")}
+
+    def write(self, job: Job, res: dict, samples: bool = True):
+        """One replicate and its samples, in one transaction."""
+        self.db.execute("BEGIN IMMEDIATE")
+        try:
+            self.db.execute("INSERT INTO replicates VALUES (?,?,?,?,?,?,?,?,?,?)",
+                            (job.key, job.condition, res["robots"], json.dumps(dict(job.params), sort_keys=True),
+                             job.replicate, job.seed, json.dumps(res["final"], sort_keys=True), res["seconds"],
+                             res["robot_ticks"], time.time()))
+            if samples:
+                cols = res["columns"]
+                self.db.executemany("INSERT INTO samples VALUES (?,?,?,?)", [
+                    (job.key, i, int(row[0]), json.dumps(dict(zip(cols[1:], row[1:])), sort_keys=True))
+                    for i, row in enumerate(res["samples"])])
+            self.db.execute("COMMIT")
+        except BaseException:
+            self.db.execute("ROLLBACK")
+            raise
+
+    def finals(self) -> list[dict]:
+        rows = self.db.execute("SELECT condition, robots, replicate, final FROM replicates ORDER BY condition, robots, replicate")
+        return [{"condition": c, "robots": n, "replicate": k, **json.loads(f)} for c, n, k, f in rows]
+
+
+def run_experiment(path, out: Path, workers: int = 1, scheduler: str | None = None, progress=None) -> dict:
+    exp, base = load(path)
+    problems = validate(exp, base)
+    if problems:
+        raise ExperimentError("the experiment cannot run:\n  " + "\n  ".join(problems))
+    out.mkdir(parents=True, exist_ok=True)
+    store = Store(out / "results.sqlite")
+    store.set_meta(exp, base)
+    jobs = jobs_of(exp, base)
+    done = store.done()
+    todo = [j for j in jobs if j.key not in done]
+    by_key = {j.key: j for j in todo}
+    t0 = time.perf_counter()
+    robot_ticks = 0
+    if progress:
+        progress(len(jobs) - len(todo), len(jobs))
+    if scheduler:
+        from distributed import Client, as_completed
+        with Client(scheduler) as client:
+            futures = client.map(run_job, todo, pure=False)
+            for fut in as_completed(futures):
+                res = fut.result()
+                store.write(by_key[res["key"]], res, exp.record_samples)
+                robot_ticks += res["robot_ticks"]
+                if progress:
+                    progress(1, None)
+    elif workers <= 1:
+        for j in todo:
+            res = run_job(j)
+            store.write(j, res, exp.record_samples)
+            robot_ticks += res["robot_ticks"]
+            if progress:
+                progress(1, None)
+    else:
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor, as_completed as done_in_order
+        with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
+            futs = [pool.submit(run_job, j) for j in todo]
+            for fut in done_in_order(futs):
+                res = fut.result()
+                store.write(by_key[res["key"]], res, exp.record_samples)
+                robot_ticks += res["robot_ticks"]
+                if progress:
+                    progress(1, None)
+    wall = time.perf_counter() - t0
+    return {"jobs": len(jobs), "ran": len(todo), "skipped": len(jobs) - len(todo), "seconds": wall,
+            "robot_ticks": robot_ticks, "database": str(out / "results.sqlite")}
+
+
+def summarise(db: Path, metric: str = "energy_efficiency") -> list[dict]:
+    """Per condition and swarm size: the median of a metric; every pair of conditions at one
+    swarm size compared by rank-sum and A-test."""
+    from endocrine.stats import compare
+    store = Store(db)
+    rows = store.finals()
+    if not rows:
+        return []
+    if metric not in rows[0]:
+        close = difflib.get_close_matches(metric, list(rows[0]), n=1)
+        raise ExperimentError(f"no metric '{metric}' in {db}" + (f"; did you mean '{close[0]}'?" if close else ""))
+    groups: dict[tuple, list[float]] = {}
+    for r in rows:
+        groups.setdefault((r["robots"], r["condition"]), []).append(r[metric])
+    out = []
+    sizes = sorted({k[0] for k in groups}, key=lambda x: (x is None, x))
+    for n in sizes:
+        conds = [c for (m, c) in groups if m == n]
+        for i, a in enumerate(conds):
+            for b in conds[i + 1:]:
+                c = compare(groups[(n, a)], groups[(n, b)], a, b, metric)
+                out.append({"robots": n, **c.to_json()})
+    return out
