@@ -279,6 +279,61 @@ def register(main: click.Group):
             click.echo(f"{str(r['robots']):>6}  {r['a']:<14} {r['b']:<14} {r['median_a']:>10.4g} {r['median_b']:>10.4g} "
                        f"{r['p']:>9.3g} {r['A']:>6.3f}  {r['magnitude']:<10} {r['better']}")
 
+    @main.command()
+    @click.argument("chapter", type=click.Choice(["ch3", "ch4", "ch5", "ch6", "all"]))
+    @click.option("--out", type=click.Path(file_okay=False), default="out/reproduce", show_default=True)
+    @click.option("--quick", is_flag=True, help="a small version for CI: few replicates, short runs, coarse sweeps")
+    @click.option("--replicates", type=click.IntRange(1, 100_000), default=None, help="override every replicate count")
+    @click.option("--workers", type=click.IntRange(1, 256), default=1, show_default=True)
+    @click.option("--scheduler", default=None, metavar="tcp://HOST:PORT", help="run on a Dask distributed cluster")
+    def reproduce(chapter, out, quick, replicates, workers, scheduler):
+        """Run the thesis' protocols for a chapter (or all) and write report.md and results.json
+        into OUT/<chapter>/. Resumable: running it again runs only what is missing."""
+        from .reproduce import run_chapter
+        from .experiment import ExperimentError
+        chapters = ["ch3", "ch4", "ch5", "ch6"] if chapter == "all" else [chapter]
+        t0 = time.perf_counter()
+        total_rt = 0
+        for ch in chapters:
+            try:
+                res = run_chapter(ch, Path(out), quick, replicates, workers, scheduler)
+            except ExperimentError as e:
+                raise click.ClickException(str(e))
+            total_rt += res["robot_ticks"]
+            n_better = sum(1 for c in res["comparisons"] if c["better"] not in ("neither",))
+            click.echo(f"{ch}: {len(res['comparisons'])} comparisons ({n_better} significant) -> "
+                       f"{Path(out) / ch / 'report.md'}")
+        wall = time.perf_counter() - t0
+        click.echo(f"{wall:.0f} s in all, {total_rt:.3g} robot-ticks")
+
+    @main.command()
+    @click.argument("db", type=click.Path(exists=True, dir_okay=False))
+    @click.option("--metric", default="energy_efficiency", show_default=True)
+    @click.option("-o", "--output", type=click.Path(), required=True, help="PNG or SVG; a box plot per condition and size")
+    @click.option("--over-time", is_flag=True, help="the metric over time, mean and 95% band, instead")
+    def plot(db, metric, output, over_time):
+        """Plot a results database without rerunning anything."""
+        from .experiment import Store
+        from .plots import box_plot, time_series
+        store = Store(Path(db))
+        rows = store.finals()
+        if not rows:
+            raise click.ClickException(f"{db} holds no results")
+        if metric not in rows[0]:
+            import difflib
+            names = [k for k in rows[0] if k not in ("condition", "robots", "replicate")]
+            close = difflib.get_close_matches(metric, names, n=1)
+            raise click.ClickException(f"no metric '{metric}' in {db}" + (f"; did you mean '{close[0]}'?" if close else
+                                       f"; metrics: {', '.join(names)}"))
+        if over_time:
+            time_series(store.series(), metric, output, Path(db).stem)
+        else:
+            groups = {}
+            for r in rows:
+                groups.setdefault((r["condition"], r["robots"]), []).append(r[metric])
+            box_plot(groups, metric, output, Path(db).stem)
+        click.echo(f"wrote {output}", err=True)
+
     @main.command("plot-trace")
     @click.argument("trace", type=click.Path(exists=True, dir_okay=False))
     @click.option("-o", "--output", type=click.Path(), required=True, help="PNG or SVG")

@@ -66,6 +66,9 @@ class Range(_S):
         return [round(self.from_ + k * self.step, 12) for k in range(n + 1)]
 
 
+SetValue = Union[float, int, str, bool]
+
+
 class Condition(_S):
     name: str
     model: str
@@ -73,17 +76,20 @@ class Condition(_S):
     params: dict[str, float] = {}
     robots: list[int] = Field(default_factory=list)
     ticks: Optional[int] = Field(None, ge=1)
+    set: dict[str, SetValue] = Field(default_factory=dict, description="scenario keys to change, dotted: "
+                                     "{ 'demand.target_items' = 50 }")
 
 
 class Sweep(_S):
     name: str
     model: str
     scenario: str
-    param: str
+    param: str = Field(description="a model parameter, or 'set.KEY' for a scenario key")
     values: Union[list[float], Range]
     params: dict[str, float] = {}
     robots: list[int] = Field(default_factory=list)
     ticks: Optional[int] = Field(None, ge=1)
+    set: dict[str, SetValue] = Field(default_factory=dict)
 
 
 class Experiment(_S):
@@ -115,6 +121,7 @@ class Job:
     params: tuple                # sorted (name, value) pairs
     replicate: int
     seed: int
+    set: tuple = ()              # sorted (scenario key, value) pairs
 
 
 class ExperimentError(Exception):
@@ -144,19 +151,47 @@ def jobs_of(exp: Experiment, base: Path) -> list[Job]:
     out = []
     units = []
     for c in exp.conditions:
-        units.append((c.name, c.model, c.scenario, dict(c.params), c.robots or [None], c.ticks))
+        units.append((c.name, c.model, c.scenario, dict(c.params), dict(c.set), c.robots or [None], c.ticks))
     for s in exp.sweeps:
         vals = s.values.values() if isinstance(s.values, Range) else list(s.values)
         for v in vals:
-            units.append((f"{s.name}={v:g}", s.model, s.scenario, {**s.params, s.param: v}, s.robots or [None], s.ticks))
-    for name, model, scenario, params, robots, ticks in units:
+            if s.param.startswith("set."):
+                units.append((f"{s.name}={v:g}", s.model, s.scenario, dict(s.params), {**s.set, s.param[4:]: v},
+                              s.robots or [None], s.ticks))
+            else:
+                units.append((f"{s.name}={v:g}", s.model, s.scenario, {**s.params, s.param: v}, dict(s.set),
+                              s.robots or [None], s.ticks))
+    for name, model, scenario, params, sets, robots, ticks in units:
         model_path = str((base / model).resolve()) if not Path(model).is_absolute() else model
         for n in robots:
             for k in range(exp.replicates):
-                p = tuple(sorted(params.items()))
                 key = json.dumps([name, n, k], separators=(",", ":"))
-                out.append(Job(key, name, model_path, scenario, n, ticks, p, k, exp.seed))
+                out.append(Job(key, name, model_path, scenario, n, ticks, tuple(sorted(params.items())), k, exp.seed,
+                               tuple(sorted(sets.items()))))
     return out
+
+
+def scenario_with(name: str, sets: dict):
+    """A scenario with dotted keys changed (``demand.target_items``, ``robots.wear_zeta``)."""
+    from .scenario import Scenario, ScenarioError, load as load_scenario
+    sc = load_scenario(name)
+    if not sets:
+        return sc
+    data = sc.model_dump()
+    for key, value in sets.items():
+        node = data
+        parts = key.split(".")
+        for part in parts[:-1]:
+            if not isinstance(node, dict) or part not in node:
+                raise ScenarioError(f"scenario '{sc.name}' has no key '{key}'")
+            node = node[part]
+        if not isinstance(node, dict) or parts[-1] not in node:
+            raise ScenarioError(f"scenario '{sc.name}' has no key '{key}'")
+        node[parts[-1]] = value
+    try:
+        return Scenario.model_validate(data)
+    except ValidationError as e:
+        raise ScenarioError(f"scenario '{sc.name}' with {sets}: {e.errors()[0]['msg']}") from None
 
 
 def validate(exp: Experiment, base: Path) -> list[str]:
@@ -167,9 +202,11 @@ def validate(exp: Experiment, base: Path) -> list[str]:
     from .scenario import ScenarioError, load as load_scenario
     problems = []
     seen = {}
-    entries = [(c.name, c.model, c.scenario, c.params, None) for c in exp.conditions] + \
-              [(s.name, s.model, s.scenario, s.params, s.param) for s in exp.sweeps]
-    for name, model, scenario, params, swept in entries:
+    entries = [(c.name, c.model, c.scenario, c.params, None, c.set) for c in exp.conditions] + \
+              [(s.name, s.model, s.scenario, s.params, s.param if not s.param.startswith("set.") else None,
+                {**s.set, **({s.param[4:]: (s.values.values() if isinstance(s.values, Range) else s.values)[0]}
+                             if s.param.startswith("set.") else {})}) for s in exp.sweeps]
+    for name, model, scenario, params, swept, sets in entries:
         path = (base / model) if not Path(model).is_absolute() else Path(model)
         if not path.is_file():
             problems.append(f"{name}: no model file {path}")
@@ -185,7 +222,7 @@ def validate(exp: Experiment, base: Path) -> list[str]:
                 problems.append(f"{name}: model '{res.model.name}' has no parameter '{k}'" +
                                 (f"; did you mean '{close[0]}'?" if close else ""))
         try:
-            sc = load_scenario(scenario)
+            sc = scenario_with(scenario, sets)
             ctl = endocrine.compile_model(res.model) if (model, scenario) not in seen else seen[(model, scenario)]
             seen[(model, scenario)] = ctl
             Simulation(ctl, sc, ticks=1)
@@ -195,17 +232,16 @@ def validate(exp: Experiment, base: Path) -> list[str]:
 
 
 # ---- running one job (in a worker process, a thread or on a Dask worker) ----------------
-@lru_cache(maxsize=32)
-def _simulation(model: str, scenario: str, robots, ticks):
+@lru_cache(maxsize=64)
+def _simulation(model: str, scenario: str, robots, ticks, sets: tuple = ()):
     import endocrine
     from .runner import Simulation
-    from .scenario import load as load_scenario
     ctl = endocrine.compile_model(model)
-    return Simulation(ctl, load_scenario(scenario), robots=robots, ticks=ticks)
+    return Simulation(ctl, scenario_with(scenario, dict(sets)), robots=robots, ticks=ticks)
 
 
 def run_job(job: Job) -> dict:
-    sim = _simulation(job.model, job.scenario, job.robots, job.ticks)
+    sim = _simulation(job.model, job.scenario, job.robots, job.ticks, job.set)
     P = sim.ctl.param_vector_for(dict(job.params))
     t0 = time.perf_counter()
     r = sim.run_replicate(job.replicate, job.seed, P=P)
@@ -260,7 +296,8 @@ class Store:
         self.db.execute("BEGIN IMMEDIATE")
         try:
             self.db.execute("INSERT INTO replicates VALUES (?,?,?,?,?,?,?,?,?,?)",
-                            (job.key, job.condition, res["robots"], json.dumps(dict(job.params), sort_keys=True),
+                            (job.key, job.condition, res["robots"],
+                             json.dumps({**dict(job.params), **{f"set.{k}": v for k, v in job.set}}, sort_keys=True),
                              job.replicate, job.seed, json.dumps(res["final"], sort_keys=True), res["seconds"],
                              res["robot_ticks"], time.time()))
             if samples:
@@ -273,6 +310,16 @@ class Store:
             self.db.execute("ROLLBACK")
             raise
 
+    def series(self) -> dict:
+        """{(condition, robots): [[{tick, metric: value, ...} per sample] per replicate]}"""
+        out: dict = {}
+        rows = self.db.execute("SELECT r.condition, r.robots, r.replicate, s.sample, s.tick, s.metrics FROM samples s "
+                               "JOIN replicates r ON r.job = s.job ORDER BY r.condition, r.robots, r.replicate, s.sample")
+        for c, n, k, i, t, m in rows:
+            reps = out.setdefault((c, n), {})
+            reps.setdefault(k, []).append({"tick": t, **json.loads(m)})
+        return {key: [reps[k] for k in sorted(reps)] for key, reps in out.items()}
+
     def finals(self) -> list[dict]:
         rows = self.db.execute("SELECT condition, robots, replicate, final FROM replicates ORDER BY condition, robots, replicate")
         return [{"condition": c, "robots": n, "replicate": k, **json.loads(f)} for c, n, k, f in rows]
@@ -280,11 +327,17 @@ class Store:
 
 def run_experiment(path, out: Path, workers: int = 1, scheduler: str | None = None, progress=None) -> dict:
     exp, base = load(path)
+    return run_study(exp, base, out, workers, scheduler, progress)
+
+
+def run_study(exp: Experiment, base: Path, out: Path, workers: int = 1, scheduler: str | None = None,
+              progress=None, db_name: str = "results.sqlite") -> dict:
+    """Run (or resume) an experiment given as an object; results in ``out/db_name``."""
     problems = validate(exp, base)
     if problems:
         raise ExperimentError("the experiment cannot run:\n  " + "\n  ".join(problems))
     out.mkdir(parents=True, exist_ok=True)
-    store = Store(out / "results.sqlite")
+    store = Store(out / db_name)
     store.set_meta(exp, base)
     jobs = jobs_of(exp, base)
     done = store.done()
@@ -324,7 +377,7 @@ def run_experiment(path, out: Path, workers: int = 1, scheduler: str | None = No
                     progress(1, None)
     wall = time.perf_counter() - t0
     return {"jobs": len(jobs), "ran": len(todo), "skipped": len(jobs) - len(todo), "seconds": wall,
-            "robot_ticks": robot_ticks, "database": str(out / "results.sqlite")}
+            "robot_ticks": robot_ticks, "database": str(out / db_name)}
 
 
 def summarise(db: Path, metric: str = "energy_efficiency") -> list[dict]:
@@ -336,8 +389,10 @@ def summarise(db: Path, metric: str = "energy_efficiency") -> list[dict]:
     if not rows:
         return []
     if metric not in rows[0]:
-        close = difflib.get_close_matches(metric, list(rows[0]), n=1)
-        raise ExperimentError(f"no metric '{metric}' in {db}" + (f"; did you mean '{close[0]}'?" if close else ""))
+        names = [k for k in rows[0] if k not in ("condition", "robots", "replicate")]
+        close = difflib.get_close_matches(metric, names, n=1)
+        raise ExperimentError(f"no metric '{metric}' in {db}" + (f"; did you mean '{close[0]}'?" if close else
+                              f"; metrics: {', '.join(names)}"))
     groups: dict[tuple, list[float]] = {}
     for r in rows:
         groups.setdefault((r["robots"], r["condition"]), []).append(r[metric])

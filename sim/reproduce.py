@@ -1,0 +1,315 @@
+"""``endocrine reproduce``: the thesis' protocols (spec sections 1-4), run as experiments and
+analysed into ``report.md`` (figures and tables) and ``results.json`` (every comparison).
+
+Each chapter is a list of studies; each study is an experiment stored in its own SQLite file
+under DIR/<chapter>/, so an interrupted reproduction resumes. ``--quick`` runs a small
+version (few replicates, short runs, coarse sweeps, a tiny GA) for CI; the default uses the
+thesis' replicate counts. Whatever the runs show is reported; nothing is tuned toward an
+expected outcome. Where the spec leaves a protocol open, the choice is written in the report.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from endocrine._resources import models_dir
+from endocrine.stats import a_test, compare, magnitude
+
+from .experiment import Condition, Experiment, Range, Store, Sweep, run_study
+
+RESULTS_SCHEMA = {
+    "$schema": "https://json-schema.org/draft/2020-12/schema",
+    "title": "endocrine reproduce results",
+    "type": "object",
+    "required": ["chapter", "quick", "comparisons", "version"],
+    "properties": {
+        "chapter": {"type": "string"}, "quick": {"type": "boolean"}, "version": {"type": "string"},
+        "decisions": {"type": "array", "items": {"type": "string"}},
+        "comparisons": {"type": "array", "items": {
+            "type": "object",
+            "required": ["study", "a", "b", "metric", "median_a", "median_b", "p", "A", "magnitude", "n_a", "n_b", "better"],
+            "properties": {"study": {"type": "string"}, "a": {"type": "string"}, "b": {"type": "string"},
+                           "metric": {"type": "string"}, "median_a": {"type": "number"}, "median_b": {"type": "number"},
+                           "p": {"type": ["number", "null"]}, "A": {"type": "number"},
+                           "magnitude": {"enum": ["negligible", "small", "medium", "large"]},
+                           "n_a": {"type": "integer"}, "n_b": {"type": "integer"}, "robots": {"type": ["integer", "null"]},
+                           "better": {"type": "string"}}}},
+    },
+}
+
+
+@dataclass
+class Study:
+    name: str
+    title: str
+    exp: Experiment
+    compare: list[tuple] = field(default_factory=list)   # (a, b, metric, higher is better)
+    boxes: list[str] = field(default_factory=list)        # metrics to box-plot
+    series: list[str] = field(default_factory=list)       # metrics over time
+    sweep: tuple | None = None                             # (sweep name, param, baseline value, metric)
+    targets: bool = False                                  # colour boxes by % of the item target
+
+
+def M(path: str) -> str:
+    return str(models_dir() / path)
+
+
+def _ticks(quick: bool, full: int, q: int = 1500) -> int:
+    return min(full, q) if quick else full
+
+
+def chapter3(quick: bool, reps: int | None) -> tuple[list[Study], list[str]]:
+    R = reps or (3 if quick else 100)
+    envs = [("obstacles", 8000), ("corridor", 8000), ("maze", 16000), ("office", 16000)]
+    if quick:
+        envs = envs[:1]
+    studies = []
+    for env, T in envs:
+        t = _ticks(quick, T)
+        conds = [Condition(name="system1", model=M("ch3/system1.endo"), scenario=f"ch3/{env}", ticks=t),
+                 Condition(name="system2", model=M("ch3/system2.endo"), scenario=f"ch3/{env}", ticks=t),
+                 Condition(name="random", model=M("ch3/random_baseline.endo"), scenario=f"ch3/{env}", ticks=t)]
+        studies.append(Study(f"{env}", f"Mapping in {env}", Experiment(name=f"ch3_{env}", replicates=R, seed=3, conditions=conds),
+                             compare=[("system1", "random", "mapped_points", True), ("system2", "system1", "mapped_points", True)],
+                             boxes=["mapped_points"], series=["mapped_points"]))
+        th = [0, 150, 300] if quick else Range.model_validate({"from": 0, "to": 500, "step": 10})
+        studies.append(Study(f"{env}_th_b", f"Th_b sweep in {env} (System 1)",
+                             Experiment(name=f"ch3_{env}_thb", replicates=R, seed=3, sweeps=[
+                                 Sweep(name="Th_b", model=M("ch3/system1.endo"), scenario=f"ch3/{env}", param="Th_b",
+                                       values=th, ticks=t)]), sweep=("Th_b", "Th_b", 150, "mapped_points")))
+        dv = [0, 300, 600] if quick else Range.model_validate({"from": 0, "to": 600, "step": 10})
+        studies.append(Study(f"{env}_d", f"D sweep in {env} (Eq. 3.1, fixed D)",
+                             Experiment(name=f"ch3_{env}_d", replicates=R, seed=3, sweeps=[
+                                 Sweep(name="D", model=M("ch3/fixed_d.endo"), scenario=f"ch3/{env}", param="D", values=dv,
+                                       ticks=t)]), sweep=("D", "D", 300, "mapped_points")))
+    sizes = [5, 15] if quick else list(range(5, 56, 5))
+    studies.append(Study("scalability", "System 2 scalability (obstacles, mapped points at tick 8000)",
+                         Experiment(name="ch3_scal", replicates=R, seed=3, conditions=[
+                             Condition(name="system2", model=M("ch3/system2.endo"), scenario="ch3/obstacles",
+                                       robots=sizes, ticks=_ticks(quick, 8000))]), boxes=["mapped_points"]))
+    return studies, ["The Th_b and D sweeps run in every environment (the spec does not say which).",
+                     "System 1 is compared with the random baseline at its default Th_b = 150."]
+
+
+def chapter4(quick: bool, reps: int | None, out: Path, workers: int, tune_budget=None) -> tuple[list[Study], list[str]]:
+    from .runner import Simulation
+    from .scenario import load
+    from .tune import tune
+    import endocrine
+    sizes = [5, 10] if quick else [5, 10, 15, 20]
+    studies = []
+    for arena, R_full, T in (("octagon", 25, 15000), ("octagon_dynamic", 185, 30000)):
+        R = reps or (3 if quick else R_full)
+        t = _ticks(quick, T)
+        conds = [Condition(name="hormone", model=M("ch4/sleep.endo"), scenario=f"ch4/{arena}", robots=sizes, ticks=t)]
+        # the timer baseline, GA-tuned for each swarm size in this arena
+        ctl = endocrine.compile_model(M("ch4/timer.endo"))
+        for n in sizes:
+            f = out / f"tuned_timer_{arena}_{n}.json"
+            if f.exists():
+                best = json.loads(f.read_text())
+            else:
+                pop, gen, trials = (4, 1, 1) if quick else (30, 30, 3)
+                sim = Simulation(ctl, load(f"ch4/{arena}"), robots=n, ticks=t)
+                res = tune(sim, {"Th_A": (0.0, 3000.0), "Th_S": (0.0, 3000.0)}, pop, gen, trials, seed=n,
+                           objective="energy_efficiency", workers=workers)
+                best = res.best
+                f.write_text(json.dumps(best))
+            conds.append(Condition(name=f"timer", model=M("ch4/timer.endo"), scenario=f"ch4/{arena}",
+                                   params=best, robots=[n], ticks=t))
+        # one condition name per tuned size is not allowed; keep them apart by name
+        conds = [conds[0]] + [c.model_copy(update={"name": f"timer_n{c.robots[0]}"}) for c in conds[1:]]
+        studies.append(Study(arena, f"Experiment {'4.1' if arena == 'octagon' else '4.2'}: hormone vs tuned timer",
+                             Experiment(name=f"ch4_{arena}", replicates=R, seed=4, conditions=conds),
+                             compare=[("hormone", f"timer_n{n}", "energy_efficiency", True) for n in sizes],
+                             boxes=["energy_efficiency"], series=["items_delivered"]))
+    return studies, ["The timer baseline is GA-tuned (population 30, 30 generations, 3 trials, energy efficiency) "
+                     "for each swarm size and arena, with Th_A and Th_S in 0..3000 ticks.",
+                     "Hormone and timer are compared at each swarm size with the rank-sum test on energy efficiency."]
+
+
+def chapter5(quick: bool, reps: int | None) -> tuple[list[Study], list[str]]:
+    studies = []
+    for scen, R_full in (("two_area", 150), ("two_area_swap", 150), ("three_area", 180)):
+        R = reps or (3 if quick else R_full)
+        t = _ticks(quick, 10000)
+        conds = [Condition(name="hibas", model=M("ch5/hibas.endo"), scenario=f"ch5/{scen}", ticks=t),
+                 Condition(name="random", model=M("ch5/random_baseline.endo"), scenario=f"ch5/{scen}", ticks=t)]
+        studies.append(Study(scen, f"HIBAS vs random arbitration in {scen}",
+                             Experiment(name=f"ch5_{scen}", replicates=R, seed=5, conditions=conds),
+                             compare=[("hibas", "random", "correct_pct", True), ("hibas", "random", "items_delivered", True)],
+                             boxes=["correct_pct", "items_delivered"], series=["correct_pct", "items_delivered"]))
+    sizes = [10, 20] if quick else [10, 20, 30, 40, 50]
+    R = reps or (3 if quick else 100)
+    for scen in ("two_area", "three_area"):
+        studies.append(Study(f"scalability_{scen}", f"HIBAS scalability in {scen} (categorisation at 500 s)",
+                             Experiment(name=f"ch5_scal_{scen}", replicates=R, seed=5, conditions=[
+                                 Condition(name="hibas", model=M("ch5/hibas.endo"), scenario=f"ch5/{scen}", robots=sizes,
+                                           ticks=_ticks(quick, 5000))]), boxes=["correct_pct"]))
+    return studies, ["Scalability uses 10 to 50 robots in steps of 10, 100 replicates (the spec gives no sizes).",
+                     "Categorisation is compared at the end of the run (1000 s)."]
+
+
+def chapter6(quick: bool, reps: int | None) -> tuple[list[Study], list[str]]:
+    studies = []
+    targets = [50, 100] if quick else list(range(10, 151, 10))
+    R = reps or (3 if quick else 36)
+    t = _ticks(quick, 5000)
+    for env in ("square", "funnels"):
+        for name, model in (("speed", "ch6/speed.endo"), ("static", "ch6/static_speed.endo"),
+                            ("engineered", "ch6/adaptive_speed.endo")):
+            pass
+        sweeps = [Sweep(name=name, model=M(model), scenario=f"ch6/{env}", param="set.demand.target_items", values=targets,
+                        ticks=t) for name, model in (("speed", "ch6/speed.endo"), ("static", "ch6/static_speed.endo"),
+                                                    ("engineered", "ch6/adaptive_speed.endo"))]
+        studies.append(Study(f"speed_{env}", f"Speed regulation in {env}: FPE per item target",
+                             Experiment(name=f"ch6_speed_{env}", replicates=R, seed=6, sweeps=sweeps),
+                             compare=[(f"speed={k}", f"static={k}", "food_per_energy", True) for k in targets] +
+                                     [(f"speed={k}", f"engineered={k}", "food_per_energy", True) for k in targets],
+                             boxes=["food_per_energy"], targets=True))
+    Rs = reps or (3 if quick else 20)
+    studies.append(Study("sleep", "The new sleep hormone with speed, and alone (square, target 100)",
+                         Experiment(name="ch6_sleep", replicates=Rs, seed=6, conditions=[
+                             Condition(name="speed", model=M("ch6/speed.endo"), scenario="ch6/square", ticks=t),
+                             Condition(name="speed_sleep", model=M("ch6/speed_sleep.endo"), scenario="ch6/square", ticks=t),
+                             Condition(name="sleep", model=M("ch6/sleep.endo"), scenario="ch6/square", ticks=t)]),
+                         compare=[("speed_sleep", "speed", "food_per_energy", True)], boxes=["food_per_energy"]))
+    combos = [("preference", "ch5/hibas.endo"), ("pref_sleep", "ch6/pref_sleep.endo"),
+              ("pref_speed", "ch6/pref_speed.endo"), ("amalgamation", "ch6/amalgamation.endo")]
+    for scen in ("two_terrain", "two_terrain_funnels"):
+        studies.append(Study(f"combinations_{scen}", f"Preference combinations in {scen} (target 100)",
+                             Experiment(name=f"ch6_comb_{scen}", replicates=R, seed=6, conditions=[
+                                 Condition(name=n, model=M(p), scenario=f"ch6/{scen}", ticks=t) for n, p in combos]),
+                             compare=[("amalgamation", "preference", "food_per_energy", True),
+                                      ("pref_sleep", "preference", "food_per_energy", True),
+                                      ("pref_speed", "preference", "food_per_energy", True)],
+                             boxes=["food_per_energy", "target_pct"]))
+    sizes = [12, 24] if quick else list(range(12, 61, 6))
+    studies.append(Study("scalability", "Amalgamation scalability (two terrains, target 100)",
+                         Experiment(name="ch6_scal", replicates=R, seed=6, conditions=[
+                             Condition(name="amalgamation", model=M("ch6/amalgamation.endo"), scenario="ch6/two_terrain",
+                                       robots=sizes, ticks=t)]), boxes=["food_per_energy"]))
+    losses = [0.0, 0.5] if quick else [0.0, 0.1, 0.25, 0.5, 0.75, 1.0]
+    zetas = [0.0 if l == 0 else 175000.0 / l for l in losses]
+    studies.append(Study("wear", "Wear (Eq. 6.10): speed loss after 1.75 km, amalgamation, target 120",
+                         Experiment(name="ch6_wear", replicates=R, seed=6, sweeps=[
+                             Sweep(name="zeta", model=M("ch6/amalgamation.endo"), scenario="ch6/two_terrain_wear",
+                                   param="set.robots.wear_zeta", values=zetas, ticks=t)]),
+                         sweep=("zeta", "robots.wear_zeta", 0.0, "food_per_energy")))
+    return studies, ["Chapter 6 sweeps the item target 10..150 through the scenario's demand.target_items.",
+                     "The host gives one swarm-wide demand; the thesis used one demand value per area.",
+                     "Wear: zeta = 175000 cm / loss for an expected loss of 0, 10, 25, 50, 75, 100% after 1.75 km."]
+
+
+def run_chapter(ch: str, out: Path, quick: bool, reps: int | None, workers: int, scheduler=None, progress=None) -> dict:
+    from endocrine import __version__
+    out = out / ch
+    out.mkdir(parents=True, exist_ok=True)
+    if ch == "ch3":
+        studies, decisions = chapter3(quick, reps)
+    elif ch == "ch4":
+        studies, decisions = chapter4(quick, reps, out, workers)
+    elif ch == "ch5":
+        studies, decisions = chapter5(quick, reps)
+    elif ch == "ch6":
+        studies, decisions = chapter6(quick, reps)
+    else:
+        raise ValueError(f"unknown chapter '{ch}'")
+    comparisons, sections, robot_ticks, seconds = [], [], 0, 0.0
+    figdir = out / "figures"
+    figdir.mkdir(exist_ok=True)
+    for st in studies:
+        res = run_study(st.exp, Path("."), out, workers, scheduler, progress, db_name=f"{st.name}.sqlite")
+        robot_ticks += res["robot_ticks"]
+        seconds += res["seconds"]
+        sections.append(analyse(st, Store(out / f"{st.name}.sqlite"), figdir, comparisons))
+    result = {"chapter": ch, "quick": quick, "version": __version__, "decisions": decisions,
+              "comparisons": comparisons, "robot_ticks": robot_ticks, "seconds": seconds}
+    (out / "results.json").write_text(json.dumps(result, indent=2, default=_json))
+    report = [f"# Reproduction of {ch}" + (" (quick)" if quick else ""), "",
+              f"Generated by endocrine {__version__} (`endocrine reproduce {ch}{' --quick' if quick else ''}`). "
+              f"{robot_ticks:.3g} robot-ticks in {seconds:.0f} s of simulation.", "",
+              "Decisions taken where the spec is silent:", ""] + [f"- {d}" for d in decisions] + [""] + sections
+    (out / "report.md").write_text("\n".join(report) + "\n")
+    return result
+
+
+def _json(x):
+    if isinstance(x, (np.floating, np.integer)):
+        return x.item()
+    raise TypeError(type(x))
+
+
+def analyse(st: Study, store: Store, figdir: Path, comparisons: list) -> str:
+    rows = store.finals()
+    lines = [f"## {st.title}", ""]
+    groups: dict = {}
+    for r in rows:
+        groups.setdefault((r["condition"], r["robots"]), []).append(r)
+    for a, b, metric, hib in st.compare:
+        sizes = sorted({n for (c, n) in groups if c == a}, key=lambda x: (x is None, x))
+        for n in sizes:
+            if (b, n) not in groups:
+                bn = [k for k in groups if k[0] == b]
+                if not bn:
+                    continue
+                key_b = bn[0]
+            else:
+                key_b = (b, n)
+            va = [r[metric] for r in groups[(a, n)]]
+            vb = [r[metric] for r in groups[key_b]]
+            if len(set(va + vb)) == 1:
+                c = {"a": a, "b": b, "metric": metric, "median_a": float(np.median(va)), "median_b": float(np.median(vb)),
+                     "p": None, "A": 0.5, "magnitude": "negligible", "n_a": len(va), "n_b": len(vb), "better": "neither"}
+            else:
+                c = compare(va, vb, a, b, metric, hib).to_json()
+            c.update({"study": st.name, "robots": n})
+            comparisons.append(c)
+    mine = [c for c in comparisons if c["study"] == st.name]
+    if mine:
+        lines += ["| robots | a | b | metric | median a | median b | p | A | magnitude | n | better |",
+                  "|---|---|---|---|---:|---:|---:|---:|---|---:|---|"]
+        for c in mine:
+            p = "-" if c["p"] is None else f"{c['p']:.3g}"
+            lines.append(f"| {c['robots']} | {c['a']} | {c['b']} | {c['metric']} | {c['median_a']:.4g} | {c['median_b']:.4g} "
+                         f"| {p} | {c['A']:.3f} | {c['magnitude']} | {c['n_a']}/{c['n_b']} | {c['better']} |")
+        lines.append("")
+    from .plots import a_test_curve, box_plot, time_series
+    for metric in st.boxes:
+        g = {k: [r[metric] for r in v] for k, v in groups.items()}
+        targets = {k: float(np.median([r["target_pct"] for r in v])) for k, v in groups.items()} if st.targets else None
+        f = figdir / f"{st.name}_{metric}_box.png"
+        box_plot(g, metric, f, st.title, targets)
+        lines += [f"![{metric}](figures/{f.name})", ""]
+    if st.series:
+        ser = store.series()
+        for metric in st.series:
+            f = figdir / f"{st.name}_{metric}_time.png"
+            time_series(ser, metric, f, st.title)
+            lines += [f"![{metric} over time](figures/{f.name})", ""]
+    if st.sweep:
+        name, param, base, metric = st.sweep
+        by = {}
+        for (c, n), v in groups.items():
+            if c.startswith(name + "="):
+                by[float(c.split("=", 1)[1])] = [r[metric] for r in v]
+        if base in by:
+            vals = sorted(by)
+            As = [a_test(by[v], by[base]) for v in vals]
+            f = figdir / f"{st.name}_atest.png"
+            a_test_curve(vals, As, base, param, f, st.title)
+            best = max(vals, key=lambda v: float(np.median(by[v])))
+            lines += [f"![A-test](figures/{f.name})", "",
+                      f"Best {param} by median {metric}: {best:g} (A = {a_test(by[best], by[base]):.3f} against {base:g}, "
+                      f"{magnitude(a_test(by[best], by[base]))}).", ""]
+            for v in vals:
+                comparisons.append({"study": st.name, "a": f"{name}={v:g}", "b": f"{name}={base:g}", "metric": metric,
+                                    "median_a": float(np.median(by[v])), "median_b": float(np.median(by[base])), "p": None,
+                                    "A": a_test(by[v], by[base]), "magnitude": magnitude(a_test(by[v], by[base])),
+                                    "n_a": len(by[v]), "n_b": len(by[base]), "robots": None,
+                                    "better": "neither"})
+    return "\n".join(lines)

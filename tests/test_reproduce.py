@@ -1,0 +1,52 @@
+"""`endocrine reproduce --quick`: the report, the figures and results.json against its schema."""
+import json
+
+import jsonschema
+import pytest
+
+from sim.reproduce import RESULTS_SCHEMA
+from conftest import run_cli
+
+
+@pytest.fixture(autouse=True)
+def private_cache(tmp_path_factory, monkeypatch):
+    monkeypatch.setenv("ENDOCRINE_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "kernel-cache"))
+
+
+def test_reproduce_ch4_quick(tmp_path):
+    code, out, err = run_cli("reproduce", "ch4", "--quick", "--out", tmp_path)
+    assert code == 0, err
+    res = json.loads((tmp_path / "ch4" / "results.json").read_text())
+    jsonschema.validate(res, RESULTS_SCHEMA)
+    assert res["quick"] is True and res["chapter"] == "ch4"
+    # every swarm size compares the hormone system with its own GA-tuned timer, in both arenas
+    pairs = {(c["study"], c["a"], c["b"], c["robots"]) for c in res["comparisons"]}
+    assert ("octagon", "hormone", "timer_n5", 5) in pairs and ("octagon_dynamic", "hormone", "timer_n10", 10) in pairs
+    for c in res["comparisons"]:
+        assert c["metric"] == "energy_efficiency" and c["n_a"] == c["n_b"] == 3
+    tuned = json.loads((tmp_path / "ch4" / "tuned_timer_octagon_5.json").read_text())
+    assert set(tuned) == {"Th_A", "Th_S"}
+    report = (tmp_path / "ch4" / "report.md").read_text()
+    assert "# Reproduction of ch4 (quick)" in report and "| robots | a | b |" in report
+    for line in report.splitlines():
+        if line.startswith("!["):
+            assert (tmp_path / "ch4" / line.split("(", 1)[1].rstrip(")")).is_file()
+    # resumable: a second run runs nothing new and gives the same comparisons
+    code, _, _ = run_cli("reproduce", "ch4", "--quick", "--out", tmp_path)
+    again = json.loads((tmp_path / "ch4" / "results.json").read_text())
+    assert code == 0 and again["comparisons"] == res["comparisons"] and again["robot_ticks"] == 0
+
+
+def test_plot_and_stats_of_an_existing_database(tmp_path):
+    run_cli("reproduce", "ch4", "--quick", "--out", tmp_path)
+    db = tmp_path / "ch4" / "octagon.sqlite"
+    code, _, err = run_cli("plot", db, "--metric", "energy_efficiency", "-o", tmp_path / "box.png")
+    assert code == 0 and (tmp_path / "box.png").read_bytes()[:4] == b"\x89PNG"
+    code, _, err = run_cli("plot", db, "--metric", "items_delivered", "--over-time", "-o", tmp_path / "t.svg")
+    assert code == 0 and "<svg" in (tmp_path / "t.svg").read_text()
+    code, _, err = run_cli("plot", db, "--metric", "energy_eficiency", "-o", tmp_path / "x.png")
+    assert code == 1 and "did you mean 'energy_efficiency'" in err
+    code, _, err = run_cli("plot", db, "--metric", "zzz", "-o", tmp_path / "x.png")
+    assert code == 1 and "metrics: " in err and "items_delivered" in err
+    code, out, _ = run_cli("stats", db)
+    assert code == 0 and "hormone" in out
