@@ -260,10 +260,26 @@ def register(main: click.Group):
     @click.argument("db", type=click.Path(exists=True, dir_okay=False))
     @click.option("--metric", default="energy_efficiency", show_default=True)
     @click.option("--json", "as_json", is_flag=True)
-    def stats(db, metric, as_json):
+    @click.option("--consistency", is_flag=True, help="how many replicates are enough: the cumulative-mean test "
+                                                      "and the A-test consistency analysis, per condition")
+    def stats(db, metric, as_json, consistency):
         """Compare the conditions of a results database, per swarm size: medians, the rank-sum
         p-value and the Vargha-Delaney A-test."""
-        from .experiment import ExperimentError, summarise
+        from .experiment import ExperimentError, consistency as run_consistency, summarise
+        if consistency:
+            try:
+                rows = run_consistency(Path(db), metric)
+            except ExperimentError as e:
+                raise click.ClickException(str(e))
+            if as_json:
+                click.echo(json.dumps(rows))
+                return
+            click.echo(f"{'condition':<16} {'robots':>6} {'replicates':>10} {'enough (cum. mean)':>19}  A-test consistency (size: max A)")
+            for r in rows:
+                at = ", ".join(f"{a['size']}: {a['max_A']:.3f}{'' if a['consistent'] else ' (!)'}" for a in r["a_test_consistency"])
+                click.echo(f"{r['condition']:<16} {str(r['robots']):>6} {r['replicates']:>10} "
+                           f"{str(r['enough_by_cumulative_mean'] or 'not reached'):>19}  {at}")
+            return
         try:
             rows = summarise(Path(db), metric)
         except ExperimentError as e:

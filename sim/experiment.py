@@ -405,3 +405,26 @@ def summarise(db: Path, metric: str = "energy_efficiency") -> list[dict]:
                 c = compare(groups[(n, a)], groups[(n, b)], a, b, metric)
                 out.append({"robots": n, **c.to_json()})
     return out
+
+
+def consistency(db: Path, metric: str = "energy_efficiency") -> list[dict]:
+    """Per condition and swarm size: Robinson's cumulative-mean test (the replicates from which
+    the relative deviation of the mean stays below 0.05) and the A-test consistency analysis
+    (subsamples of 5, 50, 75 and 100 replicates)."""
+    from endocrine.stats import a_test_consistency, cumulative_mean_consistency
+    rows = Store(db).finals()
+    if rows and metric not in rows[0]:
+        names = [k for k in rows[0] if k not in ("condition", "robots", "replicate")]
+        close = difflib.get_close_matches(metric, names, n=1)
+        raise ExperimentError(f"no metric '{metric}' in {db}" + (f"; did you mean '{close[0]}'?" if close else
+                              f"; metrics: {', '.join(names)}"))
+    groups: dict = {}
+    for r in rows:
+        groups.setdefault((r["condition"], r["robots"]), []).append(r[metric])
+    out = []
+    for (c, n), vals in groups.items():
+        _, enough = cumulative_mean_consistency(vals) if len(vals) > 2 else (None, None)
+        at = a_test_consistency(vals, sizes=(5, 50, 75, 100)) if len(vals) > 1 else []
+        out.append({"condition": c, "robots": n, "replicates": len(vals), "enough_by_cumulative_mean": enough,
+                    "a_test_consistency": at})
+    return out

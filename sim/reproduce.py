@@ -278,6 +278,16 @@ def analyse(st: Study, store: Store, figdir: Path, comparisons: list) -> str:
             lines.append(f"| {c['robots']} | {c['a']} | {c['b']} | {c['metric']} | {c['median_a']:.4g} | {c['median_b']:.4g} "
                          f"| {p} | {c['A']:.3f} | {c['magnitude']} | {c['n_a']}/{c['n_b']} | {c['better']} |")
         lines.append("")
+    metric0 = (st.compare[0][2] if st.compare else (st.sweep[3] if st.sweep else (st.boxes[0] if st.boxes else None)))
+    if metric0 and groups:
+        from endocrine.stats import cumulative_mean_consistency
+        lines += [f"Consistency of {metric0} (Robinson's cumulative mean; the replicates from which the relative "
+                  "deviation of the mean stays below 0.05):", "", "| condition | robots | replicates | enough |", "|---|---|---:|---:|"]
+        for (c, n), v in groups.items():
+            vals = [r[metric0] for r in v]
+            enough = cumulative_mean_consistency(vals)[1] if len(vals) > 2 else None
+            lines.append(f"| {c} | {n} | {len(vals)} | {enough or 'not reached'} |")
+        lines.append("")
     from .plots import a_test_curve, box_plot, time_series
     for metric in st.boxes:
         g = {k: [r[metric] for r in v] for k, v in groups.items()}

@@ -28,6 +28,7 @@ def test_reproduce_ch4_quick(tmp_path):
     assert set(tuned) == {"Th_A", "Th_S"}
     report = (tmp_path / "ch4" / "report.md").read_text()
     assert "# Reproduction of ch4 (quick)" in report and "| robots | a | b |" in report
+    assert "Consistency of energy_efficiency" in report
     for line in report.splitlines():
         if line.startswith("!["):
             assert (tmp_path / "ch4" / line.split("(", 1)[1].rstrip(")")).is_file()
@@ -50,3 +51,7 @@ def test_plot_and_stats_of_an_existing_database(tmp_path):
     assert code == 1 and "metrics: " in err and "items_delivered" in err
     code, out, _ = run_cli("stats", db)
     assert code == 0 and "hormone" in out
+    code, out, _ = run_cli("stats", db, "--consistency", "--json")
+    rows = json.loads(out)
+    assert code == 0 and {r["replicates"] for r in rows} == {3}
+    assert [a["size"] for a in rows[0]["a_test_consistency"]] == [5, 50, 75, 100]

@@ -200,6 +200,9 @@ def test_run_table_and_trace(tmp_path):
     assert (tmp_path / "a.png").read_bytes()[:4] == b"\x89PNG"
     code, _, err = run_cli("plot-trace", trace, "-o", tmp_path / "t.png")
     assert code == 0 and (tmp_path / "t.png").stat().st_size > 10_000
+    code, _, err = run_cli("run", "models/ch4/sleep.endo", "--scenario", "octagon", "--ticks", "200",
+                           "--render", tmp_path / "a.gif")
+    assert code == 0 and (tmp_path / "a.gif").read_bytes()[:6] == b"GIF89a"
 
 
 def test_unknown_scenario_lists_the_available_ones():
