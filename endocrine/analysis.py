@@ -315,7 +315,6 @@ class IntervalEval:
             return TOP
         if isinstance(e, ir.Reduce):
             n = self.max_msgs if e.source == "received" else self.family_size(e.source)
-            lo_n = 0.0 if e.source == "received" else 1.0
             if e.op == "count":
                 return (0.0, n)
             body = self._iv(e.body) if e.body is not None else BOOL

@@ -69,7 +69,6 @@ class CGenerator:
         return f"{stem}{self.n_tmp}"
 
     def K(self, fam: str) -> str:
-        f = next(x for x in self.m.families if x.name == fam)
         return f"{self.P}_{cname(fam).upper()}_SIZE"
 
     # ---- expressions: (statements, C expression) ----
@@ -348,7 +347,7 @@ class CGenerator:
         for q in m.params:
             body.append(f"p->{cname(q.name)} = {_lit(defaults[q.name])};  /* {_where(q.span)} */")
         body.append(f"{p}_update_params(p);")
-        out += [f"/* the model's parameter defaults */", f"static inline void {p}_default_params({p}_params *p) {{"] + _ind(body) + ["}", ""]
+        out += ["/* the model's parameter defaults */", f"static inline void {p}_default_params({p}_params *p) {{"] + _ind(body) + ["}", ""]
         body = []
         for k, e in enumerate(L.consts):
             saved = dict(self.consts)
@@ -356,12 +355,10 @@ class CGenerator:
             s, x = self.ex(e, Env())
             self.consts = saved
             body += s + [f"p->c{k} = {x};  /* {_where(e.span)} */"]
-        out += [f"/* recompute the derived constants after changing a parameter */",
+        out += ["/* recompute the derived constants after changing a parameter */",
                 f"static inline void {p}_update_params({p}_params *p) {{"] + _ind(body or ["(void)p;"]) + ["}", ""]
         # init
         body = []
-        pv = defaults
-        from .analysis import const_value
         for h in m.hormones:
             init = h.init if h.init is not None else h.lo
             saved = dict(self.consts)
@@ -385,12 +382,12 @@ class CGenerator:
                 else:
                     body.append(f"s->prev_{cname(s_.name)} = 0;")
         body += [f"s->state = {L.initial};", "s->seed = seed;"]
-        out += [f"/* a robot's initial state; seed: its own random stream */",
+        out += ["/* a robot's initial state; seed: its own random stream */",
                 f"static inline void {p}_init({p}_state *s, const {p}_params *p, uint64_t seed) {{", "    (void)p;"] + \
             _ind(body) + ["}", ""]
         out += self.step()
         cases = [f"    case {k + 1}: return {_c_string(f'{sp.file}:{sp.line}:{sp.col}')};" for k, sp in enumerate(self.sites)]
-        out += ["", f"/* where the error code a step returned happened (a division by zero): \"file:line:col\" */",
+        out += ["", "/* where the error code a step returned happened (a division by zero): \"file:line:col\" */",
                 f"static inline const char *{p}_error_where(int code) {{", "    switch (code) {"] + cases + \
             ["    default: return \"\";", "    }", "}"]
         out += ["", f"#endif  /* ENDOCRINE_{P}_H */", ""]

@@ -14,7 +14,7 @@ renderer formats them the way a compiler does::
 from __future__ import annotations
 
 import difflib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Iterable, Literal
 
 from pydantic import BaseModel, ConfigDict

@@ -127,7 +127,6 @@ def draw(g: nx.DiGraph, path: str | Path, fmt: str, params: bool = False, title:
     order = {n: i for i, n in enumerate(g.nodes)}
     for n, l in sorted(layer.items(), key=lambda kv: (kv[1], order[kv[0]])):
         cols.setdefault(l, []).append(n)
-    ncol = max(cols) + 1 if cols else 1
     nrow = max((len(v) for v in cols.values()), default=1)
     xgap, ygap = 3.2, 1.3
     pos = {}

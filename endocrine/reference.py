@@ -17,13 +17,11 @@ One tick, for each robot (docs/language.md, "Semantics"):
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from . import ir
-from .analysis import const_value
 from .graph import build_graph, evaluation_order
 from .runtime import Layout, hoisted_constants, layout_of, _strip_key
 

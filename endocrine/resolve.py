@@ -191,7 +191,7 @@ class Loader:
                 else:
                     conflicts[("initial", "initial")] = (old, child.initial)
         if not module.host and len({h for h, _, _ in child_hosts}) > 1:
-            (h1, s1, f1), (h2, s2, f2) = child_hosts[0], next(c for c in child_hosts if c[0] != child_hosts[0][0])
+            (h1, _, f1), (h2, _, f2) = child_hosts[0], next(c for c in child_hosts if c[0] != child_hosts[0][0])
             self.diags.append(Diagnostic.make(
                 "E306", f"imported modules need different hosts ('{h1}' in {f1}, '{h2}' in {f2})",
                 module.name_span, hint="name the host this model runs on: model NAME host PROFILE"))

@@ -25,7 +25,7 @@ F and I are updated in place. :class:`Controller` wraps a kernel for plain-Pytho
 from __future__ import annotations
 
 import hashlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable, Mapping
 
 import numpy as np

@@ -229,7 +229,6 @@ def register(main: click.Group):
         except ExperimentError as e:
             raise click.ClickException(str(e))
         out = Path(out or Path("out") / exp.name)
-        state = {"bar": None}
         if sys.stderr.isatty():
             from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn,
                                        TimeRemainingColumn, TaskProgressColumn)

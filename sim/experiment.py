@@ -36,7 +36,6 @@ from __future__ import annotations
 
 import difflib
 import json
-import os
 import platform
 import sqlite3
 import time
@@ -199,7 +198,7 @@ def validate(exp: Experiment, base: Path) -> list[str]:
     exists (with a suggestion for typos). Returns the problems, nothing if all is well."""
     import endocrine
     from .runner import ScenarioMismatch, Simulation
-    from .scenario import ScenarioError, load as load_scenario
+    from .scenario import ScenarioError
     problems = []
     seen = {}
     entries = [(c.name, c.model, c.scenario, c.params, None, c.set) for c in exp.conditions] + \

@@ -1,7 +1,6 @@
 """Figures for experiments (matplotlib, PNG or SVG by the file name)."""
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 

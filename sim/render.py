@@ -56,7 +56,6 @@ def render_run(sim, r, path, seed=0):
         ax.set_title(title, fontsize=10)
         dots = ax.scatter([], [], s=30, zorder=4)
         label = ax.text(0.01, 0.99, "", transform=ax.transAxes, va="top", fontsize=9)
-        every = max(1, sim.n_ticks // max(1, P.shape[0] - 1)) if P.shape[0] > 1 else 1
         frames = [k for k in range(P.shape[0]) if not np.all(np.isnan(P[k, :, 0]))]
 
         def update(k):

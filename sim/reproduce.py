@@ -10,7 +10,6 @@ expected outcome. Where the spec leaves a protocol open, the choice is written i
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -119,7 +118,7 @@ def chapter4(quick: bool, reps: int | None, out: Path, workers: int, tune_budget
                            objective="energy_efficiency", workers=workers)
                 best = res.best
                 f.write_text(json.dumps(best))
-            conds.append(Condition(name=f"timer", model=M("ch4/timer.endo"), scenario=f"ch4/{arena}",
+            conds.append(Condition(name="timer", model=M("ch4/timer.endo"), scenario=f"ch4/{arena}",
                                    params=best, robots=[n], ticks=t))
         # one condition name per tuned size is not allowed; keep them apart by name
         conds = [conds[0]] + [c.model_copy(update={"name": f"timer_n{c.robots[0]}"}) for c in conds[1:]]
@@ -160,9 +159,6 @@ def chapter6(quick: bool, reps: int | None) -> tuple[list[Study], list[str]]:
     R = reps or (3 if quick else 36)
     t = _ticks(quick, 5000)
     for env in ("square", "funnels"):
-        for name, model in (("speed", "ch6/speed.endo"), ("static", "ch6/static_speed.endo"),
-                            ("engineered", "ch6/adaptive_speed.endo")):
-            pass
         sweeps = [Sweep(name=name, model=M(model), scenario=f"ch6/{env}", param="set.demand.target_items", values=targets,
                         ticks=t) for name, model in (("speed", "ch6/speed.endo"), ("static", "ch6/static_speed.endo"),
                                                     ("engineered", "ch6/adaptive_speed.endo"))]

@@ -1,7 +1,6 @@
 """Nothing a user writes ends in a traceback: every bad input gets a positioned diagnostic."""
 import os
 
-import pytest
 
 from endocrine import check_file, check_text
 from endocrine.source import MAX_BYTES

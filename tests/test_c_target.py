@@ -1,5 +1,4 @@
 """The C99 target: compiles cleanly, links with other models, matches the reference."""
-import shutil
 import subprocess
 
 import numpy as np

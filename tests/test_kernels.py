@@ -182,7 +182,7 @@ def test_division_by_zero_points_at_the_endo_line(tmp_path):
     for target in ("numba", "reference"):
         ctl = endocrine.targets.make_controller(m, target)
         st = ctl.init(2)
-        with pytest.raises(ZeroDivisionError, match=rf"div.endo:3:17: division by zero"):
+        with pytest.raises(ZeroDivisionError, match=r"div.endo:3:17: division by zero"):
             ctl.step(st, {"demand": np.array([1.0, 0.0])})
 
 

@@ -3,7 +3,6 @@ import runpy
 import subprocess
 import sys
 from importlib import metadata
-from pathlib import Path
 
 import pytest
 

@@ -7,7 +7,7 @@ import pytest
 
 import endocrine
 from sim import engine as E
-from sim.runner import ScenarioMismatch, Simulation
+from sim.runner import Simulation
 from sim.scenario import Scenario, ScenarioError, load, scaled
 from conftest import ROOT, run_cli
 
