@@ -334,12 +334,11 @@ def register(main: click.Group):
         rows = store.finals()
         if not rows:
             raise click.ClickException(f"{db} holds no results")
-        if metric not in rows[0]:
-            import difflib
-            names = [k for k in rows[0] if k not in ("condition", "robots", "replicate")]
-            close = difflib.get_close_matches(metric, names, n=1)
-            raise click.ClickException(f"no metric '{metric}' in {db}" + (f"; did you mean '{close[0]}'?" if close else
-                                       f"; metrics: {', '.join(names)}"))
+        from .experiment import ExperimentError, check_metric
+        try:
+            check_metric(rows, metric, db)
+        except ExperimentError as e:
+            raise click.ClickException(str(e))
         if over_time:
             time_series(store.series(), metric, output, Path(db).stem)
         else:

@@ -379,6 +379,16 @@ def run_study(exp: Experiment, base: Path, out: Path, workers: int = 1, schedule
             "robot_ticks": robot_ticks, "database": str(out / db_name)}
 
 
+def check_metric(rows: list[dict], metric: str, db) -> None:
+    """ExperimentError naming a metric the results do not have, with a suggestion or the list."""
+    if not rows or metric in rows[0]:
+        return
+    names = [k for k in rows[0] if k not in ("condition", "robots", "replicate")]
+    close = difflib.get_close_matches(metric, names, n=1)
+    raise ExperimentError(f"no metric '{metric}' in {db}" + (f"; did you mean '{close[0]}'?" if close else
+                          f"; metrics: {', '.join(names)}"))
+
+
 def summarise(db: Path, metric: str = "energy_efficiency") -> list[dict]:
     """Per condition and swarm size: the median of a metric; every pair of conditions at one
     swarm size compared by rank-sum and A-test."""
@@ -387,11 +397,7 @@ def summarise(db: Path, metric: str = "energy_efficiency") -> list[dict]:
     rows = store.finals()
     if not rows:
         return []
-    if metric not in rows[0]:
-        names = [k for k in rows[0] if k not in ("condition", "robots", "replicate")]
-        close = difflib.get_close_matches(metric, names, n=1)
-        raise ExperimentError(f"no metric '{metric}' in {db}" + (f"; did you mean '{close[0]}'?" if close else
-                              f"; metrics: {', '.join(names)}"))
+    check_metric(rows, metric, db)
     groups: dict[tuple, list[float]] = {}
     for r in rows:
         groups.setdefault((r["robots"], r["condition"]), []).append(r[metric])
@@ -412,11 +418,7 @@ def consistency(db: Path, metric: str = "energy_efficiency") -> list[dict]:
     (subsamples of 5, 50, 75 and 100 replicates)."""
     from endocrine.stats import a_test_consistency, cumulative_mean_consistency
     rows = Store(db).finals()
-    if rows and metric not in rows[0]:
-        names = [k for k in rows[0] if k not in ("condition", "robots", "replicate")]
-        close = difflib.get_close_matches(metric, names, n=1)
-        raise ExperimentError(f"no metric '{metric}' in {db}" + (f"; did you mean '{close[0]}'?" if close else
-                              f"; metrics: {', '.join(names)}"))
+    check_metric(rows, metric, db)
     groups: dict = {}
     for r in rows:
         groups.setdefault((r["condition"], r["robots"]), []).append(r[metric])
