@@ -324,6 +324,25 @@ class Store:
         return [{"condition": c, "robots": n, "replicate": k, **json.loads(f)} for c, n, k, f in rows]
 
 
+def _results(todo: list[Job], workers: int, scheduler: str | None):
+    """Run jobs and yield their results as they finish: on a Dask cluster, in a local process
+    pool, or in this process. Which one never changes the numbers."""
+    if scheduler:
+        from distributed import Client, as_completed
+        with Client(scheduler) as client:
+            for fut in as_completed(client.map(run_job, todo, pure=False)):
+                yield fut.result()
+    elif workers <= 1:
+        for j in todo:
+            yield run_job(j)
+    else:
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor, as_completed as done_in_order
+        with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
+            for fut in done_in_order([pool.submit(run_job, j) for j in todo]):
+                yield fut.result()
+
+
 def run_experiment(path, out: Path, workers: int = 1, scheduler: str | None = None, progress=None) -> dict:
     exp, base = load(path)
     return run_study(exp, base, out, workers, scheduler, progress)
@@ -346,34 +365,11 @@ def run_study(exp: Experiment, base: Path, out: Path, workers: int = 1, schedule
     robot_ticks = 0
     if progress:
         progress(len(jobs) - len(todo), len(jobs))
-    if scheduler:
-        from distributed import Client, as_completed
-        with Client(scheduler) as client:
-            futures = client.map(run_job, todo, pure=False)
-            for fut in as_completed(futures):
-                res = fut.result()
-                store.write(by_key[res["key"]], res, exp.record_samples)
-                robot_ticks += res["robot_ticks"]
-                if progress:
-                    progress(1, None)
-    elif workers <= 1:
-        for j in todo:
-            res = run_job(j)
-            store.write(j, res, exp.record_samples)
-            robot_ticks += res["robot_ticks"]
-            if progress:
-                progress(1, None)
-    else:
-        import multiprocessing as mp
-        from concurrent.futures import ProcessPoolExecutor, as_completed as done_in_order
-        with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
-            futs = [pool.submit(run_job, j) for j in todo]
-            for fut in done_in_order(futs):
-                res = fut.result()
-                store.write(by_key[res["key"]], res, exp.record_samples)
-                robot_ticks += res["robot_ticks"]
-                if progress:
-                    progress(1, None)
+    for res in _results(todo, workers, scheduler):
+        store.write(by_key[res["key"]], res, exp.record_samples)
+        robot_ticks += res["robot_ticks"]
+        if progress:
+            progress(1, None)
     wall = time.perf_counter() - t0
     return {"jobs": len(jobs), "ran": len(todo), "skipped": len(jobs) - len(todo), "seconds": wall,
             "robot_ticks": robot_ticks, "database": str(out / db_name)}
