@@ -12,7 +12,13 @@ from pathlib import Path
 import click
 import numpy as np
 
+from endocrine.runtime import KernelError
+
 from . import engine as E
+
+# what a model that passed its checks can still raise at run time (a divisor the checker could
+# not bound, a value becoming NaN in checked mode): reported with its .endo location
+RUNTIME_ERRORS = (ZeroDivisionError, KernelError, FloatingPointError)
 
 
 def _params(pairs) -> dict:
@@ -115,7 +121,10 @@ def register(main: click.Group):
         if render:
             path_every = 10 if Path(render).suffix.lower() != ".gif" else max(10, sim.n_ticks // 200)
         t0 = time.perf_counter()
-        results = _run_with_progress(sim, seed, trials, workers, tids, path_every)
+        try:
+            results = _run_with_progress(sim, seed, trials, workers, tids, path_every)
+        except RUNTIME_ERRORS as e:
+            raise click.ClickException(f"the model failed while running: {e}")
         wall = time.perf_counter() - t0
         if trace:
             write_trace(sim, results[0], tids, trace)
@@ -188,15 +197,11 @@ def register(main: click.Group):
         except ValueError as e:
             raise click.ClickException(str(e))
         total = (population + population * generations) * trials
-        if sys.stderr.isatty():
-            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-            with Progress(TextColumn("evaluations"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
-                          transient=True) as prog:
-                task = prog.add_task("tune", total=total)
-                res = run_tune(sim, bounds, population, generations, trials, seed, objective, minimize, workers, elite,
-                               progress=lambda: prog.advance(task))
-        else:
-            res = run_tune(sim, bounds, population, generations, trials, seed, objective, minimize, workers, elite)
+        try:
+            res = _tune_with_progress(run_tune, sim, bounds, population, generations, trials, seed, objective,
+                                      minimize, workers, elite, total)
+        except RUNTIME_ERRORS as e:
+            raise click.ClickException(f"the model failed while running: {e}")
         header = (f"endocrine tune {model} --scenario {sim.scenario.name}: {sim.n_robots} robots, "
                   f"population {population}, {generations} generations, {trials} trials, seed {seed}, "
                   f"objective {'-' if minimize else ''}{objective}")
@@ -248,6 +253,8 @@ def register(main: click.Group):
             res = run_experiment(file, out, workers, scheduler, progress)
         except ExperimentError as e:
             raise click.ClickException(str(e))
+        except RUNTIME_ERRORS as e:
+            raise click.ClickException(f"a model failed while running (finished replicates are kept): {e}")
         finally:
             if prog:
                 prog.stop()
@@ -314,6 +321,8 @@ def register(main: click.Group):
                 res = run_chapter(ch, Path(out), quick, replicates, workers, scheduler)
             except ExperimentError as e:
                 raise click.ClickException(str(e))
+            except RUNTIME_ERRORS as e:
+                raise click.ClickException(f"a model failed while running (finished replicates are kept): {e}")
             total_rt += res["robot_ticks"]
             n_better = sum(1 for c in res["comparisons"] if c["better"] not in ("neither",))
             click.echo(f"{ch}: {len(res['comparisons'])} comparisons ({n_better} significant) -> "
@@ -401,6 +410,18 @@ def register(main: click.Group):
             (n0, T0, d0, _), (n1, T1, d1, _) = rows[0], rows[-1]
             exp = math.log((d1 / T1) / (d0 / T0)) / math.log(n1 / n0)
             click.echo(f"scaling exponent of time per tick, {n0} -> {n1} robots: {exp:.2f} (1.00 = linear)")
+
+
+def _tune_with_progress(run_tune, sim, bounds, population, generations, trials, seed, objective, minimize,
+                        workers, elite, total):
+    if not sys.stderr.isatty():
+        return run_tune(sim, bounds, population, generations, trials, seed, objective, minimize, workers, elite)
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+    with Progress(TextColumn("evaluations"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
+                  transient=True) as prog:
+        task = prog.add_task("tune", total=total)
+        return run_tune(sim, bounds, population, generations, trials, seed, objective, minimize, workers, elite,
+                        progress=lambda: prog.advance(task))
 
 
 def _fmt(v: float) -> str:

@@ -265,3 +265,14 @@ def test_every_scenario_runs(name):
     r = Simulation(ctl, load(name), ticks=200).run_replicate(0, 0, path_every=10)
     assert r.stop_tick == 200 and r.samples.shape[0] == 2
     assert np.isfinite(r.paths[:, :, :2][~np.isnan(r.paths[:, :, 0])]).all()
+
+
+def test_division_by_zero_while_running_is_a_message(tmp_path):
+    """The checker cannot bound a memory that grows without limit; at run time the division
+    by zero ends in a message naming the .endo location, not a traceback."""
+    p = tmp_path / "div.endo"
+    p.write_text('model div host foraging\nmemory k: float = 5 { every: k - 1 }\n'
+                 'let inv = 1 / k\noutput speed = clamp(inv, 0, 50)\nstates { s: random_walk }\ninitial s\n')
+    assert endocrine.check_file(p).ok
+    code, _, err = run_cli("run", p, "--scenario", "ch4/octagon", "--ticks", "50")
+    assert code == 1 and "div.endo:3:15: division by zero" in err and "Traceback" not in err
