@@ -15,6 +15,7 @@ import numpy as np
 from endocrine.runtime import KernelError
 
 from . import engine as E
+from .runner import JAM_FIGURES, final_metrics
 
 # what a model that passed its checks can still raise at run time (a divisor the checker could
 # not bound, a value becoming NaN in checked mode): reported with its .endo location
@@ -64,15 +65,6 @@ def load_everything(model, scenario, params, robots=None, ticks=None):
     except (ScenarioMismatch, ValueError) as e:
         raise click.ClickException(str(e))
     return ctl, sim
-
-
-def final_metrics(sim, r) -> dict:
-    row = r.samples[-1] if len(r.samples) else np.zeros(len(E.METRICS))
-    out = {m: float(row[k]) for k, m in enumerate(E.METRICS) if m != "tick"}
-    out["stop_tick"] = r.stop_tick
-    for k, s in enumerate(sim.ctl.layout.states):
-        out[f"occupancy:{s}"] = float(row[len(E.METRICS) + k])
-    return out
 
 
 def series(sim, r) -> dict:

@@ -244,9 +244,9 @@ def run_job(job: Job) -> dict:
     P = sim.ctl.param_vector_for(dict(job.params))
     t0 = time.perf_counter()
     r = sim.run_replicate(job.replicate, job.seed, P=P)
+    from .runner import final_metrics
     cols = list(E.METRICS) + [f"occupancy:{s}" for s in sim.ctl.layout.states]
-    final = {c: float(r.samples[-1, k]) for k, c in enumerate(cols)} if len(r.samples) else {}
-    final["stop_tick"] = r.stop_tick
+    final = final_metrics(sim, r)
     return {"key": job.key, "final": final, "samples": r.samples.tolist(), "columns": cols,
             "robots": sim.n_robots, "ticks": sim.n_ticks, "seconds": time.perf_counter() - t0,
             "robot_ticks": r.stop_tick * sim.n_robots}

@@ -105,10 +105,51 @@ class Robots(_S):
 
 
 class Sensors(_S):
-    proximity: float = Field(0.5, gt=0, le=5, description="m")
-    avoid_cone: float = Field(90.0, gt=0, le=180, description="half-angle in front that triggers avoidance, degrees")
+    """What a robot senses (spec section 4b's Decision: two ranges)."""
+    avoid_range: float = Field(0.5, gt=0, le=5, description="m: walls and robots this near (body to body) start an "
+                               "avoidance manoeuvre and count as obstacles (the thesis' 50 cm)")
+    contact_range: float = Field(0.1, gt=0, le=5, description="m: what the `collision` input reports (the foot-bot's "
+                                 "proximity ring reaches 0.1 m)")
+    avoid_cone: float = Field(180.0, gt=0, le=180, description="half-angle around the heading that the proximity "
+                              "readings cover, degrees (180: the whole ring)")
     camera: float = Field(2.0, ge=0, le=20, description="item camera range, m (line of sight)")
-    rab: float = Field(5.0, ge=0, le=50, description="range-and-bearing range, m (line of sight); 0: no messages")
+    rab: float = Field(5.0, ge=0, le=5, description="range-and-bearing range, m (line of sight, at most the host's "
+                       "5 m); 0: no messages")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _renamed(cls, data):
+        if isinstance(data, dict) and "proximity" in data:
+            raise ValueError("sensors.proximity is now two keys: avoid_range (avoidance, 0.5 m) and "
+                             "contact_range (the collision input, 0.1 m)")
+        return data
+
+
+class Avoidance(_S):
+    """Avoidance and turning as ARGoS's foraging controller does them (footbot_foraging.cpp and
+    its foraging.argos settings): a diffusion vector, then soft and hard turns."""
+    straight_angle: float = Field(5.0, ge=0, le=180, description="degrees: a weak diffusion vector within this "
+                                  "angle ahead is ignored (go_straight_angle_range)")
+    delta: float = Field(0.1, ge=0, description="a diffusion vector shorter than this, straight ahead, is ignored")
+    no_turn: float = Field(10.0, ge=0, le=180, description="degrees: headings within this drive straight")
+    soft_turn: float = Field(70.0, ge=0, le=180, description="degrees: above this (from straight) a soft turn starts")
+    hard_turn: float = Field(90.0, gt=0, le=180, description="degrees: above this the robot turns in place")
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        if not self.no_turn <= self.soft_turn <= self.hard_turn:
+            raise ValueError("avoidance angles must satisfy no_turn <= soft_turn <= hard_turn")
+        return self
+
+
+class Nest(_S):
+    """Homing and resting (spec section 4b)."""
+    home_depth: float = Field(0.3, ge=0, le=10, description="m: homing heads for the nearest point this far "
+                              "inside the nest from its open sides")
+    rest_depth: float = Field(0.5, ge=0, le=10, description="m: a robot that rests in the nest first drives on "
+                              "until it is this far inside, away from the entrance")
+    settle_ticks: int = Field(100, ge=0, le=100_000, description="ticks a resting robot spends at most looking for "
+                              "its place in the nest")
 
 
 class Energy(_S):
@@ -128,8 +169,6 @@ class Demand(_S):
 class RandomWalk(_S):
     turn_probability: float = Field(0.02, ge=0, le=1, description="chance per tick of starting a random turn")
     max_turn: float = Field(180.0, ge=0, le=180, description="largest random turn, degrees")
-    escape_ticks: int = Field(10, ge=0, le=1000, description="ticks driven straight after turning away from an "
-                              "obstacle, before steering to a target again (every moving behaviour)")
 
 
 class Event(_S):
@@ -163,6 +202,8 @@ class Scenario(_S):
     energy: Energy = Energy()
     demand: Demand = Demand()
     random_walk: RandomWalk = RandomWalk()
+    avoidance: Avoidance = Avoidance()
+    nest: Nest = Nest()
     events: list[Event] = Field(default_factory=list)
 
     @model_validator(mode="after")

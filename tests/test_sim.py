@@ -62,12 +62,12 @@ def test_message_bearing_sign_and_distance(tmp_path):
     R.x[:3] = [1.0, 1.0, 2.0]
     R.y[:3] = [1.0, 2.0, 1.0]
     R.th[:3] = [0.0, 0.0, 0.0]                # robot 0 faces +x
-    E.sense(sim.W, R, 0, True)
+    E.sense(sim.W, sim.S, R, 0, True)
     got = {int(R.msg_src[j]): (R.msg_dist[j], R.msg_bear[j]) for j in range(R.msg_off[0], R.msg_off[1])}
     assert got[1][0] == pytest.approx(100.0) and got[1][1] == pytest.approx(math.pi / 2)    # to the left: +
     assert got[2][0] == pytest.approx(100.0) and got[2][1] == pytest.approx(0.0)
     R.y[1] = 0.0
-    E.sense(sim.W, R, 1, True)
+    E.sense(sim.W, sim.S, R, 1, True)
     got = {int(R.msg_src[j]): R.msg_bear[j] for j in range(R.msg_off[0], R.msg_off[1])}
     assert got[1] == pytest.approx(-math.pi / 2)                                            # to the right: -
 
@@ -79,7 +79,7 @@ def test_rab_blocked_by_walls(tmp_path):
     sim = Simulation(controller(text, tmp_path), sc)
     R, _, _ = sim._replicate_arrays(0, 0)
     R.x[:2], R.y[:2] = [1.0, 2.0], [1.0, 1.0]
-    E.sense(sim.W, R, 0, True)
+    E.sense(sim.W, sim.S, R, 0, True)
     assert R.msg_off[2] == 0
 
 
@@ -88,7 +88,7 @@ def test_bodies_never_overlap(tmp_path):
     # proximity 2 cm: avoidance nearly off, so bodies bump all the time and only the
     # collision rule keeps them apart
     sc = box_scenario(ticks=3000, boundary={"rect": [0, 0, 4, 4]}, robots={"count": 40, "start": [0.1, 0.1, 3.9, 3.9]},
-                      sensors={"rab": 0.0, "proximity": 0.02})
+                      sensors={"rab": 0.0, "avoid_range": 0.02, "contact_range": 0.02})
     sim = Simulation(controller(WALKER, tmp_path), sc)
     r = sim.run_replicate(0, 3, path_every=1)
     P = r.paths[:3000]
@@ -105,11 +105,13 @@ def test_bodies_never_overlap(tmp_path):
 
 # ---- energy ------------------------------------------------------------------------------
 def test_energy_of_standing_still(tmp_path):
+    """Idle robots outside the nest stand still from the first tick (in the nest they would
+    first drive on, away from its entrance)."""
     ctl = controller(IDLE, tmp_path)
-    sim = Simulation(ctl, box_scenario(ticks=400, robots={"count": 5, "start": [0.1, 0.1, 2.9, 2.9]}))
+    sim = Simulation(ctl, box_scenario(ticks=400, robots={"count": 5, "start": [0.1, 1.0, 2.9, 2.9]}))
     r = sim.run_replicate(0, 0)
     assert r.energy == pytest.approx(5 * 400 * 0.1 * 1.0)          # 1 unit per second each (table)
-    sim = Simulation(ctl, box_scenario(ticks=400, robots={"count": 5, "start": [0.1, 0.1, 2.9, 2.9]},
+    sim = Simulation(ctl, box_scenario(ticks=400, robots={"count": 5, "start": [0.1, 1.0, 2.9, 2.9]},
                                        energy={"model": "polynomial"}))
     r = sim.run_replicate(0, 0)
     assert r.energy == pytest.approx(5 * 400 * 0.1 * 2 * 0.05)      # P(0) = 0.05 W per wheel
@@ -129,18 +131,18 @@ def test_mapped_points_fifteen_cm_rule(tmp_path):
     R, _, _ = sim._replicate_arrays(0, 0)
     R.map_x.resize(0, refcheck=False) if False else None
     R2 = R._replace(map_x=np.zeros(100), map_y=np.zeros(100), map_next=np.zeros(100, np.int64))
-    assert E.record_point(sim.W, R2, 1.0, 1.0)
-    assert not E.record_point(sim.W, R2, 1.1, 1.0)     # 10 cm from a counted point
-    assert not E.record_point(sim.W, R2, 1.0, 1.149)
-    assert E.record_point(sim.W, R2, 1.2, 1.0)         # 20 cm from the first
-    assert E.record_point(sim.W, R2, 2.0, 2.0)
+    assert E.record_point(sim.W, sim.S, R2, 1.0, 1.0)
+    assert not E.record_point(sim.W, sim.S, R2, 1.1, 1.0)     # 10 cm from a counted point
+    assert not E.record_point(sim.W, sim.S, R2, 1.0, 1.149)
+    assert E.record_point(sim.W, sim.S, R2, 1.2, 1.0)         # 20 cm from the first
+    assert E.record_point(sim.W, sim.S, R2, 2.0, 2.0)
     assert R2.counters[E.CT_NMAP] == 3
 
 
 def test_energy_efficiency_definition(tmp_path):
     ctl = controller(IDLE, tmp_path)
     sc = box_scenario(ticks=100, sample_every=100, items={"count": 10, "place": [[0.2, 1.0, 2.8, 2.8]]},
-                      robots={"count": 2, "start": [0.1, 0.1, 2.9, 0.5]})
+                      robots={"count": 2, "start": [0.1, 0.65, 2.9, 0.95]})     # outside the nest: no settling
     r = Simulation(ctl, sc).run_replicate(0, 0)
     e_c = 2 * 100 * 0.1
     assert r.samples[-1][E.METRICS.index("energy_efficiency")] == pytest.approx((0 - e_c) / (10 * 2000))
@@ -153,15 +155,15 @@ def test_wall_removal_and_floor_swap_at_their_tick():
     R, _, _ = sim._replicate_arrays(0, 0)
     divider = [k for k, g in enumerate(sim.W.wall_group) if g == sim.wall_groups["divider"]]
     for t in range(4998, 5002):
-        E.apply_events(sim.W, R, t, *sim.events, sim.start_rect)
+        E.apply_events(sim.W, sim.S, R, t, *sim.events, sim.start_rect)
         assert R.wall_on[divider].all() == (t < 5000)
     ctl5 = endocrine.compile_model(ROOT / "models/ch5/hibas.endo")
     sim = Simulation(ctl5, load("ch5/two_area_swap"))
     R, _, _ = sim._replicate_arrays(0, 0)
     before = R.area_floor.copy()
-    E.apply_events(sim.W, R, 999, *sim.events, sim.start_rect)
+    E.apply_events(sim.W, sim.S, R, 999, *sim.events, sim.start_rect)
     assert (R.area_floor == before).all()
-    E.apply_events(sim.W, R, 1000, *sim.events, sim.start_rect)
+    E.apply_events(sim.W, sim.S, R, 1000, *sim.events, sim.start_rect)
     assert (R.area_floor == before[::-1]).all()
 
 
@@ -213,11 +215,14 @@ def test_unknown_scenario_lists_the_available_ones():
 
 def test_invalid_toml_value_names_key_line_and_range(tmp_path):
     p = tmp_path / "bad.toml"
-    p.write_text(open(ROOT / "models/ch4/scenarios/octagon.toml").read().replace("proximity = 0.5", "proximity = -2"))
+    p.write_text(open(ROOT / "models/ch4/scenarios/octagon.toml").read().replace("avoid_range = 0.5", "avoid_range = -2"))
     with pytest.raises(ScenarioError) as e:
         load(str(p))
-    line = next(k for k, l in enumerate(p.read_text().splitlines(), 1) if l.startswith("proximity"))
-    assert f"bad.toml:{line}: sensors.proximity: Input should be greater than 0" in str(e.value)
+    line = next(k for k, l in enumerate(p.read_text().splitlines(), 1) if l.startswith("avoid_range"))
+    assert f"bad.toml:{line}: sensors.avoid_range: Input should be greater than 0" in str(e.value)
+    p.write_text(open(ROOT / "models/ch4/scenarios/octagon.toml").read().replace("avoid_range = 0.5", "proximity = 0.5"))
+    with pytest.raises(ScenarioError, match="now two keys: avoid_range"):
+        load(str(p))
     p.write_text(open(ROOT / "models/ch4/scenarios/octagon.toml").read().replace("[robots]", "[robots]\ncolour = 3"))
     with pytest.raises(ScenarioError, match="robots.colour: unknown key"):
         load(str(p))

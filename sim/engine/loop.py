@@ -1,0 +1,199 @@
+"""The tick loop, compiled once for every model.
+
+    events -> sense -> the model's kernel -> act (behaviours, physics, deposits, energy, jam
+    figures) -> record
+
+The model's kernel arrives as a first-class function (Numba ``FunctionType`` of the kernel
+signature every target shares, :mod:`endocrine.runtime`), so this loop is compiled once, cached
+on disk, and a new model costs only its own kernel.
+"""
+from __future__ import annotations
+
+import math
+import threading
+
+import numpy as np
+from numba import njit, typeof, types
+
+from .behaviours import (ACT_NONE, ACT_PICK_UP, ACT_RECORD, DIRECT, HEADING, approach_item, avoid, go_home,
+                         go_to_area, hormone_steer, idle, random_walk, wall_follow)
+from .core import (B_APPROACH, B_AVOID, B_GO_HOME, B_GO_TO_AREA, B_IDLE, B_RANDOM_WALK, B_STEER, B_WALL_FOLLOW,
+                   O_SPEED, dist_to_nest, in_nest, region_at, wrap)
+from .energy import charge
+from .events import apply_events
+from .metrics import finished, record, record_point
+from .physics import deposit, free_spot, pick_up, wheels_from_heading
+from .sensing import gather_inputs, sense
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def act(W, S, R, tick, O, omap, state, bmap):
+    """Every robot, in index order: its behaviour, wheels, the move (refused if it would overlap),
+    pick-up or deposit, energy and wear, and the jam figures."""
+    n = R.x.shape[0]
+    dt = S.dt
+    for i in range(n):
+        R.delivered_ev[i] = False
+        R.picked_ev[i] = False
+    n_st = R.state_ticks.shape[0]
+    # arrays taken out of R once (see the performance notes in sim/engine/__init__.py)
+    r_active = R.active
+    r_area_floor = R.area_floor
+    r_avoid_flag = R.avoid_flag
+    r_beh = R.beh
+    r_blocked_ticks = R.blocked_ticks
+    r_carry = R.carry
+    r_item_x = R.item_x
+    r_item_y = R.item_y
+    r_max_dist = R.max_dist
+    r_moving_ticks = R.moving_ticks
+    r_near_wall_x = R.near_wall_x
+    r_near_wall_y = R.near_wall_y
+    r_settle = R.settle
+    r_speed_now = R.speed_now
+    r_state_ticks = R.state_ticks
+    r_th = R.th
+    r_typ = R.typ
+    r_vis_item = R.vis_item
+    r_wear = R.wear
+    r_x = R.x
+    r_y = R.y
+    for i in range(n):
+        if not r_active[i]:
+            continue
+        st = state[i]
+        beh = bmap[st]
+        if beh != B_IDLE:
+            r_settle[i] = 0
+        r_beh[i] = beh
+        r_avoid_flag[i] = False
+        # the commanded speed, cm/s: the model's speed output, else the nominal speed
+        cmd = S.speed
+        if omap[O_SPEED] >= 0 and O[omap[O_SPEED], i] > 0:
+            cmd = O[omap[O_SPEED], i]
+        factor = 1.0
+        if S.nareas > 0:
+            area_reg = region_at(W, r_x[i], r_y[i], 1)
+            if area_reg >= 0:
+                factor = W.floor_factor[r_typ[i], r_area_floor[W.reg_area[area_reg]]]
+        v_max = cmd * factor * r_wear[i] * 0.01 * dt          # m per tick
+        # the behaviour registry: behaviour id (the index in sim.host.BEHAVIOURS) -> its function
+        # (dispatched here, not in a function of its own: see the performance notes)
+        if beh == B_RANDOM_WALK:
+            mode, a, b, wants, action = random_walk(W, S, R, i, tick, v_max, O, omap)
+        elif beh == B_APPROACH:
+            mode, a, b, wants, action = approach_item(W, S, R, i, tick, v_max, O, omap)
+        elif beh == B_GO_HOME:
+            mode, a, b, wants, action = go_home(W, S, R, i, tick, v_max, O, omap)
+        elif beh == B_IDLE:
+            mode, a, b, wants, action = idle(W, S, R, i, tick, v_max, O, omap)
+        elif beh == B_GO_TO_AREA:
+            mode, a, b, wants, action = go_to_area(W, S, R, i, tick, v_max, O, omap)
+        elif beh == B_STEER:
+            mode, a, b, wants, action = hormone_steer(W, S, R, i, tick, v_max, O, omap)
+        elif beh == B_WALL_FOLLOW:
+            mode, a, b, wants, action = wall_follow(W, S, R, i, tick, v_max, O, omap)
+        elif beh == B_AVOID:
+            mode, a, b, wants, action = avoid(W, S, R, i, tick, v_max, O, omap)
+        else:
+            mode, a, b, wants, action = DIRECT, 0.0, 0.0, False, ACT_NONE
+        if action == ACT_PICK_UP:
+            pick_up(R, i, r_vis_item[i])
+        elif action == ACT_RECORD:
+            record_point(W, S, R, r_near_wall_x[i], r_near_wall_y[i])
+        if mode == HEADING:
+            v, w = wheels_from_heading(S, R, i, a, b, v_max)
+        else:
+            v, w = a, b
+        # turn, then drive unless that overlaps a wall or a robot
+        th = wrap(r_th[i] + w)
+        r_th[i] = th
+        moved = False
+        if v > 0:
+            nxp = r_x[i] + v * math.cos(th)
+            nyp = r_y[i] + v * math.sin(th)
+            if free_spot(W, S, R, i, nxp, nyp, 1):
+                r_x[i], r_y[i] = nxp, nyp
+                moved = True
+                if r_carry[i] >= 0:
+                    r_item_x[r_carry[i]], r_item_y[r_carry[i]] = nxp, nyp
+        if r_carry[i] >= 0 and in_nest(S, r_x[i], r_y[i]):
+            deposit(W, S, R, i, tick)
+        r_speed_now[i] = (v / (0.01 * dt)) if moved else 0.0
+        charge(S, R, i, v, w, cmd)
+        # jam figures: wanted to drive and did not (a refused move or a turn in place)
+        if wants:
+            r_moving_ticks[i] += 1
+            if not moved:
+                r_blocked_ticks[i] += 1
+        d = dist_to_nest(S, r_x[i], r_y[i])
+        if d > r_max_dist[i]:
+            r_max_dist[i] = d
+        if 0 <= st < n_st:
+            r_state_ticks[st] += 1
+
+
+def _run(kernel, W, S, R, F, I, X, O, EP, EN, off, fam, P, xmap, omap, bmap, ev_tick, ev_kind, ev_a, ev_b,
+         start_rect, ticks, sample_every, samples, trace_ids, trace, path_every, paths, state_row, n_states,
+         need_msgs, err):
+    n = F.shape[1]
+    si = 0
+    for t in range(ticks):
+        apply_events(W, S, R, t, ev_tick, ev_kind, ev_a, ev_b, start_rect)
+        sense(W, S, R, t, need_msgs)
+        gather_inputs(R, xmap, X)
+        kernel(n, t, P, F, I, X, O, EP, EN, off, fam, R.msg_off, R.msg_src, R.msg_dist, R.msg_bear, err)
+        if err[3] != 0:
+            return t
+        EP[:, :] = EN
+        state = I[state_row]
+        act(W, S, R, t, O, omap, state, bmap)
+        for q in range(trace_ids.shape[0]):
+            i = trace_ids[q]
+            c = 0
+            for row in range(F.shape[0]):
+                trace[t, q, c] = F[row, i]
+                c += 1
+            for row in range(X.shape[0]):
+                trace[t, q, c] = X[row, i]
+                c += 1
+            for row in range(O.shape[0]):
+                trace[t, q, c] = O[row, i]
+                c += 1
+            trace[t, q, c] = state[i]
+        if path_every > 0 and t % path_every == 0 and t // path_every < paths.shape[0]:
+            k = t // path_every
+            for i in range(n):
+                paths[k, i, 0] = R.x[i] if R.active[i] else np.nan
+                paths[k, i, 1] = R.y[i] if R.active[i] else np.nan
+                paths[k, i, 2] = state[i]
+        if (t + 1) % sample_every == 0 and si < samples.shape[0]:
+            record(W, S, R, t + 1, samples[si], state, n_states, O, omap)
+            si += 1
+        if finished(S, R):
+            if si < samples.shape[0]:
+                record(W, S, R, t + 1, samples[si], state, n_states, O, omap)
+                si += 1
+            return t + 1
+    return ticks
+
+
+_LOOPS: dict = {}
+_LOCK = threading.Lock()
+
+
+def compiled_loop(kernel, args):
+    """The loop compiled for the kernel's signature and the types of the other arguments
+    (the same for every model and scenario, so one cached compilation serves them all)."""
+    ksig = kernel.nopython_signatures[0]
+    sig = types.int64(types.FunctionType(ksig), *[typeof(a) for a in args])
+    with _LOCK:
+        fn = _LOOPS.get(sig)
+        if fn is None:
+            fn = _LOOPS[sig] = njit(sig, cache=True, nogil=True, error_model='numpy')(_run)
+    return fn
+
+
+def run(kernel, *args):
+    """Run the loop (see :func:`_run` for the arguments); returns the tick it stopped at."""
+    return compiled_loop(kernel, args)(kernel, *args)

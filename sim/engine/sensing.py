@@ -1,0 +1,234 @@
+"""Sensing: grids, proximity (the avoidance vector and contact), the item camera, the host
+inputs of :mod:`sim.host`, and range-and-bearing messages.
+
+Proximity follows the foot-bot (spec section 4b): every wall and robot within ``avoid_range``
+and within ``avoid_cone`` of the heading adds a reading to a *diffusion vector*, pointing at
+it with weight ``1 - distance / avoid_range`` (ARGoS footbot_foraging.cpp, DiffusionVector);
+``collision`` is anything within ``contact_range`` (the ring's 10 cm).
+"""
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from .core import (CT_ACTIVE, CT_DELIVERED, CT_DROPPED, CT_ITEMS_DIRTY, CT_NMSG, I_AT_NEST, I_AVOIDING,
+                   I_COLLISION, I_DELIVERED, I_DEMAND, I_FLOOR, I_HOLDING, I_IN_AREA, I_ITEM_VISIBLE, I_OBSTACLE,
+                   I_PICKED_UP, I_SPEED_NOW, I_SWARM_SIZE, build_grid, in_nest, line_of_sight, region_at,
+                   seg_point, segments_cross, wrap)
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def sense(W, S, R, tick, need_msgs):
+    n = R.x.shape[0]
+    r = S.radius
+    rng, contact, cone, cam = S.avoid_range, S.contact_range, S.avoid_cone, S.camera
+    build_grid(W, R.x, R.y, R.active, S.fcell, S.fnx, S.fny, R.rcell_start, R.rcell_items)
+    if R.counters[CT_ITEMS_DIRTY]:
+        build_grid(W, R.item_x, R.item_y, R.item_state == 0, S.icell, S.inx, S.iny, R.icell_start, R.icell_items)
+        R.counters[CT_ITEMS_DIRTY] = 0
+    HX = R.HX
+    t_s = max(tick * S.dt, S.dt)
+    demand = 0.0
+    if S.demand_t > 0:
+        demand = S.demand_t / S.allot - (R.counters[CT_DELIVERED] + 1) / t_s
+    demand = max(-100.0, min(100.0, demand))
+    walls, wall_on = W.walls, R.wall_on
+    xs, ys, ths, active = R.x, R.y, R.th, R.active
+    rstart, ritems = R.rcell_start, R.rcell_items
+    cell = S.fcell
+    nx, ny = S.fnx, S.fny
+    reach2 = (rng + 2 * r) ** 2
+    reach = rng + r
+    wbox = W.wall_box
+    # arrays taken out of R once: an attribute of a tuple read inside a loop can cost an atomic
+    # reference count per read (see the performance notes in sim/engine/__init__.py)
+    r_HX = R.HX
+    r_active = R.active
+    r_avoid_flag = R.avoid_flag
+    r_carry = R.carry
+    r_delivered_ev = R.delivered_ev
+    r_diff_x = R.diff_x
+    r_diff_y = R.diff_y
+    r_icell_items = R.icell_items
+    r_icell_start = R.icell_start
+    r_item_state = R.item_state
+    r_item_x = R.item_x
+    r_item_y = R.item_y
+    r_near_obst_d = R.near_obst_d
+    r_near_rob_b = R.near_rob_b
+    r_near_rob_d = R.near_rob_d
+    r_near_wall_d = R.near_wall_d
+    r_near_wall_x = R.near_wall_x
+    r_near_wall_y = R.near_wall_y
+    r_picked_ev = R.picked_ev
+    r_rcell_items = R.rcell_items
+    r_rcell_start = R.rcell_start
+    r_speed_now = R.speed_now
+    r_th = R.th
+    r_vis_item = R.vis_item
+    r_wall_on = R.wall_on
+    r_x = R.x
+    r_y = R.y
+    for i in range(n):
+        if not active[i]:
+            for q in range(HX.shape[0]):
+                HX[q, i] = 0.0
+            r_vis_item[i] = -1
+            continue
+        xi, yi, ti = xs[i], ys[i], ths[i]
+        ci, si = math.cos(ti), math.sin(ti)
+        vx, vy = 0.0, 0.0            # the diffusion vector, in the robot's frame
+        touch = False
+        wd, wx, wy = 1e9, 0.0, 0.0
+        for k in range(walls.shape[0]):
+            if not wall_on[k] or xi < wbox[k, 0] - reach or xi > wbox[k, 2] + reach or \
+                    yi < wbox[k, 1] - reach or yi > wbox[k, 3] + reach:
+                continue       # out of range (the nearest wall only matters within it)
+            d, cx, cy = seg_point(walls[k, 0], walls[k, 1], walls[k, 2], walls[k, 3], xi, yi)
+            d -= r
+            if d < wd:
+                wd, wx, wy = d, cx, cy
+            if d < rng:
+                if d < contact:
+                    touch = True
+                # bearing of the closest point, in the robot's frame
+                ex, ey = cx - xi, cy - yi
+                fx, fy = ex * ci + ey * si, -ex * si + ey * ci
+                L = math.hypot(fx, fy)
+                if L > 0 and abs(math.atan2(fy, fx)) <= cone:
+                    w = 1.0 - max(d, 0.0) / rng
+                    vx += w * fx / L
+                    vy += w * fy / L
+        rd, rb = 1e9, 0.0
+        cx0 = int((xi - W.bbox[0]) / cell)
+        cy0 = int((yi - W.bbox[1]) / cell)
+        for gy in range(max(cy0 - 1, 0), min(cy0 + 2, ny)):
+            for gx in range(max(cx0 - 1, 0), min(cx0 + 2, nx)):
+                c = gy * nx + gx
+                for q in range(rstart[c], rstart[c + 1]):
+                    j = ritems[q]
+                    if j == i:
+                        continue
+                    ex, ey = xs[j] - xi, ys[j] - yi
+                    cd2 = ex * ex + ey * ey
+                    if cd2 < reach2:
+                        cd = math.sqrt(cd2)
+                        d = cd - 2 * r
+                        if d < contact:
+                            touch = True
+                        fx, fy = ex * ci + ey * si, -ex * si + ey * ci
+                        b = math.atan2(fy, fx)
+                        if d < rd:
+                            rd, rb = d, b
+                        if cd > 0 and abs(b) <= cone:
+                            w = 1.0 - max(d, 0.0) / rng
+                            vx += w * fx / cd
+                            vy += w * fy / cd
+        r_near_wall_d[i], r_near_wall_x[i], r_near_wall_y[i] = wd, wx, wy
+        r_near_rob_d[i], r_near_rob_b[i] = rd, rb
+        r_diff_x[i], r_diff_y[i] = vx, vy
+        r_near_obst_d[i] = min(wd, rd)
+        # item camera: the nearest free item in range with line of sight
+        best = -1
+        if cam > 0:
+            # the nearest item in range; line of sight is tested for it alone, and only if
+            # that fails are all candidates tested (same answer, far fewer tests)
+            best = nearest_item(W, S, R, xi, yi, cam, False)
+            if best >= 0 and not line_of_sight(W, R, xi, yi, r_item_x[best], r_item_y[best]):
+                best = nearest_item(W, S, R, xi, yi, cam, True)
+        r_vis_item[i] = best
+        area_reg = region_at(W, xi, yi, 1) if S.nareas > 0 else -1
+        HX[I_AVOIDING, i] = 1.0 if r_avoid_flag[i] else 0.0
+        HX[I_COLLISION, i] = 1.0 if touch else 0.0
+        HX[I_ITEM_VISIBLE, i] = 1.0 if best >= 0 else 0.0
+        HX[I_HOLDING, i] = 1.0 if r_carry[i] >= 0 else 0.0
+        HX[I_AT_NEST, i] = 1.0 if in_nest(S, xi, yi) else 0.0
+        HX[I_DELIVERED, i] = 1.0 if r_delivered_ev[i] else 0.0
+        HX[I_PICKED_UP, i] = 1.0 if r_picked_ev[i] else 0.0
+        HX[I_DEMAND, i] = demand
+        HX[I_SPEED_NOW, i] = r_speed_now[i]
+        HX[I_FLOOR, i] = float(W.reg_area[area_reg]) if area_reg >= 0 else 0.0
+        HX[I_IN_AREA, i] = 1.0 if area_reg >= 0 else 0.0
+        HX[I_OBSTACLE, i] = 1.0 if wd < rng else 0.0
+        HX[I_SWARM_SIZE, i] = float(R.counters[CT_ACTIVE])
+    if need_msgs:
+        messages(W, S, R)
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def nearest_item(W, S, R, xi, yi, cam, need_los):
+    """The nearest free item within ``cam`` of (xi, yi) (with line of sight if asked), or -1."""
+    best, best_d2 = -1, cam * cam
+    icell = S.icell
+    inx, iny = S.inx, S.iny
+    ix0 = int((xi - W.bbox[0]) / icell)
+    iy0 = int((yi - W.bbox[1]) / icell)
+    istart, iitems, ix, iy, istate = R.icell_start, R.icell_items, R.item_x, R.item_y, R.item_state
+    walls, wall_on = W.walls, R.wall_on
+    for gy in range(max(iy0 - 1, 0), min(iy0 + 2, iny)):
+        for gx in range(max(ix0 - 1, 0), min(ix0 + 2, inx)):
+            c = gy * inx + gx
+            for q in range(istart[c], istart[c + 1]):
+                it = iitems[q]
+                if istate[it] != 0:
+                    continue
+                dx, dy = ix[it] - xi, iy[it] - yi
+                d2 = dx * dx + dy * dy
+                if d2 < best_d2 and (not need_los or _clear(walls, wall_on, xi, yi, ix[it], iy[it])):
+                    best, best_d2 = it, d2
+    return best
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def _clear(walls, wall_on, x1, y1, x2, y2):
+    for k in range(walls.shape[0]):
+        if wall_on[k] and segments_cross(x1, y1, x2, y2, walls[k, 0], walls[k, 1], walls[k, 2], walls[k, 3]):
+            return False
+    return True
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def messages(W, S, R):
+    """Range-and-bearing: active robots within range with line of sight, as a CSR list; at
+    most ``max_msgs`` per robot per tick (the host's max_neighbours), the rest counted."""
+    n = R.x.shape[0]
+    rab = S.rab
+    walls = W.walls
+    build_grid(W, R.x, R.y, R.active, S.ccell, S.cnx, S.cny, R.ccell_start, R.ccell_items)
+    cell = S.ccell
+    nx, ny = S.cnx, S.cny
+    cap = R.msg_src.shape[0]
+    k = 0
+    R.msg_off[0] = 0
+    for i in range(n):
+        if R.active[i]:
+            xi, yi = R.x[i], R.y[i]
+            got = 0
+            cx0 = int((xi - W.bbox[0]) / cell)
+            cy0 = int((yi - W.bbox[1]) / cell)
+            for gy in range(max(cy0 - 1, 0), min(cy0 + 2, ny)):
+                for gx in range(max(cx0 - 1, 0), min(cx0 + 2, nx)):
+                    c = gy * nx + gx
+                    for q in range(R.ccell_start[c], R.ccell_start[c + 1]):
+                        j = R.ccell_items[q]
+                        if j == i:
+                            continue
+                        d = math.hypot(R.x[j] - xi, R.y[j] - yi)
+                        if d <= rab and line_of_sight(W, R, xi, yi, R.x[j], R.y[j]):
+                            if got >= S.max_msgs or k >= cap:
+                                R.counters[CT_DROPPED] += 1
+                                continue
+                            R.msg_src[k] = j
+                            R.msg_dist[k] = d * 100.0   # cm
+                            R.msg_bear[k] = wrap(math.atan2(R.y[j] - yi, R.x[j] - xi) - R.th[i])
+                            k += 1
+                            got += 1
+        R.msg_off[i + 1] = k
+    R.counters[CT_NMSG] = k
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def gather_inputs(R, xmap, X):
+    for q in range(xmap.shape[0]):
+        X[q, :] = R.HX[xmap[q], :]
