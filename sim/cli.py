@@ -15,7 +15,8 @@ import numpy as np
 from endocrine.runtime import KernelError
 
 from . import engine as E
-from .runner import JAM_FIGURES, final_metrics
+from .host import MAX_NEIGHBOURS
+from .runner import final_metrics
 
 # what a model that passed its checks can still raise at run time (a divisor the checker could
 # not bound, a value becoming NaN in checked mode): reported with its .endo location
@@ -145,6 +146,7 @@ def register(main: click.Group):
         click.echo("  ".join(h.rjust(w) for h, w in zip(head, widths)))
         for r in rows:
             click.echo("  ".join(c.rjust(w) for c, w in zip(r, widths)))
+        _print_jam(sim, reps)
         click.echo(f"({wall:.1f} s)", err=True)
 
     @main.command()
@@ -414,6 +416,27 @@ def _tune_with_progress(run_tune, sim, bounds, population, generations, trials, 
         task = prog.add_task("tune", total=total)
         return run_tune(sim, bounds, population, generations, trials, seed, objective, minimize, workers, elite,
                         progress=lambda: prog.advance(task))
+
+
+def _print_jam(sim, reps):
+    """The jam figures (spec section 4b): how much robots were blocked, how many carry an item at
+    the end, how far they got from the nest, and where their time went."""
+    states = list(sim.ctl.layout.states)
+    jam = [("blocked %", "blocked_pct"), ("worst robot blocked %", "blocked_pct_max"),
+           ("carrying at end", "carrying_end"), ("furthest from nest (m)", "max_dist_from_nest"),
+           ("median furthest (m)", "median_max_dist_from_nest")]
+    head = ["replicate"] + [h for h, _ in jam] + [f"time in {s} %" for s in states]
+    rows = [[str(rep["replicate"])] + [_fmt(round(rep["final"][k], 2)) for _, k in jam]
+            + [_fmt(round(100 * rep["final"].get(f"time:{s}", 0.0), 1)) for s in states] for rep in reps]
+    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(head)]
+    click.echo("jams and time per state (docs/simulator.md, 'Jams'):")
+    click.echo("  ".join(h.rjust(w) for h, w in zip(head, widths)))
+    for r in rows:
+        click.echo("  ".join(c.rjust(w) for c, w in zip(r, widths)))
+    dropped = sum(rep["final"].get("messages_dropped", 0) for rep in reps)
+    if dropped:
+        click.echo(f"warning: {dropped} range-and-bearing messages were dropped (more than "
+                   f"{MAX_NEIGHBOURS} neighbours)", err=True)
 
 
 def _fmt(v: float) -> str:

@@ -13,6 +13,7 @@
 
 What the engine offers a model (inputs, outputs, behaviours) is declared in :mod:`sim.host`.
 """
+from . import _cache  # noqa: F401  (first: where the engine's compiled code is cached)
 from ..host import BEHAVIOURS, HOST_INPUTS, HOST_OUTPUTS  # noqa: F401
 from .core import *  # noqa: F401,F403
 from .core import INT_SETTINGS, SETTINGS, Rep, Settings, World  # noqa: F401

@@ -40,7 +40,12 @@ def wheels_from_heading(S, R, i, hx, hy, v_max):
         lw, rw = s1, s2
     else:
         lw, rw = s2, s1
-    return 0.5 * (lw + rw), (rw - lw) / S.axle
+    w = (rw - lw) / S.axle
+    # a tick never turns past the heading: at 0.1 s a tick a fast robot's hard turn (35 cm/s:
+    # 29 degrees a tick) would overshoot the no-turn window forever
+    if abs(w) > a:
+        w = a if w > 0 else -a
+    return 0.5 * (lw + rw), w
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
