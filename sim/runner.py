@@ -194,8 +194,8 @@ class Simulation:
             dt=0.1, radius=r.radius, speed=r.speed, turn=math.radians(r.turn_rate) * 0.1, axle=r.axle,
             avoid_range=s.avoid_range, contact_range=s.contact_range, avoid_cone=math.radians(s.avoid_cone),
             camera=s.camera, rab=s.rab, max_msgs=MAX_NEIGHBOURS,
-            straight_angle=math.radians(av.straight_angle), delta=av.delta, no_turn=math.radians(av.no_turn),
-            soft_turn=math.radians(av.soft_turn), hard_turn=math.radians(av.hard_turn),
+            delta=av.delta, no_turn=math.radians(av.no_turn),
+            soft_turn=math.radians(av.soft_turn), hard_turn=math.radians(av.hard_turn), goal_weight=av.goal_weight,
             has_nest=int(bool(nests)), nest_x0=nest_rect[0], nest_y0=nest_rect[1], nest_x1=nest_rect[2],
             nest_y1=nest_rect[3], nest_open_b=int(self.nest_open[0]), nest_open_r=int(self.nest_open[1]),
             nest_open_t=int(self.nest_open[2]), nest_open_l=int(self.nest_open[3]),
@@ -363,7 +363,8 @@ class Simulation:
             msg_bear=np.zeros(cap), near_wall_x=F(), near_wall_y=F(), near_wall_d=F(), near_rob_d=F(),
             near_rob_b=F(), diff_x=F(), diff_y=F(), near_obst_d=F(), vis_item=F(-1, np.int64),
             blocked_ticks=F(0, np.int64), moving_ticks=F(0, np.int64), max_dist=F(),
-            state_ticks=np.zeros(max(1, len(self.ctl.layout.states)), np.int64))
+            state_ticks=np.zeros(max(1, len(self.ctl.layout.states)), np.int64),
+            state_blocked=np.zeros(max(1, len(self.ctl.layout.states)), np.int64))
         R.counters[E.CT_ACTIVE] = n0
         R.counters[E.CT_ITEMS_DIRTY] = 1
         st = self.ctl.init(n, seed=0, families=self.families)
@@ -491,6 +492,8 @@ class Simulation:
                "messages_dropped": int(R.counters[E.CT_DROPPED])}
         for k, s in enumerate(states):
             out[f"time:{s}"] = float(R.state_ticks[k] / total) if k < len(R.state_ticks) else 0.0
+            # the share of that state's robot-time spent blocked
+            out[f"blocked:{s}"] = float(100.0 * R.state_blocked[k] / max(1, R.state_ticks[k])) if k < len(R.state_ticks) else 0.0
         return out
 
     def run(self, seed: int = 0, replicates: int = 1, workers: int = 1, trace_ids=(), path_every: int = 0,

@@ -128,12 +128,13 @@ class Sensors(_S):
 class Avoidance(_S):
     """Avoidance and turning as ARGoS's foraging controller does them (footbot_foraging.cpp and
     its foraging.argos settings): a diffusion vector, then soft and hard turns."""
-    straight_angle: float = Field(5.0, ge=0, le=180, description="degrees: a weak diffusion vector within this "
-                                  "angle ahead is ignored (go_straight_angle_range)")
-    delta: float = Field(0.1, ge=0, description="a diffusion vector shorter than this, straight ahead, is ignored")
+    delta: float = Field(0.1, ge=0, description="a diffusion vector shorter than this is ignored (one reading "
+                         "weighs 1 - distance / avoid_range: 0.1 is a robot or wall 45 cm away)")
     no_turn: float = Field(10.0, ge=0, le=180, description="degrees: headings within this drive straight")
     soft_turn: float = Field(70.0, ge=0, le=180, description="degrees: above this (from straight) a soft turn starts")
     hard_turn: float = Field(90.0, gt=0, le=180, description="degrees: above this the robot turns in place")
+    goal_weight: float = Field(1.0, gt=0, le=10, description="weight of the goal direction against the diffusion "
+                               "vector when going somewhere (ARGoS's foraging example: 1)")
 
     @model_validator(mode="after")
     def _ordered(self):
@@ -148,8 +149,8 @@ class Nest(_S):
                               "inside the nest from its open sides")
     rest_depth: float = Field(0.5, ge=0, le=10, description="m: a robot that rests in the nest first drives on "
                               "until it is this far inside, away from the entrance")
-    settle_ticks: int = Field(100, ge=0, le=100_000, description="ticks a resting robot spends at most looking for "
-                              "its place in the nest")
+    settle_ticks: int = Field(300, ge=0, le=100_000, description="ticks a resting robot spends at most looking for "
+                              "its place in the nest (then it stops where it is)")
 
 
 class Energy(_S):

@@ -30,9 +30,11 @@ ACT_NONE, ACT_PICK_UP, ACT_RECORD = 0, 1, 2
 @njit(cache=True, nogil=True, error_model='numpy')
 def escape_vector(S, vx, vy):
     """(avoiding?, ex, ey): the unit vector away from the diffusion vector (vx, vy), in the
-    robot's frame, or (False, 1, 0) when it is short and within ``straight_angle`` ahead."""
+    robot's frame, when the vector is at least ``delta`` long; else (False, 1, 0), straight on.
+    (ARGoS also ignores a strong vector within ``straight_angle`` ahead: its 10 cm readings
+    are all near 1, ours are graded over 50 cm, so a length threshold plays that part.)"""
     L = math.sqrt(vx * vx + vy * vy)
-    if L < S.delta and abs(math.atan2(vy, vx)) <= S.straight_angle:
+    if L < S.delta:
         return False, 1.0, 0.0
     return True, -vx / L, -vy / L
 
@@ -50,13 +52,21 @@ def to_frame(x, y, th, tx, ty):
 
 @njit(cache=True, nogil=True, error_model='numpy')
 def goal_heading(S, vx, vy, gx, gy, v_max, obstacles_count):
-    """(heading x, heading y, avoiding?) to a goal (unit vector gx, gy in the robot's frame),
-    plus the escape vector when obstacles count: ARGoS's ReturnToNest (max speed x diffusion +
-    max speed x light)."""
-    if obstacles_count:
-        act, ex, ey = escape_vector(S, vx, vy)
-        if act:
-            return v_max * (ex + gx), v_max * (ey + gy), abs(math.atan2(ey, ex)) > S.no_turn
+    """(heading x, heading y, avoiding?) to a goal (unit vector gx, gy in the robot's frame):
+    ``goal_weight`` x the goal minus the diffusion vector (ARGoS's ReturnToNest adds the goal
+    to the escape direction; ours is graded by distance, so near obstacles push hard and far
+    ones only nudge). When the two cancel (an obstacle straight between the robot and its
+    goal) a robot without noise would stand for ever: it keeps left of the obstacle instead."""
+    if obstacles_count and vx * vx + vy * vy >= S.delta * S.delta:
+        g = S.goal_weight
+        hx, hy = g * gx - vx, g * gy - vy
+        L = math.sqrt(hx * hx + hy * hy)
+        if L < 0.2 * g:
+            Lv = math.sqrt(vx * vx + vy * vy)
+            hx, hy = vy / Lv, -vx / Lv           # the escape direction turned a quarter left
+            L = 1.0
+        avoiding = abs(wrap(math.atan2(hy, hx) - math.atan2(gy, gx))) > S.no_turn
+        return v_max * hx / L, v_max * hy / L, avoiding
     return v_max * gx, v_max * gy, False
 
 

@@ -33,7 +33,7 @@ SETTINGS = (
     # sensing
     "avoid_range", "contact_range", "avoid_cone", "camera", "rab", "max_msgs",
     # avoidance and turning (ARGoS footbot_foraging: diffusion vector, wheel turning mechanism)
-    "straight_angle", "delta", "no_turn", "soft_turn", "hard_turn",
+    "delta", "no_turn", "soft_turn", "hard_turn", "goal_weight",
     # the nest (its first region) and which of its sides (bottom, right, top, left) open onto the arena;
     # homing and resting in it
     "has_nest", "nest_x0", "nest_y0", "nest_x1", "nest_y1", "nest_open_b", "nest_open_r", "nest_open_t",
@@ -74,7 +74,7 @@ Rep = namedtuple("Rep", [
     "near_wall_x", "near_wall_y", "near_wall_d", "near_rob_d", "near_rob_b", "diff_x", "diff_y", "near_obst_d",
     "vis_item",
     # jam figures, per robot
-    "blocked_ticks", "moving_ticks", "max_dist", "state_ticks"])
+    "blocked_ticks", "moving_ticks", "max_dist", "state_ticks", "state_blocked"])
 
 # counters (int64)
 CT_DELIVERED, CT_ACTIVE, CT_STOP_TICK, CT_NMAP, CT_NMSG, CT_DROPPED, CT_ITEMS_DIRTY = range(7)

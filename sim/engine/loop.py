@@ -52,6 +52,7 @@ def act(W, S, R, tick, O, omap, state, bmap):
     r_settle = R.settle
     r_speed_now = R.speed_now
     r_state_ticks = R.state_ticks
+    r_state_blocked = R.state_blocked
     r_th = R.th
     r_typ = R.typ
     r_vis_item = R.vis_item
@@ -126,6 +127,8 @@ def act(W, S, R, tick, O, omap, state, bmap):
             r_moving_ticks[i] += 1
             if not moved:
                 r_blocked_ticks[i] += 1
+                if 0 <= st < n_st:
+                    r_state_blocked[st] += 1
         d = dist_to_nest(S, r_x[i], r_y[i])
         if d > r_max_dist[i]:
             r_max_dist[i] = d
