@@ -1,18 +1,23 @@
 /*
- * An ARGoS foot-bot controller running the Chapter 4 sleep model compiled to C.
- * Not built by the project's CI (ARGoS is not a dependency); it shows where the sensor
- * readings, the range-and-bearing messages and the wheel commands go.
+ * An ARGoS foot-bot controller run by the Chapter 4 sleep model (models/ch4/sleep.endo)
+ * compiled to C:
  *
  *   endocrine compile models/ch4/sleep.endo --target c -o sleep_arbitration.h
  *
- * Build it as any ARGoS controller (CMake with the ARGoS package), with sleep_arbitration.h
- * next to this file. The generated header is plain C99 and compiles as C++ too.
+ * (run_replicates.sh does this and builds the plugin; see docs/embedding.md.) The behaviours
+ * (avoidance, phototaxis, nest detection) are in endocrine_footbot.cpp; this file only turns
+ * the sensed quantities into the model's inputs and its state into a behaviour.
+ *
+ * The .argos file names the library and the tag "endocrine_sleep_controller":
+ *
+ *   <endocrine_sleep_controller id="sleep" library="build/libendocrine_argos">
+ *     ... sensors and actuators ...
+ *     <params>
+ *       <behaviour max_speed="10" avoid_range="0.1" />
+ *       <model gamma_A="0.2" sleep_check_after_deposit="1" />   (any of the model's parameters)
+ *     </params>
  */
-#include <argos3/core/control_interface/ci_controller.h>
-#include <argos3/core/utility/math/rng.h>
-#include <argos3/plugins/robots/generic/control_interface/ci_differential_steering_actuator.h>
-#include <argos3/plugins/robots/foot-bot/control_interface/ci_footbot_proximity_sensor.h>
-#include <argos3/plugins/robots/foot-bot/control_interface/ci_footbot_motor_ground_sensor.h>
+#include "endocrine_footbot.h"
 
 extern "C" {
 #include "sleep_arbitration.h"
@@ -20,70 +25,70 @@ extern "C" {
 
 using namespace argos;
 
-class CSleepController : public CCI_Controller {
+class CSleepController : public CEndocrineFootBot {
 public:
-   void Init(TConfigurationNode& t_node) override {
-      m_pcWheels = GetActuator<CCI_DifferentialSteeringActuator>("differential_steering");
-      m_pcProximity = GetSensor<CCI_FootBotProximitySensor>("footbot_proximity");
-      m_pcGround = GetSensor<CCI_FootBotMotorGroundSensor>("footbot_motor_ground");
-      sleep_arbitration_default_params(&m_sParams);
-      /* parameters can be changed here (from the XML, say); then recompute the derived ones */
-      sleep_arbitration_update_params(&m_sParams);
-      /* a robot's own random stream: derive it from the experiment seed and the robot id */
-      sleep_arbitration_init(&m_sState, &m_sParams, std::hash<std::string>()(GetId()));
-      m_nTick = 0;
+   virtual int NumStates() const { return SLEEP_ARBITRATION_N_STATES; }
+   virtual const char* StateName(int n) const {
+      static const char* const kNames[SLEEP_ARBITRATION_N_STATES] = {"search", "approach", "carry", "retreat", "rest"};
+      return (n >= 0 && n < SLEEP_ARBITRATION_N_STATES) ? kNames[n] : "?";
    }
 
-   void ControlStep() override {
+protected:
+   virtual void InitModel(TConfigurationNode& t_node) {
+      sleep_arbitration_default_params(&m_sParams);
+      if (NodeExists(t_node, "model")) {
+         TConfigurationNode& tM = GetNode(t_node, "model");
+         GetNodeAttributeOrDefault(tM, "H_sat", m_sParams.H_sat, m_sParams.H_sat);
+         GetNodeAttributeOrDefault(tM, "lambda_A", m_sParams.lambda_A, m_sParams.lambda_A);
+         GetNodeAttributeOrDefault(tM, "gamma_A", m_sParams.gamma_A, m_sParams.gamma_A);
+         GetNodeAttributeOrDefault(tM, "alpha_h", m_sParams.alpha_h, m_sParams.alpha_h);
+         GetNodeAttributeOrDefault(tM, "lambda_h", m_sParams.lambda_h, m_sParams.lambda_h);
+         GetNodeAttributeOrDefault(tM, "gamma_h", m_sParams.gamma_h, m_sParams.gamma_h);
+         GetNodeAttributeOrDefault(tM, "lambda_S", m_sParams.lambda_S, m_sParams.lambda_S);
+         GetNodeAttributeOrDefault(tM, "gamma_S", m_sParams.gamma_S, m_sParams.gamma_S);
+         GetNodeAttributeOrDefault(tM, "sleep_check_after_deposit", m_sParams.sleep_check_after_deposit,
+                                   m_sParams.sleep_check_after_deposit);
+      }
+      sleep_arbitration_update_params(&m_sParams);
+   }
+
+   virtual void ResetModel() {
+      sleep_arbitration_init(&m_sState, &m_sParams, RobotSeed());
+      m_nState = m_sState.state;
+   }
+
+   virtual EBehaviour StepModel() {
       /* 1. sensors -> inputs (booleans as 0/1) */
+      const SItemSense& sItems = GetItemSense();
       sleep_arbitration_inputs in;
-      bool bObstacle = false;
-      for (const auto& r : m_pcProximity->GetReadings())
-         if (r.Value > 0.1) { bObstacle = true; break; }   /* something within ~50 cm */
-      bool bNest = false;
-      for (const auto& g : m_pcGround->GetReadings())
-         if (g.Value < 0.2) bNest = true;                  /* dark floor = nest */
-      in.avoiding = (m_bMoving && bObstacle) ? 1.0 : 0.0;
-      in.delivered = m_bJustDeposited ? 1.0 : 0.0;
-      in.item_visible = m_bItemSeen ? 1.0 : 0.0;         /* from your camera / item logic */
-      in.holding = m_bHolding ? 1.0 : 0.0;
-      in.at_nest = bNest ? 1.0 : 0.0;
+      in.avoiding = m_bAvoiding ? 1.0 : 0.0;          /* the diffusion vector turned the robot */
+      in.delivered = sItems.Delivered ? 1.0 : 0.0;    /* dropped in the nest this tick (loop functions) */
+      in.item_visible = sItems.Visible ? 1.0 : 0.0;   /* the item camera (loop functions) */
+      in.holding = sItems.Holding ? 1.0 : 0.0;
+      in.at_nest = m_bInNest ? 1.0 : 0.0;             /* back ground sensors on the nest grey */
 
-      /* 2. one tick of the hormone controller (no messages in Chapter 4: 0 received) */
+      /* 2. one tick of the hormone controller (Chapter 4 has no messages) */
       sleep_arbitration_outputs out;
-      sleep_arbitration_message emitted;                 /* what a robot with messages would broadcast */
-      int code = sleep_arbitration_step(&m_sState, &m_sParams, &in, nullptr, 0, m_nTick++, &out, &emitted);
-      if (code != 0) LOGERR << sleep_arbitration_error_where(code) << ": division by zero" << std::endl;
+      sleep_arbitration_message emitted;
+      int nCode = sleep_arbitration_step(&m_sState, &m_sParams, &in, nullptr, 0, m_nTick, &out, &emitted);
+      if (nCode != 0)
+         LOGERR << GetId() << ": " << sleep_arbitration_error_where(nCode) << ": division by zero" << std::endl;
+      m_nState = out.state;
 
-      /* 3. the state selects the behaviour; the behaviours are yours */
+      /* 3. the state selects the behaviour */
       switch (out.state) {
-         case SLEEP_ARBITRATION_STATE_SEARCH:   RandomWalkWithAvoidance(); break;
-         case SLEEP_ARBITRATION_STATE_APPROACH: ApproachItem(); break;
+         case SLEEP_ARBITRATION_STATE_SEARCH:   return RANDOM_WALK;
+         case SLEEP_ARBITRATION_STATE_APPROACH: return APPROACH_ITEM;
          case SLEEP_ARBITRATION_STATE_CARRY:
-         case SLEEP_ARBITRATION_STATE_RETREAT:  GoHome(); break;
-         case SLEEP_ARBITRATION_STATE_REST:     m_pcWheels->SetLinearVelocity(0, 0); break;
+         case SLEEP_ARBITRATION_STATE_RETREAT:  return GO_HOME;
+         case SLEEP_ARBITRATION_STATE_REST:     return IDLE;
+         default:                               return IDLE;
       }
    }
 
-   /*
-    * With messages (e.g. HIBAS), fill an array of <model>_received from the range-and-bearing
-    * sensor each tick -- the sender's last emitted <model>_message, the distance in cm and the
-    * bearing in radians (positive to the left) -- pass it with its length to <model>_step, and
-    * broadcast the `emit` message it writes with the range-and-bearing actuator.
-    */
-
 private:
-   void RandomWalkWithAvoidance() { /* ... sets m_bMoving, the wheels ... */ }
-   void ApproachItem() { /* ... sets m_bHolding when an item is picked up ... */ }
-   void GoHome() { /* ... sets m_bJustDeposited on the tick an item is dropped in the nest ... */ }
-
-   CCI_DifferentialSteeringActuator* m_pcWheels = nullptr;
-   CCI_FootBotProximitySensor* m_pcProximity = nullptr;
-   CCI_FootBotMotorGroundSensor* m_pcGround = nullptr;
    sleep_arbitration_params m_sParams;
    sleep_arbitration_state m_sState;
-   int64_t m_nTick = 0;
-   bool m_bMoving = false, m_bJustDeposited = false, m_bItemSeen = false, m_bHolding = false;
 };
 
-REGISTER_CONTROLLER(CSleepController, "sleep_controller")
+REGISTER_CONTROLLER(CSleepController, "endocrine_sleep_controller")

@@ -1,0 +1,2 @@
+/* stub of ARGoS 3 <argos3/plugins/robots/generic/control_interface/ci_range_and_bearing_actuator.h>: see argos_stub.h */
+#include "../../../../../argos_stub.h"
