@@ -151,6 +151,15 @@ void CEndocrineFootBot::SetWheelSpeedsFromVector(const Vec2& c_heading) {
    m_pcWheels->SetLinearVelocity(m_fLeft, m_fRight);
 }
 
+/* The weight of the goal (item, light, area) against the unit avoidance vector. The foraging
+ * example adds both at full weight; then an obstacle straight between the robot and its goal
+ * (a resting robot in front of the nest light, two robots approaching one item face to face)
+ * cancels the sum, the robot stands still and stays so: a deadlock seen in the first runs here.
+ * While avoiding, the goal counts half, so the sum never vanishes and avoidance wins. */
+double CEndocrineFootBot::GoalWeight(bool b_collision) const {
+   return b_collision ? 0.5 : 1.0;
+}
+
 void CEndocrineFootBot::Run(EBehaviour e_behaviour) {
    if (e_behaviour != IDLE) m_nIdleTicks = 0;
    bool bCollision = false;
@@ -166,12 +175,12 @@ void CEndocrineFootBot::Run(EBehaviour e_behaviour) {
       case APPROACH_ITEM: {
          Vec2 cDiff = DiffusionVector(bCollision);
          Vec2 cItem = m_sItems.Visible ? Vec2::Polar(1.0, m_sItems.Bearing) : Vec2();
-         SetWheelSpeedsFromVector(cDiff * fTop + cItem * fTop);
+         SetWheelSpeedsFromVector(cDiff * fTop + cItem * (fTop * GoalWeight(bCollision)));
          break;
       }
       case GO_HOME: {
          Vec2 cDiff = DiffusionVector(bCollision);
-         SetWheelSpeedsFromVector(cDiff * fTop + VectorToLight() * fTop);
+         SetWheelSpeedsFromVector(cDiff * fTop + VectorToLight() * (fTop * GoalWeight(bCollision)));
          break;
       }
       case GO_TO_AREA: {
@@ -185,7 +194,7 @@ void CEndocrineFootBot::Run(EBehaviour e_behaviour) {
          else {
             cTo = -VectorToLight();   /* without a position: away from the nest light */
          }
-         SetWheelSpeedsFromVector(cDiff * fTop + cTo * fTop);
+         SetWheelSpeedsFromVector(cDiff * fTop + cTo * (fTop * GoalWeight(bCollision)));
          break;
       }
       case IDLE: {
@@ -195,7 +204,7 @@ void CEndocrineFootBot::Run(EBehaviour e_behaviour) {
          if (m_nIdleTicks < m_nSettleTicks) {
             if (m_bInNest) ++m_nIdleTicks;
             Vec2 cDiff = DiffusionVector(bCollision);
-            SetWheelSpeedsFromVector(cDiff * fTop + VectorToLight() * fTop);
+            SetWheelSpeedsFromVector(cDiff * fTop + VectorToLight() * (fTop * GoalWeight(bCollision)));
          }
          else {
             m_eTurning = NO_TURN;

@@ -150,6 +150,7 @@ private:
    endocrine_argos::Vec2 VectorToLight();
    void SenseGround();
    void SetWheelSpeedsFromVector(const endocrine_argos::Vec2& c_heading);
+   double GoalWeight(bool b_collision) const;
    void Run(EBehaviour e_behaviour);
 
    /* behaviour parameters (ARGoS's foraging example's values by default) */

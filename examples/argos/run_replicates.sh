@@ -46,11 +46,12 @@ endocrine compile "$REPO/models/ch4/sleep.endo" --target c -o "$BUILD/generated/
 endocrine compile "$REPO/models/ch5/hibas.endo" --target c -o "$BUILD/generated/hibas.h"
 
 # 2. the plugin
-cmake -S "$HERE" -B "$BUILD" -DCMAKE_BUILD_TYPE=Release > "$BUILD/cmake.log"
-cmake --build "$BUILD" -j "${JOBS:-2}" > "$BUILD/make.log" || { cat "$BUILD/make.log" >&2; exit 1; }
+cmake -S "$HERE" -B "$BUILD" -DCMAKE_BUILD_TYPE=Release > "$BUILD/cmake.log" 2>&1 || { cat "$BUILD/cmake.log" >&2; exit 1; }
+cmake --build "$BUILD" -j "${JOBS:-2}" > "$BUILD/make.log" 2>&1 || { cat "$BUILD/make.log" >&2; exit 1; }
 
 # 3. one run per seed, each from its own copy of the experiment file
 mkdir -p "$OUT"
+OUT="$(cd "$OUT" && pwd)"
 rm -f "$OUT/summary.csv"
 for ((seed = FIRST; seed < FIRST + SEEDS; seed++)); do
   cfg="$OUT/run_$seed.argos"
@@ -64,7 +65,7 @@ for ((seed = FIRST; seed < FIRST + SEEDS; seed++)); do
   [ -n "$AVOID" ] && sed -i -e "s|avoid_range=\"[0-9.]*\"|avoid_range=\"$AVOID\"|" "$cfg"
   [ -n "$ROBOTS" ] && sed -i -e "s|<entity quantity=\"[0-9]*\"|<entity quantity=\"$ROBOTS\"|" "$cfg"
   start=$(date +%s%N)
-  (cd "$OUT" && argos3 -c "$cfg" > "$OUT/log_$seed.txt" 2>&1) || { echo "seed $seed failed:" >&2; tail -20 "$OUT/log_$seed.txt" >&2; exit 1; }
+  (cd "$OUT" && argos3 -n -c "$cfg" > "$OUT/log_$seed.txt" 2>&1) || { echo "seed $seed failed:" >&2; tail -20 "$OUT/log_$seed.txt" >&2; exit 1; }
   end=$(date +%s%N)
   printf 'seed %d: %d ms wall, %s\n' "$seed" "$(( (end - start) / 1000000 ))" "$(grep -h 'endocrine_foraging:' "$OUT/log_$seed.txt" | tail -1)"
 done
