@@ -104,6 +104,9 @@ public:
    double LeftSpeed() const { return m_fLeft; }
    double RightSpeed() const { return m_fRight; }
    bool InNest() const { return m_bInNest; }
+   /* this tick's avoiding and contact readings (the model inputs of Chapters 4 and 5) */
+   bool Avoiding() const { return m_bAvoiding; }
+   bool Contact() const { return m_bContact; }
    /* the area the robot works in or heads for, and the area its wheels suit (Chapter 5's
     * categorisation); -1 where the model has no areas */
    virtual int TargetArea() const { return -1; }

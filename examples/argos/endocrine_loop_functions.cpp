@@ -256,6 +256,8 @@ void CEndocrineLoopFunctions::PostStep() {
       r.Energy += e * m_fDt;
       int nState = c.StateIndex();
       if (nState >= 0 && nState < m_nStates) r.StateTicks[nState] += 1.0;
+      if (c.Avoiding()) ++r.AvoidingTicks;
+      if (c.Contact()) ++r.ContactTicks;
       /* blocked: last tick's command drove forward, but the robot moved < 1/4 of that */
       if (r.HavePrev && r.PrevForward > 0.5) {
          double fMoved = std::hypot(r.x - r.PrevX, r.y - r.PrevY);
@@ -331,19 +333,21 @@ void CEndocrineLoopFunctions::PostExperiment() {
    }
    std::ofstream c(m_strSummary.c_str(), std::ios_base::app | std::ios_base::out);
    if (!c) { LOGERR << "cannot write " << m_strSummary << std::endl; return; }
-   double fEnergy = 0, fBlocked = 0;
+   double fEnergy = 0, fBlocked = 0, fAvoiding = 0, fContact = 0;
    long nCarrying = 0;
    std::vector<double> vecT(m_nStates, 0.0);
    for (size_t i = 0; i < m_vecRobots.size(); ++i) {
       fEnergy += m_vecRobots[i].Energy;
       fBlocked += m_vecRobots[i].BlockedTicks * m_fDt;
+      fAvoiding += m_vecRobots[i].AvoidingTicks * m_fDt;
+      fContact += m_vecRobots[i].ContactTicks * m_fDt;
       nCarrying += m_vecRobots[i].Controller->GetItemSense().Holding ? 1 : 0;
       for (int s = 0; s < m_nStates; ++s) vecT[s] += m_vecRobots[i].StateTicks[s] * m_fDt;
    }
    double fAll = m_fItemValue * static_cast<double>(m_vecItems.size());
    double fEff = fAll > 0 ? (m_fItemValue * m_nDelivered - fEnergy) / fAll : 0.0;   /* Eq. 4.6 */
    if (bNew) {
-      c << "label,seed,robots,ticks,seconds,items,delivered,picked,carrying_at_end,energy_consumed,energy_delivered,efficiency,blocked_s";
+      c << "label,seed,robots,ticks,seconds,items,delivered,picked,carrying_at_end,energy_consumed,energy_delivered,efficiency,blocked_s,avoiding_s,contact_s";
       for (int s = 0; s < m_nStates; ++s) c << ",time_" << m_vecStateNames[s] << "_s";
       if (m_vecAreas.size() > 1)
          for (size_t k = 0; k < m_vecAreas.size(); ++k) c << ",delivered_area" << k;
@@ -353,7 +357,7 @@ void CEndocrineLoopFunctions::PostExperiment() {
    c << m_strLabel << "," << CSimulator::GetInstance().GetRandomSeed() << "," << m_vecRobots.size() << ","
      << m_nTicks << "," << m_nTicks * m_fDt << "," << m_vecItems.size() << "," << m_nDelivered << ","
      << m_nPicked << "," << nCarrying << "," << fEnergy << "," << m_fItemValue * m_nDelivered << ","
-     << fEff << "," << fBlocked;
+     << fEff << "," << fBlocked << "," << fAvoiding << "," << fContact;
    for (int s = 0; s < m_nStates; ++s) c << "," << vecT[s];
    if (m_vecAreas.size() > 1)
       for (size_t k = 0; k < m_vecAreas.size(); ++k) c << "," << m_vecDeliveredPerArea[k];

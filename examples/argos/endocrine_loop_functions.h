@@ -54,6 +54,7 @@ private:
       bool HavePrev = false;
       std::vector<double> StateTicks;
       long BlockedTicks = 0;
+      long AvoidingTicks = 0, ContactTicks = 0;
       double Energy = 0;
    };
 
