@@ -110,7 +110,7 @@ void CEndocrineLoopFunctions::OpenOutputs() {
    if (!m_strPositions.empty()) {
       m_cPositions.open(m_strPositions.c_str(), std::ios_base::trunc | std::ios_base::out);
       if (!m_cPositions) THROW_ARGOSEXCEPTION("cannot write " << m_strPositions);
-      m_cPositions << "tick,kind,id,x,y,state,holding\n";
+      m_cPositions << "tick,kind,id,x,y,state,holding,yaw,left,right\n";
    }
 }
 
@@ -297,11 +297,12 @@ void CEndocrineLoopFunctions::WriteSample(long n_tick) {
          int s = r.Controller->StateIndex();
          m_cPositions << n_tick << ",robot," << r.Controller->GetId() << "," << r.x << "," << r.y << ","
                       << ((s >= 0 && s < m_nStates) ? m_vecStateNames[s] : std::string("?")) << ","
-                      << (r.Controller->GetItemSense().Holding ? 1 : 0) << "\n";
+                      << (r.Controller->GetItemSense().Holding ? 1 : 0) << "," << r.yaw << ","
+                      << r.Controller->LeftSpeed() << "," << r.Controller->RightSpeed() << "\n";
       }
       for (size_t k = 0; k < m_vecItems.size(); ++k)
          if (m_vecItems[k].State == 0)
-            m_cPositions << n_tick << ",item," << k << "," << m_vecItems[k].x << "," << m_vecItems[k].y << ",,\n";
+            m_cPositions << n_tick << ",item," << k << "," << m_vecItems[k].x << "," << m_vecItems[k].y << ",,,,,\n";
    }
 }
 
@@ -363,9 +364,10 @@ void CEndocrineLoopFunctions::PostExperiment() {
       for (size_t k = 0; k < m_vecAreas.size(); ++k) c << "," << m_vecDeliveredPerArea[k];
    if (m_bCategorise) c << "," << CorrectShare() << "," << (m_nTicks > 0 ? m_fCorrectSum / m_nTicks : 0.0);
    c << "\n";
-   LOG << "endocrine_foraging: " << m_strLabel << ": " << m_nDelivered << " of " << m_vecItems.size()
-       << " items delivered in " << m_nTicks << " ticks, efficiency " << fEff << ", blocked " << fBlocked
-       << " robot-s" << std::endl;
+   LOG << "endocrine_foraging: " << m_strLabel << ": " << m_nDelivered
+       << (m_bRespawn ? " items delivered (respawned; " : " of ") << m_vecItems.size()
+       << (m_bRespawn ? " in the arena)" : " items delivered") << " in " << m_nTicks << " ticks, efficiency "
+       << fEff << ", blocked " << fBlocked << " robot-s" << std::endl;
 }
 
 REGISTER_LOOP_FUNCTIONS(CEndocrineLoopFunctions, "endocrine_foraging")
