@@ -138,11 +138,11 @@ def graph(file, fmt, output, params):
 
 @main.command()
 @click.argument("file", type=click.Path())
-@click.option("--target", type=click.Choice(["ir", "numba", "c"]), default="ir", show_default=True,
+@click.option("--target", type=click.Choice(["ir", "numba", "c", "argos"]), default="ir", show_default=True,
               help="ir: the validated IR as JSON; numba: the generated kernel module (Python source); "
-                   "c: one dependency-free C99 header")
+                   "c: one dependency-free C99 header; argos: an ARGoS foot-bot plugin's sources")
 @click.option("-o", "--output", type=click.Path(), default=None,
-              help="ir, c: a file (default stdout); numba: a directory")
+              help="ir, c: a file (default stdout); numba, argos: a directory")
 @click.option("--checked", is_flag=True, help="numba: the variant that traps NaN and infinities")
 @click.option("--report", is_flag=True, help="print the resources: bytes of state per robot and per message, "
                                              "operations per tick")
@@ -160,6 +160,20 @@ def compile(file, target, output, checked, report):
             click.echo(f"wrote {output}", err=True)
         else:
             click.echo(header, nl=False)
+        return
+    if target == "argos":
+        from .target_argos import ArgosTargetError, write_argos
+        if not output:
+            raise click.UsageError("--target argos writes a directory: give -o DIR")
+        out = Path(output)
+        if out.exists() and not out.is_dir():
+            raise click.UsageError(f"--target argos writes into a directory; '{output}' is a file")
+        try:
+            written = write_argos(res.model, out)
+        except ArgosTargetError as e:
+            raise click.ClickException(str(e))
+        for w in written:
+            click.echo(f"wrote {w}", err=True)
         return
     if target == "ir":
         if report and not output:

@@ -13,7 +13,7 @@ import pytest
 
 import endocrine
 from endocrine.codegen_c import generate_c
-from conftest import ROOT
+from conftest import ROOT, run_cli
 
 ARGOS = ROOT / "examples/argos"
 SOURCES = ["endocrine_footbot.cpp", "endocrine_loop_functions.cpp", "sleep_controller.cpp", "hibas_controller.cpp"]
@@ -167,3 +167,54 @@ def test_two_area_experiment_matches_the_scenario():
         # a message is HIBAS_AREA_SIZE + 1 doubles
         assert int(e.get("rab_data_size")) == 8 * 3
         assert float(e.get("rab_range")) == sc["sensors"]["rab"]
+
+
+# ---- endocrine compile --target argos ----
+
+@pytest.mark.parametrize("model", ["models/ch4/sleep.endo", "models/ch4/timer.endo", "models/ch5/hibas.endo",
+                                   "models/ch5/random_baseline.endo"])
+def test_target_argos_writes_a_plugin(model, tmp_path):
+    from endocrine.target_argos import SUPPORT_FILES
+    out = tmp_path / "plugin"
+    code, _, err = run_cli("compile", str(ROOT / model), "--target", "argos", "-o", str(out))
+    assert code == 0, err
+    m = endocrine.load_model(ROOT / model)
+    names = {p.name for p in out.iterdir()}
+    assert names == set(SUPPORT_FILES) | {f"{m.name}.h", f"{m.name}_controller.cpp", "CMakeLists.txt"}
+    src = (out / f"{m.name}_controller.cpp").read_text()
+    for s in m.states:   # every state selects a behaviour
+        assert f"case {m.name.upper()}_STATE_{s.name.upper()}:" in src
+    for q in m.params:   # every parameter can be set from the .argos file
+        assert f'"{q.name}"' in src
+    for i in m.inputs:   # every input is computed
+        assert f"in.{i.name} = " in src
+    assert (out / "endocrine_footbot.cpp").read_text() == (ARGOS / "endocrine_footbot.cpp").read_text()
+    if CXX is not None:
+        # against the stub always; against ARGoS's own headers where it is installed
+        prefix = argos_prefix()
+        apis = [[f"-I{ARGOS / 'stub'}"]]
+        if prefix is not None:
+            apis.append([f"-isystem{prefix / 'include'}",
+                         *[f"-isystem{d}" for d in sorted(Path("/usr/include").glob("lua5.*"))]])
+        for api in apis:
+            for cpp in sorted(out.glob("*.cpp")):
+                res = subprocess.run([CXX, *CXXFLAGS, *api, f"-I{out}", "-c", "-o",
+                                      str(tmp_path / (cpp.name + ".o")), str(cpp)], capture_output=True, text=True)
+                assert res.returncode == 0, f"{cpp.name}:\n{res.stderr}"
+
+
+def test_target_argos_refuses_what_the_footbot_cannot_give(tmp_path):
+    out = tmp_path / "plugin"
+    code, _, err = run_cli("compile", str(ROOT / "models/ch6/speed.endo"), "--target", "argos", "-o", str(out))
+    assert code == 1
+    assert "cannot provide input 'demand' (float)" in err and "Traceback" not in err
+    assert not out.exists()   # nothing half-written
+
+
+def test_target_argos_needs_a_directory(tmp_path):
+    code, _, err = run_cli("compile", str(ROOT / "models/ch4/sleep.endo"), "--target", "argos")
+    assert code == 2 and "-o DIR" in err
+    f = tmp_path / "file.txt"
+    f.write_text("x")
+    code, _, err = run_cli("compile", str(ROOT / "models/ch4/sleep.endo"), "--target", "argos", "-o", str(f))
+    assert code == 2 and "is a file" in err

@@ -21,6 +21,7 @@ def test_installed_distribution_ships_grammar_and_models():
     assert "endocrine/models/ch4/sleep.endo" in files
     assert "endocrine/models/ch5/hibas.endo" in files
     assert "endocrine/profiles/foraging.toml" in files
+    assert "endocrine/argos/endocrine_footbot.cpp" in files   # for compile --target argos
 
 
 def test_resources_found():
