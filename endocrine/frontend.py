@@ -78,7 +78,36 @@ def _finish(name: str, loader: Loader, merged) -> CheckResult:
     except RecursionError:
         diags.append(too_deep(_file_span(name)))
         return CheckResult(name, None, sort_diagnostics(diags), loader.sources)
+    if loader.broken:
+        diags = _without_cascades(diags, loader)
     return CheckResult(name, model, sort_diagnostics(diags), loader.sources, graph, profile, analysis)
+
+
+# With syntax errors, the broken items are missing from the model: findings about what is
+# absent (an unread hormone, an unreachable state, a threshold a missing stimulus would reach,
+# a name only a broken item defines) would be
+# echoes of the syntax errors, not news, so they are left out until the syntax is fixed.
+_ABSENCE = {"W601", "W602", "W603", "W604", "W605", "E506"}
+_NAME_CODES = {"E104", "E106", "E107", "E108"}
+
+
+def _span_text(sources: dict[str, str], span: Span) -> str:
+    lines = sources.get(span.file, "").split("\n")
+    if span.line != span.end_line or not 1 <= span.line <= len(lines):
+        return ""
+    return lines[span.line - 1][span.col - 1:span.end_col - 1]
+
+
+def _without_cascades(diags: list[Diagnostic], loader) -> list[Diagnostic]:
+    names = set().union(*(p.broken_names for p in loader.broken.values()))
+    out = []
+    for d in diags:
+        if d.code in _ABSENCE:
+            continue
+        if d.code in _NAME_CODES and d.span is not None and _span_text(loader.sources, d.span) in names:
+            continue
+        out.append(d)
+    return out
 
 
 def _file_span(name: str) -> Span:

@@ -4,6 +4,8 @@ Lark stays inside this module and :mod:`endocrine.lower`.
 """
 from __future__ import annotations
 
+import re
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
 from lark import Lark, Token, Tree
@@ -79,22 +81,137 @@ def _nesting(src: Source) -> Diagnostic | None:
 
 
 def parse(src: Source) -> tuple[Tree | None, list[Diagnostic]]:
-    """Parse one source; on failure return the first syntax error as a diagnostic."""
+    """Parse one source: the tree, or None and every syntax error (see :func:`parse_recovering`,
+    which also gives the tree of what parsed)."""
+    res = parse_recovering(src)
+    return (None if res.diagnostics else res.tree), res.diagnostics
+
+
+@dataclass
+class ParseResult:
+    """A parse that went on past syntax errors.
+
+    ``tree`` is the parse of the file with every broken item blanked out (so spans are those of
+    the original text), or None when nothing usable is left (the header is broken, the file is
+    empty or nested too deep). ``broken`` lists the blanked regions; ``broken_names`` the names
+    those items declared (so that later stages can keep quiet about them).
+    """
+    tree: Tree | None
+    diagnostics: list[Diagnostic]
+    broken: list[tuple[int, int]] = field(default_factory=list)
+    broken_names: set[str] = field(default_factory=set)
+    broken_kinds: set[str] = field(default_factory=set)
+
+
+MAX_SYNTAX_ERRORS = 100
+
+# An item starts (outside strings and comments) at one of these words, at 'on enter NAME {', or
+# at 'NAME ->'. None of them can occur inside another item, so they are where a parse re-syncs.
+_ITEM_WORDS = {"import", "family", "param", "input", "hormone", "let", "memory", "emit", "output",
+               "states", "initial", "override"}
+_LEX = re.compile(r'(?P<ws>\s+)|(?P<comment>#[^\n]*)|(?P<string>"([^"\\\n]|\\.)*"?)|'
+                  r'(?P<name>[A-Za-z_][A-Za-z0-9_]*)|(?P<arrow>->)|(?P<other>.)')
+_DECL = re.compile(r"(?:override\s+)?(param|input|hormone|let|memory|emit|output|family|initial|states|"
+                   r"import)\b\s*([A-Za-z_][A-Za-z0-9_]*)?")
+
+
+def item_starts(text: str) -> list[int]:
+    r"""Offsets where top-level items begin (the first is the model header, at its first token).
+
+    >>> t = 'model m\nparam a = 1\nx -> y when a > 1 on enter x { m = 1 }'
+    >>> [t[i:i + 5] for i in item_starts(t)]
+    ['model', 'param', 'x -> ', 'on en']
+    """
+    toks = [(m.lastgroup, m.start(), m.group()) for m in _LEX.finditer(text)
+            if m.lastgroup not in ("ws", "comment")]
+    starts: list[int] = [toks[0][1]] if toks else []
+    prev_override = False
+    for i, (kind, pos, word) in enumerate(toks):
+        nxt = toks[i + 1] if i + 1 < len(toks) else None
+        start = False
+        if kind == "name" and word in _ITEM_WORDS:
+            start = not prev_override
+        elif kind == "name" and word == "on":
+            start = (i + 3 < len(toks) and toks[i + 1][2] == "enter" and toks[i + 2][0] == "name"
+                     and toks[i + 3][2] == "{")
+        elif kind == "name" and nxt is not None and nxt[0] == "arrow":
+            start = not prev_override
+        if start and pos > starts[-1]:
+            starts.append(pos)
+        prev_override = kind == "name" and word == "override"
+    return starts
+
+
+def _blank(text: str, lo: int, hi: int) -> str:
+    return text[:lo] + "".join(c if c == "\n" else " " for c in text[lo:hi]) + text[hi:]
+
+
+def _error_offset(text: str, e: UnexpectedInput) -> int:
+    if isinstance(e, UnexpectedToken) and e.token.type != "$END":
+        return e.token.start_pos if e.token.start_pos is not None else len(text)
+    if isinstance(e, UnexpectedCharacters):
+        return e.pos_in_stream
+    return len(text)
+
+
+def parse_recovering(src: Source) -> ParseResult:
+    """Parse one source; report every syntax error (one per broken item) and parse the rest.
+
+    After an error the item it lies in (or, when the error is the first token of an item, the
+    unfinished item before it) is blanked out, keeping every offset, and the file is parsed
+    again, until it parses or only the model header is left broken.
+    """
     if not src.text.strip() or all(l.strip().startswith("#") or not l.strip() for l in src.text.split("\n")):
-        return None, [Diagnostic.make("E005", "the file holds no model", span_at(src.path),
-                                      hint="a model starts with: model NAME \"description\" host PROFILE")]
+        return ParseResult(None, [Diagnostic.make(
+            "E005", "the file holds no model", span_at(src.path),
+            hint="a model starts with: model NAME \"description\" host PROFILE")])
     deep = _nesting(src)
     if deep:
-        return None, [deep]
-    try:
-        return parser().parse(src.text), []
-    except UnexpectedInput as e:
-        return None, [_syntax_diagnostic(src, e)]
+        return ParseResult(None, [deep])
+    text = src.text
+    starts = item_starts(text)
+    diags: list[Diagnostic] = []
+    res = ParseResult(None, diags)
+    for _ in range(MAX_SYNTAX_ERRORS):
+        try:
+            res.tree = parser().parse(text)
+            return res
+        except UnexpectedInput as e:
+            diags.append(_syntax_diagnostic(src, e, text))
+            at = _error_offset(text, e)
+            k = max((i for i, s in enumerate(starts) if s <= at), default=0)
+            if k > 0 and starts[k] == at and not isinstance(e, UnexpectedCharacters):
+                k -= 1          # the item before this one is unfinished
+                d = diags[-1]
+                diags[-1] = replace(d, hint=f"{d.hint}; the definition before it is unfinished "
+                                             "(is a '}' or ')' missing?)")
+            if k == 0:
+                return res      # the model header itself is broken: nothing to go on with
+            lo, hi = starts[k], starts[k + 1] if k + 1 < len(starts) else len(text)
+            if (lo, hi) in res.broken:
+                return res
+            res.broken.append((lo, hi))
+            m = _DECL.match(text, lo)
+            if m:
+                res.broken_kinds.add(m.group(1))
+                if m.group(1) == "states":
+                    res.broken_names.update(re.findall(r"([A-Za-z_][A-Za-z0-9_]*)\s*:", text[lo:hi]))
+                elif m.group(2) and m.group(1) not in ("initial", "import"):
+                    res.broken_names.add(m.group(2))
+            else:
+                res.broken_kinds.add("transition" if "->" in text[lo:hi] else "entry")
+            text = _blank(text, lo, hi)
+    return res
 
 
-def _syntax_diagnostic(src: Source, e: UnexpectedInput) -> Diagnostic:
+def _end_lines(src: Source, text: str | None) -> list[str]:
+    # the original text keeps its trailing spaces; a text with blanked items ends at its last token
+    return (src.text.rstrip("\n") if text is None or text == src.text else text.rstrip()).split("\n")
+
+
+def _syntax_diagnostic(src: Source, e: UnexpectedInput, text: str | None = None) -> Diagnostic:
     if isinstance(e, UnexpectedEOF):
-        lines = src.text.rstrip("\n").split("\n")
+        lines = _end_lines(src, text)
         line = len(lines)
         col = len(lines[-1]) + 1
         return Diagnostic.make("E003", "the file ends in the middle of a definition",
@@ -115,7 +232,7 @@ def _syntax_diagnostic(src: Source, e: UnexpectedInput) -> Diagnostic:
     assert isinstance(e, UnexpectedToken)
     tok: Token = e.token
     if tok.type == "$END":
-        lines = src.text.rstrip("\n").split("\n")
+        lines = _end_lines(src, text)
         return Diagnostic.make("E003", "the file ends in the middle of a definition",
                                span_at(src.path, len(lines), len(lines[-1]) + 1),
                                hint=f"expected {_expected(e.expected)}; is a '}}' or ')' missing?")

@@ -32,7 +32,7 @@ from . import ir
 from . import syntax as S
 from .diagnostics import Diagnostic, Span, did_you_mean, too_deep
 from .lower import lower
-from .parse import parse
+from .parse import ParseResult, parse_recovering
 from .source import Source, read_source
 
 REDUCERS = {"sum", "count", "min", "max", "any", "all", "argmax", "argmin"}
@@ -99,6 +99,8 @@ class Loader:
         self.diags: list[Diagnostic] = []
         self.cache: dict[str, Merged | None] = {}
         self.sources: dict[str, str] = {}
+        self.broken: dict[str, ParseResult] = {}   # files with syntax errors: what was skipped
+        self.modules: dict[str, S.Module] = {}     # every file's syntax tree, by its display name
 
     def load_text(self, text: str, display: str, base_dir: Path) -> Merged | None:
         from .source import decode_source
@@ -134,8 +136,11 @@ class Loader:
 
     def _load_source(self, src: Source, base_dir: Path, stack: tuple[str, ...], key: str | None) -> Merged | None:
         self.sources[src.path] = src.text
-        tree, d = parse(src)
-        self.diags += d
+        parsed = parse_recovering(src)
+        tree = parsed.tree
+        self.diags += parsed.diagnostics
+        if parsed.diagnostics:
+            self.broken[src.path] = parsed
         if tree is None:
             return None
         try:
@@ -145,6 +150,7 @@ class Loader:
         self.diags += d
         if module is None:
             return None
+        self.modules[src.path] = module
         if key is None:
             key = os.path.realpath(base_dir / Path(src.path).name)
             stack = stack + (key,)

@@ -62,3 +62,35 @@ def test_did_you_mean_hint():
     assert d.message == "undefined name 'hungr'"
     assert d.hint == "did you mean 'hunger'?"
     assert (d.span.col, d.span.end_col) == (21, 26)
+
+
+def test_every_syntax_error_of_a_file_and_the_rest_checked():
+    """Parsing goes on past a syntax error: one error per broken definition, and the
+    definitions that parse still get their semantic checks."""
+    res = check_file(FIXTURES / "check" / "invalid" / "several_syntax_errors.endo")
+    assert [(d.code, d.span.line) for d in res.diagnostics] == [
+        ("E001", 8), ("E002", 11), ("E001", 16), ("E104", 19), ("E003", 24)]
+    assert res.diagnostics[3].message == "undefined name 'undefined_thing'"
+    assert not res.ok
+
+
+def test_unclosed_block_blames_the_definition_before():
+    res = check_file(FIXTURES / "check" / "invalid" / "unclosed_block_then_more.endo")
+    first = res.diagnostics[0]
+    assert first.code == "E001" and "unfinished" in first.hint
+    # 'a' is defined only by the broken hormone: no echo 'undefined name a' for its readers
+    assert [d.message for d in res.diagnostics if d.code == "E104"] == [
+        "undefined name 'avoidng'", "undefined name 'nothing_here'"]
+
+
+def test_syntax_errors_in_an_imported_module(tmp_path):
+    (tmp_path / "part.endo").write_text("model part host foraging\ninput avoiding: bool\n"
+                                        "param p = (1\nparam q = 2\nlet z = q + undefined_one\n")
+    (tmp_path / "main.endo").write_text('model main host foraging\nimport "part.endo"\n'
+                                        "let y = q + p\nlet w = = 1\n")
+    res = check_file(tmp_path / "main.endo")
+    got = [(d.code, d.span.file.rsplit("/", 1)[-1], d.span.line) for d in res.diagnostics]
+    assert ("E001", "main.endo", 4) in got
+    assert ("E001", "part.endo", 4) in got            # the unclosed '(' of p, seen at 'param q'
+    assert ("E104", "part.endo", 5) in got            # the rest of the module is still checked
+    assert not any(c == "E104" and f == "main.endo" for c, f, _ in got)   # 'p' is broken, not undefined
