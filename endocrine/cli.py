@@ -245,6 +245,71 @@ def profiles():
         click.echo(f"  messages:   {'yes' if p.messages else 'no'}")
 
 
+@main.command("fmt")
+@click.argument("files", nargs=-1, required=True, type=click.Path())
+@click.option("--check", "check_only", is_flag=True,
+              help="write nothing; exit 1 if a file is not formatted (for CI)")
+@click.option("--write", "-w", is_flag=True, help="rewrite the files in place (default: print to stdout)")
+def fmt_command(files, check_only, write):
+    """Format .endo models (and folders of them): indentation, spacing, blank lines.
+
+    Comments and column alignment are kept; a file with syntax errors is refused (its
+    diagnostics are printed). Exit status: 0 formatted (or, with --check, already formatted),
+    1 not formatted or refused, 2 usage errors.
+    """
+    from .fmt import FormatError, format_text
+    from .source import read_source
+    paths = _expand(files)
+    if not paths:
+        raise click.UsageError("no .endo files found")
+    if len(paths) > 1 and not (check_only or write):
+        raise click.UsageError("several files: give --write or --check")
+    bad = 0
+    for p in paths:
+        if not p.exists():
+            raise click.UsageError(f"no such file: {p}")
+        src, diags = read_source(p, str(p))
+        if src is None:
+            for d in diags:
+                click.echo(render(d, None, color=sys.stderr.isatty()), file=sys.stderr)
+            bad += 1
+            continue
+        try:
+            out = format_text(src.text, str(p))
+        except FormatError as e:
+            for d in e.diagnostics:
+                click.echo(render(d, {str(p): src.text}, color=sys.stderr.isatty()), file=sys.stderr)
+            click.echo(str(e), err=True)
+            bad += 1
+            continue
+        if check_only:
+            if out != src.text:
+                click.echo(f"{p}: not formatted (run: endocrine fmt --write {p})", err=True)
+                bad += 1
+        elif write:
+            if out != src.text:
+                p.write_text(out, encoding="utf-8")
+                click.echo(f"formatted {p}", err=True)
+        else:
+            click.echo(out, nl=False)
+    sys.exit(EXIT_ERRORS if bad else EXIT_OK)
+
+
+@main.command()
+def lsp():
+    """Run the language server on stdin/stdout (for editors: diagnostics, hover, go to
+    definition, references, completion, rename, symbols, formatting).
+
+    Needs the 'lsp' extra: pip install "endocrine[lsp]".
+    """
+    try:
+        from .lsp import serve
+    except ImportError as e:
+        click.echo(f"the language server needs pygls: pip install \"endocrine[lsp]\" ({e})", err=True)
+        sys.exit(EXIT_USAGE)
+    serve()
+
+
 def _register_simulator():
     try:
         from sim.cli import register

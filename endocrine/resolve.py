@@ -95,7 +95,9 @@ MERGEABLE = {"input", "param", "family", "state", "transition"}
 
 
 class Loader:
-    def __init__(self):
+    def __init__(self, overlay: dict[str, str] | None = None):
+        # overlay: text to use instead of a file's contents, by real path (an editor's unsaved buffers)
+        self.overlay = {os.path.realpath(k): v for k, v in (overlay or {}).items()}
         self.diags: list[Diagnostic] = []
         self.cache: dict[str, Merged | None] = {}
         self.sources: dict[str, str] = {}
@@ -123,7 +125,11 @@ class Loader:
             self.diags.append(Diagnostic.make("E302", f"imports nested more than {MAX_IMPORT_DEPTH} deep",
                                               import_span))
             return None
-        src, d = read_source(path, display)
+        if key in self.overlay:
+            from .source import decode_source
+            src, d = decode_source(self.overlay[key].encode("utf-8", "surrogatepass"), display)
+        else:
+            src, d = read_source(path, display)
         if d:
             if import_span is not None and d[0].code == "E004" and not Path(path).exists():
                 d = []
@@ -166,7 +172,7 @@ class Loader:
             if not isinstance(item, S.Import):
                 continue
             target = (base_dir / item.path)
-            if not item.path.strip() or not target.is_file():
+            if not item.path.strip() or not (target.is_file() or os.path.realpath(target) in self.overlay):
                 hint = "paths are relative to the importing file"
                 if target.is_dir():
                     hint = "import a .endo file, not a folder"

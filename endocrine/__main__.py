@@ -1,0 +1,4 @@
+"""``python -m endocrine``: the command line."""
+from .cli import main
+
+main()

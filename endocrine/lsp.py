@@ -1,0 +1,840 @@
+"""``endocrine lsp``: a language server for .endo models (pygls, JSON-RPC over stdio).
+
+What it offers an editor, all from the same front end as ``endocrine check``:
+
+* diagnostics as you type: the check's catalog, spans and hints (every syntax error, the rest
+  of the file still checked), over the file and everything it imports; a finding inside an
+  imported module is shown on the ``import`` line that brings it in;
+* hover: a hormone's static analysis (settling point, relevance window, reachable range,
+  saturation), an input as the host profile describes it (type, unit, range, meaning), a
+  parameter's value and doc, a state's behaviour, a builtin's signature;
+* go to definition and find references, across imports and overrides (an ``override`` and
+  what it overrides are one symbol); on an ``import`` line, the imported file;
+* completion of names, states, message fields, the host profile's inputs and behaviours,
+  types, keywords and builtins with their signatures;
+* rename of a hormone, parameter, state, derived value or memory, in every file of the
+  workspace that uses it (inputs, outputs and host families are named by the host: refused);
+* document symbols, and formatting with :mod:`endocrine.fmt`.
+
+The editor-independent part (:class:`Workspace`) is plain Python; :func:`serve` wires it to
+pygls. Positions are converted between the front end's 1-based code-point columns and the
+protocol's 0-based UTF-16 ones.
+"""
+from __future__ import annotations
+
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from . import syntax as S
+from .diagnostics import Diagnostic, Span, too_deep
+from .explain import _f
+from .fmt import KEYWORDS, FormatError, format_text
+from .resolve import BASIC_TYPES, FUNCTIONS, MESSAGE_META, Loader, Merged
+
+# ---- builtins ------------------------------------------------------------------------------
+SIGNATURES: dict[str, tuple[str, str]] = {
+    "relevance": ("relevance(n, sat, fin=1)", "the decay that brings a hormone from sat down to fin "
+                  "in n ticks: (fin/sat)^(1/n) (thesis Eq. 3.4)"),
+    "weight_for": ("weight_for(sat, decay, max_stimulus)", "the weight at which a constant maximal "
+                   "stimulus just saturates: sat*(1-decay)/max_stimulus (Eq. 4.5)"),
+    "base_for": ("base_for(settle, decay)", "the base that makes a hormone settle at `settle`: "
+                 "settle*(1-decay)"),
+    "min": ("min(a, b, ...)  |  min(EXPR for v in SET, default=V)", "the smallest value"),
+    "max": ("max(a, b, ...)  |  max(EXPR for v in SET, default=V)", "the largest value"),
+    "clamp": ("clamp(x, low, high)", "x limited to low..high"),
+    "abs": ("abs(x)", "absolute value"), "sign": ("sign(x)", "-1, 0 or 1"),
+    "exp": ("exp(x)", "e to the x"), "log": ("log(x)", "natural logarithm"),
+    "sqrt": ("sqrt(x)", "square root"), "floor": ("floor(x)", "the largest whole number <= x"),
+    "sum": ("sum(EXPR for v in SET [where COND])", "the sum over received messages or a family"),
+    "count": ("count(v in SET [where COND])", "how many messages or members pass"),
+    "any": ("any(v in SET where COND)  |  any(COND for v in SET)", "some message or member passes"),
+    "all": ("all(COND for v in SET)", "every message or member passes"),
+    "argmax": ("argmax(EXPR for a in FAMILY)  |  argmax(NAME)", "the member with the largest value"),
+    "argmin": ("argmin(EXPR for a in FAMILY)  |  argmin(NAME)", "the member with the smallest value"),
+    "prev": ("prev(x)  |  prev(x[i])", "the previous tick's value of a hormone, derived value or memory"),
+    "in_state": ("in_state(S)", "the state machine is in S (at the start of the tick)"),
+    "random": ("random()", "uniform on [0, 1); a deterministic stream per robot, tick and call site"),
+    "random_index": ("random_index(FAMILY)", "a uniform member of FAMILY"),
+}
+RENAMABLE = {"hormone", "param", "let", "memory", "state"}
+KIND_WORD = {"let": "derived value", "param": "parameter"}
+
+
+# ---- positions ---------------------------------------------------------------------------------
+def _utf16(s: str) -> int:
+    return len(s.encode("utf-16-le")) // 2
+
+
+def to_lsp(text: str, line: int, col: int) -> tuple[int, int]:
+    """1-based (line, code-point column) -> 0-based (line, UTF-16 character)."""
+    lines = text.split("\n")
+    if not 1 <= line <= len(lines):
+        return max(0, line - 1), 0
+    return line - 1, _utf16(lines[line - 1][:max(0, col - 1)])
+
+
+def from_lsp(text: str, line: int, character: int) -> tuple[int, int]:
+    """0-based (line, UTF-16 character) -> 1-based (line, code-point column)."""
+    lines = text.split("\n")
+    if not 0 <= line < len(lines):
+        return line + 1, 1
+    s, n = lines[line], 0
+    for i, ch in enumerate(s):
+        if n >= character:
+            return line + 1, i + 1
+        n += _utf16(ch)
+    return line + 1, len(s) + 1
+
+
+def real(path: str) -> str:
+    return os.path.realpath(path)
+
+
+# ---- occurrences: every definition and use of a name in a module ------------------------------
+@dataclass(frozen=True)
+class Occ:
+    ns: str          # name | state | emit | output | func | import
+    name: str
+    span: Span
+    is_def: bool
+
+
+def occurrences(module: S.Module) -> list[Occ]:
+    out: list[Occ] = []
+
+    def ref(ns, name, span):
+        out.append(Occ(ns, name, span, False))
+
+    def define(ns, name, span):
+        out.append(Occ(ns, name, span, True))
+
+    def expr(e, shadow: frozenset):
+        if e is None:
+            return
+        if isinstance(e, S.Name):
+            if e.id not in shadow and e.id != "received":
+                ref("name", e.id, e.span)
+        elif isinstance(e, S.Unary):
+            expr(e.operand, shadow)
+        elif isinstance(e, S.Binary):
+            expr(e.left, shadow)
+            expr(e.right, shadow)
+        elif isinstance(e, S.IfElse):
+            expr(e.cond, shadow)
+            expr(e.then, shadow)
+            expr(e.other, shadow)
+        elif isinstance(e, S.Index):
+            expr(e.base, shadow)
+            expr(e.index, shadow)
+        elif isinstance(e, S.Attr):
+            if isinstance(e.base, S.Name) and e.base.id in shadow:
+                if e.name not in MESSAGE_META:
+                    ref("emit", e.name, e.name_span)
+            else:
+                expr(e.base, shadow)
+        elif isinstance(e, S.Call):
+            if e.func in SIGNATURES:
+                ref("func", e.func, e.func_span)
+            for a in e.args:
+                if e.func == "in_state" and isinstance(a, S.Name):
+                    ref("state", a.id, a.span)
+                elif isinstance(a, S.Keyword):
+                    expr(a.value, shadow)
+                elif isinstance(a, (S.Comprehension, S.Selection)):
+                    if a.source != "received":
+                        ref("name", a.source, a.source_span)
+                    inner = shadow | {a.var}
+                    if isinstance(a, S.Comprehension):
+                        expr(a.body, inner)
+                    expr(a.where, inner)
+                else:
+                    expr(a, shadow)
+
+    def rng(r, shadow=frozenset()):
+        if r is not None:
+            expr(r.lo, shadow)
+            expr(r.hi, shadow)
+
+    def index(fi):
+        if fi is None:
+            return frozenset()
+        ref("name", fi.family, fi.family_span)
+        return frozenset({fi.var})
+
+    for it in module.items:
+        if isinstance(it, S.Import):
+            ref("import", it.path, it.span)
+        elif isinstance(it, S.FamilyDecl):
+            define("name", it.name, it.name_span)
+        elif isinstance(it, S.ParamDecl):
+            define("name", it.name, it.name_span)
+            expr(it.default, frozenset())
+            rng(it.range)
+        elif isinstance(it, S.InputDecl):
+            define("name", it.name, it.name_span)
+            if it.type not in BASIC_TYPES:
+                ref("name", it.type, it.type_span)
+        elif isinstance(it, S.HormoneDecl):
+            define("name", it.name, it.name_span)
+            sh = index(it.index)
+            rng(it.range, sh)
+            for cl in it.clauses:
+                expr(cl.expr, sh)
+                if cl.cond:
+                    expr(cl.cond[1], sh)
+        elif isinstance(it, S.LetDecl):
+            define("name", it.name, it.name_span)
+            expr(it.expr, index(it.index))
+        elif isinstance(it, S.MemoryDecl):
+            define("name", it.name, it.name_span)
+            if it.type not in BASIC_TYPES:
+                ref("name", it.type, it.type_span)
+            expr(it.init, frozenset())
+            for cl in it.clauses:
+                if cl.kind == "enter" and cl.state:
+                    ref("state", cl.state, cl.state_span)
+                expr(cl.cond, frozenset())
+                expr(cl.expr, frozenset())
+        elif isinstance(it, S.EmitDecl):
+            define("emit", it.name, it.name_span)
+            sh = index(it.index)
+            if it.expr is None:
+                ref("name", it.name, it.name_span)
+            else:
+                expr(it.expr, sh)
+        elif isinstance(it, S.OutputDecl):
+            define("output", it.name, it.name_span)
+            expr(it.expr, frozenset())
+        elif isinstance(it, S.StatesBlock):
+            for st in it.states:
+                define("state", st.name, st.name_span)
+        elif isinstance(it, S.InitialDecl):
+            ref("state", it.state, it.name_span)
+        elif isinstance(it, S.Transition):
+            ref("state", it.src, it.src_span)
+            ref("state", it.dst, it.dst_span)
+            expr(it.guard, frozenset())
+        elif isinstance(it, S.EntryBlock):
+            ref("state", it.state, it.state_span)
+            for a in it.assignments:
+                ref("name", a.name, a.name_span)
+                expr(a.expr, frozenset())
+    return out
+
+
+def _tables(m: Merged) -> dict[str, dict]:
+    return {"name": m.names, "state": m.states, "emit": m.emits, "output": m.outputs}
+
+
+def _contains(span: Span, line: int, col: int) -> bool:
+    return span.line == line == span.end_line and span.col <= col <= span.end_col
+
+
+# ---- the index of a set of files -------------------------------------------------------------
+class Index:
+    """Occurrences of every loaded file, each resolved to the definition it names in that file's
+    namespace; definitions linked through imports (overrides, identical restatements) are one
+    symbol (a union-find over definition spans)."""
+
+    def __init__(self, loader: Loader):
+        self.loader = loader
+        self.parent: dict[tuple, tuple] = {}
+        self.occs: dict[str, list[tuple[Occ, tuple | None]]] = {}    # real path -> (occ, target)
+        self.defs: dict[tuple, object] = {}                          # target key -> resolve.Def
+        merged = [m for m in loader.cache.values() if m is not None]
+        self.by_file: dict[str, Merged] = {real(m.module.file): m for m in merged}
+        for m in merged:
+            tables = _tables(m)
+            for ns, tab in tables.items():
+                for d in tab.values():
+                    self.defs[self.key(d.span)] = d
+            lst = []
+            for o in occurrences(m.module):
+                target = None
+                if o.ns in tables:
+                    d = tables[o.ns].get(o.name)
+                    if o.is_def:
+                        target = self.key(o.span)
+                        if d is not None:
+                            self.union(target, self.key(d.span))
+                    elif d is not None:
+                        target = self.key(d.span)
+                lst.append((o, target))
+            self.occs[real(m.module.file)] = lst
+            for child in self.children(m):
+                ctabs = _tables(child)
+                for ns, tab in tables.items():
+                    for name, d in tab.items():
+                        cd = ctabs[ns].get(name)
+                        if cd is not None:
+                            self.union(self.key(d.span), self.key(cd.span))
+
+    @staticmethod
+    def key(span: Span) -> tuple:
+        return (real(span.file), span.line, span.col, span.end_line, span.end_col)
+
+    def find(self, k):
+        while self.parent.get(k, k) != k:
+            k = self.parent[k]
+        return k
+
+    def union(self, a, b):
+        ra, rb = self.find(a), self.find(b)
+        if ra != rb:
+            self.parent[ra] = rb
+
+    def children(self, m: Merged) -> list[Merged]:
+        base = Path(real(m.module.file)).parent
+        out = []
+        for it in m.module.items:
+            if isinstance(it, S.Import):
+                c = self.loader.cache.get(real(str(base / it.path)))
+                if c is not None:
+                    out.append(c)
+        return out
+
+    def at(self, path: str, line: int, col: int) -> tuple[Occ, tuple | None] | None:
+        best = None
+        for o, t in self.occs.get(real(path), []):
+            if _contains(o.span, line, col):
+                if best is None or o.span.col > best[0].span.col:   # the innermost (rightmost start)
+                    best = (o, t)
+        return best
+
+    def symbol(self, o: Occ, target) -> list[tuple[Occ, tuple | None]]:
+        """Every occurrence (definitions and uses, in every file) of the symbol."""
+        if target is None:
+            return [(o, target)]
+        root = self.find(target)
+        return [(x, t) for lst in self.occs.values() for x, t in lst
+                if x.ns == o.ns and t is not None and self.find(t) == root]
+
+
+# ---- one document's analysis ---------------------------------------------------------------------
+@dataclass
+class Analysed:
+    path: str
+    text: str
+    result: object           # frontend.CheckResult
+    loader: Loader
+    merged: Merged | None
+
+
+def analyse_document(path: str, text: str, overlay: dict[str, str]) -> Analysed:
+    from .frontend import CheckResult, _finish
+    loader = Loader({**overlay, path: text})
+    try:
+        merged = loader.load_path(Path(path), path)
+        res = _finish(path, loader, merged)
+    except RecursionError:
+        merged = None
+        res = CheckResult(path, None, [too_deep(Span(file=path, line=1, col=1, end_line=1, end_col=2))],
+                          loader.sources)
+    return Analysed(path, text, res, loader, merged)
+
+
+class Workspace:
+    """The open documents and the folders they live in; every feature, without the protocol."""
+
+    def __init__(self, roots: list[str] | None = None):
+        self.roots = [real(r) for r in roots or []]
+        self.docs: dict[str, str] = {}          # real path -> text
+        self._cache: dict[str, Analysed] = {}
+
+    # -- documents --
+    def open(self, path: str, text: str):
+        self.docs[real(path)] = text
+        self._cache.clear()
+
+    def close(self, path: str):
+        self.docs.pop(real(path), None)
+        self._cache.clear()
+
+    def analysed(self, path: str) -> Analysed:
+        p = real(path)
+        if p not in self._cache:
+            text = self.docs.get(p)
+            if text is None:
+                text = Path(p).read_text(encoding="utf-8", errors="replace")
+            self._cache[p] = analyse_document(p, text, self.docs)
+        return self._cache[p]
+
+    def text_of(self, path: str) -> str:
+        p = real(path)
+        if p in self.docs:
+            return self.docs[p]
+        try:
+            return Path(p).read_text(encoding="utf-8", errors="replace")
+        except OSError:
+            return ""
+
+    def index(self) -> Index:
+        """Every open document and every model file under the workspace folders."""
+        loader = Loader(dict(self.docs))
+        files = list(self.docs)
+        for r in self.roots:
+            files += [str(p) for p in _model_files(Path(r))]
+        for f in dict.fromkeys(files):
+            try:
+                loader.load_path(Path(f), f)
+            except RecursionError:
+                pass
+        return Index(loader)
+
+    # -- diagnostics --
+    def diagnostics(self, path: str) -> list[Diagnostic]:
+        """The document's own findings, and those of its imports placed on the import lines."""
+        a = self.analysed(path)
+        p = real(path)
+        own, imported = [], []
+        for d in a.result.diagnostics:
+            if d.span is None or real(d.span.file) == p:
+                own.append(d)
+            else:
+                imported.append(d)
+        if imported and a.merged is not None:
+            idx_loader = a.loader
+            for it in a.merged.module.items:
+                if not isinstance(it, S.Import):
+                    continue
+                child = idx_loader.cache.get(real(str(Path(p).parent / it.path)))
+                files = {real(f) for f in child.files} if child is not None else {real(str(Path(p).parent / it.path))}
+                mine = [d for d in imported if real(d.span.file) in files]
+                imported = [d for d in imported if d not in mine]
+                for d in mine:
+                    own.append(Diagnostic(d.code, f"in {d.span}: {d.message}", it.span, d.notes, d.hint))
+        for d in imported:   # an import that failed to load leaves findings with no line to go on
+            own.append(Diagnostic(d.code, f"in {d.span}: {d.message}", None, d.notes, d.hint))
+        return own
+
+    # -- hover --
+    def hover(self, path: str, line: int, col: int) -> tuple[str, Span] | None:
+        idx = self.index()
+        hit = idx.at(path, line, col)
+        if hit is None:
+            return None
+        o, target = hit
+        if o.ns == "func":
+            sig, doc = SIGNATURES[o.name]
+            return f"```endo\n{sig}\n```\n{doc}", o.span
+        if o.ns == "import":
+            return f"module `{o.name}`", o.span
+        d = idx.defs.get(target) if target is not None else None
+        if d is None:
+            return None
+        a = self.analysed(path)
+        return _describe(d, a, self.text_of(d.file)), o.span
+
+    # -- definition, references --
+    def definition(self, path: str, line: int, col: int) -> list[Span]:
+        idx = self.index()
+        hit = idx.at(path, line, col)
+        if hit is None:
+            return []
+        o, target = hit
+        if o.ns == "import":
+            f = Path(real(path)).parent / o.name
+            return [Span(file=str(f), line=1, col=1, end_line=1, end_col=1)] if f.is_file() else []
+        if target is None:
+            return []
+        first = idx.defs.get(target)
+        spans = [first.span] if first is not None else []
+        for x, _ in idx.symbol(o, target):
+            if x.is_def and x.span not in spans:
+                spans.append(x.span)
+        return spans
+
+    def references(self, path: str, line: int, col: int, include_declaration: bool = True) -> list[Span]:
+        idx = self.index()
+        hit = idx.at(path, line, col)
+        if hit is None or hit[0].ns in ("func", "import"):
+            return []
+        return sorted({x.span for x, _ in idx.symbol(*hit) if include_declaration or not x.is_def},
+                      key=lambda s: (s.file, s.line, s.col))
+
+    # -- rename --
+    def rename(self, path: str, line: int, col: int, new: str) -> dict[str, list[tuple[Span, str]]]:
+        """Edits by real path; ValueError with a reason when the rename is refused."""
+        if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", new) or new in KEYWORDS or new in FUNCTIONS \
+                or new == "received":
+            raise ValueError(f"'{new}' is not a name that can be defined")
+        idx = self.index()
+        hit = idx.at(path, line, col)
+        if hit is None or hit[1] is None:
+            raise ValueError("there is no defined name here to rename")
+        o, target = hit
+        d = idx.defs.get(target)
+        kind = d.kind if d is not None else o.ns
+        if kind not in RENAMABLE:
+            raise ValueError(f"a {KIND_WORD.get(kind, kind)} is named by the host profile and cannot be renamed"
+                             if kind in ("input", "output", "family") else f"cannot rename a {kind}")
+        occs = idx.symbol(o, target)
+        # 'emit NAME' (no expression) sends the value as field NAME: its readers (m.NAME) follow
+        for x, _ in list(occs):
+            if x.ns == "name" and not x.is_def:
+                for y, t in idx.occs.get(real(x.span.file), []):
+                    if y.ns == "emit" and y.is_def and y.span == x.span and t is not None:
+                        occs += idx.symbol(y, t)
+        names = idx.by_file
+        for x, _ in occs:
+            m = names.get(real(x.span.file))
+            clash = m is not None and new in (m.states if o.ns == "state" else m.names)
+            if clash:
+                raise ValueError(f"'{new}' is already defined in {x.span.file}")
+        edits: dict[str, list[tuple[Span, str]]] = {}
+        for x, _ in occs:
+            edits.setdefault(real(x.span.file), [])
+            if x.span not in [s for s, _ in edits[real(x.span.file)]]:
+                edits[real(x.span.file)].append((x.span, new))
+        return edits
+
+    # -- symbols --
+    def symbols(self, path: str) -> list[tuple[str, str, Span, Span, list]]:
+        """(name, kind, span, name span, children) for the document's own definitions."""
+        a = self.analysed(path)
+        mod = a.loader.modules.get(real(path)) or a.loader.modules.get(path)
+        if mod is None:
+            return []
+        out = []
+        for it in mod.items:
+            if isinstance(it, S.StatesBlock):
+                kids = [(st.name, "state", st.span, st.name_span, []) for st in it.states]
+                out.append(("states", "states", it.span, it.span, kids))
+            elif isinstance(it, S.Transition):
+                out.append((f"{it.src} -> {it.dst}", "transition", it.span, it.src_span, []))
+            elif isinstance(it, S.InitialDecl):
+                out.append((f"initial {it.state}", "initial", it.span, it.name_span, []))
+            elif isinstance(it, S.EntryBlock):
+                out.append((f"on enter {it.state}", "entry", it.span, it.state_span, []))
+            elif isinstance(it, S.Import):
+                out.append((f"import {it.path}", "import", it.span, it.span, []))
+            else:
+                kind = {S.FamilyDecl: "family", S.ParamDecl: "param", S.InputDecl: "input",
+                        S.HormoneDecl: "hormone", S.LetDecl: "let", S.MemoryDecl: "memory",
+                        S.EmitDecl: "emit", S.OutputDecl: "output"}[type(it)]
+                out.append((it.name, kind, it.span, it.name_span, []))
+        return out
+
+    # -- completion --
+    def completions(self, path: str, line: int, col: int) -> list[dict]:
+        """Items as dicts: label, kind, detail, documentation, insert."""
+        text = self.text_of(path)
+        lines = text.split("\n")
+        before = lines[line - 1][:col - 1] if 1 <= line <= len(lines) else ""
+        a = self.analysed(path)
+        m, prof = a.merged, a.result.profile
+        if prof is None and m is not None and m.host:
+            try:
+                from .profiles import load_profile
+                prof = load_profile(m.host)
+            except Exception:
+                prof = None
+        items: list[dict] = []
+
+        def add(label, kind, detail="", doc="", insert=None):
+            items.append({"label": label, "kind": kind, "detail": detail, "documentation": doc,
+                          "insert": insert or label})
+
+        if re.search(r"\b[A-Za-z_]\w*\.\w*$", before):
+            for name in sorted(m.emits if m else ()):
+                add(name, "field", "message field (emitted by the sender)")
+            add("distance", "field", "message: distance to the sender (cm)")
+            add("bearing", "field", "message: bearing of the sender (radians, positive = left)")
+            return items
+        if re.match(r"^\s*(input|memory)\s+\w+\s*:\s*\w*$", before):
+            for t in ("bool", "int", "float"):
+                add(t, "type", "type")
+            for n, d in (m.names.items() if m else ()):
+                if d.kind == "family":
+                    add(n, "type", "a member of family " + n)
+            return items
+        if re.match(r"^\s*input\s+\w*$", before) and prof is not None:
+            for n, spec in prof.inputs.items():
+                if m is None or n not in m.names:
+                    add(n, "input", f"host input: {spec.type}{' (' + spec.unit + ')' if spec.unit else ''}",
+                        spec.doc, f"{n}: {spec.type}")
+            return items
+        st = re.search(r"(^|[{,])\s*(override\s+)?([A-Za-z_]\w*)\s*:\s*\w*$", before)
+        if st and st.group(3) not in ("every", "input", "memory") and "on " not in before and prof is not None:
+            for n, doc in prof.behaviours.items():
+                add(n, "behaviour", f"behaviour of host {prof.name}", doc)
+            return items
+        if m is not None:
+            for n, d in m.names.items():
+                add(n, d.kind, f"{KIND_WORD.get(d.kind, d.kind)} ({Path(d.file).name})", d.decl.doc or "")
+            for n, d in m.states.items():
+                add(n, "state", f"state: {d.decl.behaviour}", d.decl.doc or "")
+        if prof is not None:
+            for n, spec in prof.inputs.items():
+                if m is None or n not in m.names:
+                    add(n, "input", f"host input: {spec.type} (declare it: input {n}: {spec.type})", spec.doc)
+            for n, doc in prof.behaviours.items():
+                add(n, "behaviour", f"behaviour of host {prof.name}", doc)
+        for f, (sig, doc) in SIGNATURES.items():
+            add(f, "function", sig, doc, f)
+        for k in sorted(KEYWORDS | {"received"}):
+            add(k, "keyword", "keyword")
+        return items
+
+    # -- formatting --
+    def format(self, path: str) -> str | None:
+        text = self.text_of(path)
+        try:
+            out = format_text(text, path)
+        except FormatError:
+            return None
+        return out
+
+
+def _model_files(root: Path, limit: int = 2000) -> list[Path]:
+    out = []
+    for dirpath, dirnames, filenames in os.walk(root):
+        dirnames[:] = [d for d in dirnames if not d.startswith(".") and d not in
+                       ("node_modules", "__pycache__", "venv", "site-packages")]
+        out += [Path(dirpath) / f for f in filenames if f.endswith(".endo")]
+        if len(out) >= limit:
+            break
+    return sorted(out[:limit])
+
+
+def _source_text(text: str, span: Span | None) -> str:
+    if span is None:
+        return ""
+    lines = text.split("\n")
+    if span.line == span.end_line:
+        return lines[span.line - 1][span.col - 1:span.end_col - 1] if span.line <= len(lines) else ""
+    part = [lines[span.line - 1][span.col - 1:]] + lines[span.line:span.end_line - 1] + \
+        [lines[span.end_line - 1][:span.end_col - 1]]
+    return "\n".join(part)
+
+
+def _describe(d, a: Analysed, text: str) -> str:
+    """Markdown for a definition: what it is, and what the analysis and the host say about it."""
+    res = a.result
+    decl, kind, name = d.decl, d.kind, d.name
+    head = f"**{KIND_WORD.get(kind, kind)}** `{name}`"
+    where = f"defined in `{Path(d.file).name}` line {d.span.line}"
+    lines = [head]
+    doc = getattr(decl, "doc", None)
+    if doc:
+        lines.append(doc)
+    if kind == "hormone":
+        row = res.analysis.hormones.get(name) if res.analysis is not None else None
+        lines.append(f"range {_source_text(text, decl.range.lo.span)}..{_source_text(text, decl.range.hi.span)}"
+                     + (f", one per member of `{decl.index.family}`" if decl.index else ""))
+        if row is not None:
+            lines += ["", "| | |", "|---|---|",
+                      f"| settling point | {_f(row.settling)} |",
+                      f"| relevance window | {_f(row.window, 5)} ticks |",
+                      f"| reachable range | {_f(row.reach_lo)}..{_f(row.reach_hi)} |",
+                      f"| saturates | {'yes' if row.saturates else 'no'} |",
+                      f"| decay, base | {_f(row.decay, 6)}, {_f(row.base)} |",
+                      f"| max stimulus per tick | {_f(row.stimulus_hi)} |"]
+        else:
+            lines.append("(no analysis: the model has errors that stop it)")
+    elif kind == "input":
+        lines.append(f"declared `{decl.type}`" + (f" in {_source_text(text, decl.range.span)[3:].strip()}"
+                                                  if decl.range else ""))
+        prof = res.profile
+        spec = prof.inputs.get(name) if prof is not None else None
+        if spec is not None:
+            rng = f", range {_f(spec.range[0])}..{_f(spec.range[1])}" if spec.range else ""
+            unit = f", unit {spec.unit}" if spec.unit else ""
+            lines.append(f"host `{prof.name}`: type `{spec.type}`{unit}{rng}")
+            if spec.doc:
+                lines.append(f"meaning: {spec.doc}")
+        elif prof is not None:
+            lines.append(f"host `{prof.name}` does not provide it")
+    elif kind == "param":
+        value = res.analysis.params.get(name) if res.analysis is not None else None
+        lines.append(f"= `{_source_text(text, decl.default.span)}`"
+                     + (f" (value {_f(value, 6)})" if value is not None else ""))
+        if decl.range:
+            lines.append(f"range {_source_text(text, decl.range.span)[3:].strip()}")
+    elif kind == "state":
+        prof = res.profile
+        beh = prof.behaviours.get(decl.behaviour) if prof is not None else None
+        lines.append(f"behaviour `{decl.behaviour}`" + (f": {beh}" if beh else ""))
+    elif kind in ("let", "output", "emit"):
+        e = getattr(decl, "expr", None)
+        if e is not None:
+            lines.append(f"= `{_source_text(text, e.span)}`")
+    elif kind == "memory":
+        lines.append(f"type `{decl.type}`, starts at `{_source_text(text, decl.init.span)}`")
+    elif kind == "family":
+        if decl.members is not None:
+            lines.append("members: " + ", ".join(decl.members))
+        else:
+            prof = res.profile
+            spec = prof.families.get(name) if prof is not None else None
+            lines.append("members from the host" + (f": {spec.doc}" if spec is not None and spec.doc else ""))
+    lines.append("")
+    lines.append(f"_{where}_")
+    return "\n".join(lines)
+
+
+# ---- the protocol ----------------------------------------------------------------------------------
+def make_server():
+    from lsprotocol import types as T
+    from pygls.lsp.server import LanguageServer
+    from pygls.uris import from_fs_path, to_fs_path
+
+    from . import __version__
+
+    server = LanguageServer("endocrine", __version__)
+    ws = Workspace()
+
+    def path_of(uri: str) -> str:
+        return to_fs_path(uri) or uri
+
+    def rng(span: Span | None) -> T.Range:
+        if span is None:
+            return T.Range(T.Position(0, 0), T.Position(0, 1))
+        text = ws.text_of(span.file)
+        l1, c1 = to_lsp(text, span.line, span.col)
+        l2, c2 = to_lsp(text, span.end_line, span.end_col)
+        return T.Range(T.Position(l1, c1), T.Position(l2, c2))
+
+    def loc(span: Span) -> T.Location:
+        return T.Location(uri=from_fs_path(real(span.file)), range=rng(span))
+
+    def pos(uri: str, p: T.Position) -> tuple[str, int, int]:
+        path = path_of(uri)
+        line, col = from_lsp(ws.text_of(path), p.line, p.character)
+        return path, line, col
+
+    def publish(uri: str):
+        path = path_of(uri)
+        out = []
+        for d in ws.diagnostics(path):
+            msg = d.message
+            if d.hint:
+                msg += f"\nhint: {d.hint}"
+            for n in d.notes:
+                msg += f"\nnote: {n}"
+            out.append(T.Diagnostic(range=rng(d.span), message=msg, code=d.code, source="endocrine",
+                                    severity=T.DiagnosticSeverity.Warning if d.severity == "warning"
+                                    else T.DiagnosticSeverity.Error))
+        server.text_document_publish_diagnostics(T.PublishDiagnosticsParams(uri=uri, diagnostics=out))
+
+    def publish_all():
+        for p in list(ws.docs):
+            publish(from_fs_path(p))
+
+    @server.feature(T.INITIALIZED)
+    def initialized(ls, params):
+        folders = ls.workspace.folders if hasattr(ls.workspace, "folders") else {}
+        roots = [path_of(f.uri) for f in folders.values()] if folders else []
+        if not roots and ls.workspace.root_path:
+            roots = [ls.workspace.root_path]
+        ws.roots = [real(r) for r in roots]
+
+    @server.feature(T.TEXT_DOCUMENT_DID_OPEN)
+    def did_open(ls, params: T.DidOpenTextDocumentParams):
+        ws.open(path_of(params.text_document.uri), params.text_document.text)
+        publish_all()
+
+    @server.feature(T.TEXT_DOCUMENT_DID_CHANGE)
+    def did_change(ls, params: T.DidChangeTextDocumentParams):
+        doc = ls.workspace.get_text_document(params.text_document.uri)
+        ws.open(path_of(params.text_document.uri), doc.source)
+        publish_all()
+
+    @server.feature(T.TEXT_DOCUMENT_DID_SAVE)
+    def did_save(ls, params: T.DidSaveTextDocumentParams):
+        ws._cache.clear()
+        publish_all()
+
+    @server.feature(T.TEXT_DOCUMENT_DID_CLOSE)
+    def did_close(ls, params: T.DidCloseTextDocumentParams):
+        ws.close(path_of(params.text_document.uri))
+        server.text_document_publish_diagnostics(
+            T.PublishDiagnosticsParams(uri=params.text_document.uri, diagnostics=[]))
+        publish_all()
+
+    @server.feature(T.TEXT_DOCUMENT_HOVER)
+    def hover(ls, params: T.HoverParams):
+        h = ws.hover(*pos(params.text_document.uri, params.position))
+        if h is None:
+            return None
+        md, span = h
+        return T.Hover(contents=T.MarkupContent(kind=T.MarkupKind.Markdown, value=md), range=rng(span))
+
+    @server.feature(T.TEXT_DOCUMENT_DEFINITION)
+    def definition(ls, params: T.DefinitionParams):
+        return [loc(s) for s in ws.definition(*pos(params.text_document.uri, params.position))]
+
+    @server.feature(T.TEXT_DOCUMENT_REFERENCES)
+    def references(ls, params: T.ReferenceParams):
+        inc = params.context.include_declaration if params.context else True
+        return [loc(s) for s in ws.references(*pos(params.text_document.uri, params.position), inc)]
+
+    kinds = {"hormone": T.CompletionItemKind.Variable, "let": T.CompletionItemKind.Variable,
+             "memory": T.CompletionItemKind.Variable, "param": T.CompletionItemKind.Constant,
+             "input": T.CompletionItemKind.Field, "family": T.CompletionItemKind.Enum,
+             "state": T.CompletionItemKind.EnumMember, "behaviour": T.CompletionItemKind.Value,
+             "function": T.CompletionItemKind.Function, "keyword": T.CompletionItemKind.Keyword,
+             "field": T.CompletionItemKind.Field, "type": T.CompletionItemKind.TypeParameter}
+
+    @server.feature(T.TEXT_DOCUMENT_COMPLETION, T.CompletionOptions(trigger_characters=[".", ":"]))
+    def completion(ls, params: T.CompletionParams):
+        items = []
+        for it in ws.completions(*pos(params.text_document.uri, params.position)):
+            items.append(T.CompletionItem(
+                label=it["label"], kind=kinds.get(it["kind"], T.CompletionItemKind.Text), detail=it["detail"],
+                documentation=T.MarkupContent(kind=T.MarkupKind.Markdown, value=it["documentation"])
+                if it["documentation"] else None, insert_text=it["insert"]))
+        return T.CompletionList(is_incomplete=False, items=items)
+
+    @server.feature(T.TEXT_DOCUMENT_PREPARE_RENAME)
+    def prepare_rename(ls, params: T.PrepareRenameParams):
+        path, line, col = pos(params.text_document.uri, params.position)
+        hit = ws.index().at(path, line, col)
+        if hit is None or hit[0].ns not in ("name", "state"):
+            return None
+        return rng(hit[0].span)
+
+    @server.feature(T.TEXT_DOCUMENT_RENAME)
+    def rename(ls, params: T.RenameParams):
+        path, line, col = pos(params.text_document.uri, params.position)
+        try:
+            edits = ws.rename(path, line, col, params.new_name)
+        except ValueError as e:
+            from pygls.exceptions import JsonRpcInvalidRequest
+            raise JsonRpcInvalidRequest(str(e)) from None
+        return T.WorkspaceEdit(changes={from_fs_path(p): [T.TextEdit(range=rng(s), new_text=t) for s, t in es]
+                                        for p, es in edits.items()})
+
+    symkind = {"family": T.SymbolKind.Enum, "param": T.SymbolKind.Constant, "input": T.SymbolKind.Field,
+               "hormone": T.SymbolKind.Variable, "let": T.SymbolKind.Variable, "memory": T.SymbolKind.Variable,
+               "emit": T.SymbolKind.Event, "output": T.SymbolKind.Property, "states": T.SymbolKind.Namespace,
+               "state": T.SymbolKind.EnumMember, "transition": T.SymbolKind.Operator,
+               "initial": T.SymbolKind.Key, "entry": T.SymbolKind.Event, "import": T.SymbolKind.Module}
+
+    @server.feature(T.TEXT_DOCUMENT_DOCUMENT_SYMBOL)
+    def document_symbol(ls, params: T.DocumentSymbolParams):
+        def conv(s):
+            name, kind, span, nspan, kids = s
+            return T.DocumentSymbol(name=name, kind=symkind[kind], range=rng(span), selection_range=rng(nspan),
+                                    detail=kind, children=[conv(k) for k in kids] or None)
+        return [conv(s) for s in ws.symbols(path_of(params.text_document.uri))]
+
+    @server.feature(T.TEXT_DOCUMENT_FORMATTING)
+    def formatting(ls, params: T.DocumentFormattingParams):
+        path = path_of(params.text_document.uri)
+        text = ws.text_of(path)
+        out = ws.format(path)
+        if out is None or out == text:
+            return []
+        n = text.split("\n")
+        end = T.Position(len(n) - 1, _utf16(n[-1]))
+        return [T.TextEdit(range=T.Range(T.Position(0, 0), end), new_text=out)]
+
+    return server
+
+
+def serve() -> None:
+    """Run the server on stdin/stdout until the client says exit."""
+    make_server().start_io()

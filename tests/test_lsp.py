@@ -1,0 +1,356 @@
+"""The language server, driven over its protocol: `python -m endocrine lsp` as a subprocess,
+JSON-RPC over stdio (initialize, didOpen, didChange, hover, definition, references,
+completion, rename, symbols, formatting), exactly as an editor talks to it."""
+from __future__ import annotations
+
+import json
+import os
+import queue
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("pygls", reason="the language server needs the 'lsp' extra (pygls)")
+
+from endocrine.resolve import FUNCTIONS  # noqa: E402
+
+TIMEOUT = 60
+
+
+def uri(p: Path) -> str:
+    return p.resolve().as_uri()
+
+
+class Client:
+    """A minimal LSP client: Content-Length framing, requests with ids, notifications kept."""
+
+    def __init__(self, root: Path):
+        env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+        self.proc = subprocess.Popen([sys.executable, "-m", "endocrine", "lsp"], stdin=subprocess.PIPE,
+                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, cwd=root)
+        self.next_id = 0
+        self.responses: dict[int, dict] = {}
+        self.notes: "queue.Queue[dict]" = queue.Queue()
+        self.cond = threading.Condition()
+        self.reader = threading.Thread(target=self._read, daemon=True)
+        self.reader.start()
+
+    def _read(self):
+        out = self.proc.stdout
+        while True:
+            headers = {}
+            while True:
+                line = out.readline()
+                if not line:
+                    return
+                line = line.decode("ascii").strip()
+                if not line:
+                    break
+                k, v = line.split(":", 1)
+                headers[k.strip().lower()] = v.strip()
+            msg = json.loads(out.read(int(headers["content-length"])))
+            if "id" in msg and "method" in msg:        # a request from the server: answer it
+                self._send({"jsonrpc": "2.0", "id": msg["id"], "result": None})
+            elif "id" in msg:
+                with self.cond:
+                    self.responses[msg["id"]] = msg
+                    self.cond.notify_all()
+            else:
+                self.notes.put(msg)
+
+    def _send(self, msg: dict):
+        body = json.dumps(msg).encode("utf-8")
+        self.proc.stdin.write(b"Content-Length: %d\r\n\r\n" % len(body) + body)
+        self.proc.stdin.flush()
+
+    def request(self, method: str, params) -> dict:
+        self.next_id += 1
+        i = self.next_id
+        self._send({"jsonrpc": "2.0", "id": i, "method": method, "params": params})
+        with self.cond:
+            ok = self.cond.wait_for(lambda: i in self.responses, timeout=TIMEOUT)
+        assert ok, f"no answer to {method}; server stderr: {self.proc.stderr.read1(4000) if self.proc.poll() is not None else ''}"
+        return self.responses.pop(i)
+
+    def result(self, method: str, params):
+        r = self.request(method, params)
+        assert "error" not in r, r
+        return r["result"]
+
+    def notify(self, method: str, params):
+        self._send({"jsonrpc": "2.0", "method": method, "params": params})
+
+    def diagnostics(self, doc_uri: str) -> list[dict]:
+        """The next diagnostics published for a document."""
+        while True:
+            msg = self.notes.get(timeout=TIMEOUT)
+            if msg.get("method") == "textDocument/publishDiagnostics" and msg["params"]["uri"] == doc_uri:
+                return msg["params"]["diagnostics"]
+
+    def drain(self):
+        while not self.notes.empty():
+            self.notes.get_nowait()
+
+    def close(self):
+        try:
+            self.request("shutdown", None)
+            self.notify("exit", None)
+            self.proc.wait(timeout=10)
+        finally:
+            if self.proc.poll() is None:
+                self.proc.kill()
+            self.proc.stdout.close()
+            self.proc.stderr.close()
+            self.proc.stdin.close()
+
+
+PART = """model part host foraging
+input avoiding: bool      "A: avoiding"
+param gamma = 0.2 in 0..1 "weight of avoiding"
+hormone stress in 0..250 "how much it had to avoid" {
+    decay 0.999
+    stimulus gamma * avoiding
+}
+states { search: random_walk, rest: idle }
+initial search
+search -> rest when stress > 100
+rest -> search when stress < 10
+"""
+
+MAIN = """model main host foraging
+import "part.endo"
+input at_nest: bool
+hormone calm in 0..250 {
+    decay 0.99
+    stimulus 0.5 * at_nest
+}
+override rest -> search when stress < calm
+output speed = 10 + stress
+"""
+
+
+@pytest.fixture()
+def server(tmp_path):
+    (tmp_path / "part.endo").write_text(PART)
+    (tmp_path / "main.endo").write_text(MAIN)
+    c = Client(tmp_path)
+    init = c.result("initialize", {"processId": os.getpid(), "rootUri": uri(tmp_path),
+                                   "workspaceFolders": [{"uri": uri(tmp_path), "name": "t"}],
+                                   "capabilities": {}})
+    c.notify("initialized", {})
+    c.caps = init["capabilities"]
+    c.root = tmp_path
+    yield c
+    c.close()
+
+
+def pos(text: str, needle: str, nth: int = 0, offset: int = 0) -> dict:
+    """The protocol position of the nth occurrence of needle (plus offset characters)."""
+    i = -1
+    for _ in range(nth + 1):
+        i = text.index(needle, i + 1)
+    line = text.count("\n", 0, i)
+    return {"line": line, "character": i - (text.rfind("\n", 0, i) + 1) + offset}
+
+
+def open_doc(c: Client, path: Path, text: str | None = None) -> str:
+    u = uri(path)
+    c.notify("textDocument/didOpen", {"textDocument": {"uri": u, "languageId": "endo", "version": 1,
+                                                       "text": text if text is not None else path.read_text()}})
+    return u
+
+
+def test_capabilities(server):
+    caps = server.caps
+    for k in ("hoverProvider", "definitionProvider", "referencesProvider", "completionProvider",
+              "renameProvider", "documentSymbolProvider", "documentFormattingProvider"):
+        assert caps.get(k), k
+
+
+def test_diagnostics_as_you_type(server):
+    u = open_doc(server, server.root / "main.endo")
+    assert server.diagnostics(u) == []
+    # a half-typed file: two syntax errors, and a semantic error in the rest still reported
+    broken = MAIN.replace("decay 0.99", "decay 0.99 *") + "let x = calm + stres\nlet y = (1\n"
+    server.notify("textDocument/didChange", {"textDocument": {"uri": u, "version": 2},
+                                             "contentChanges": [{"text": broken}]})
+    diags = server.diagnostics(u)
+    got = [(d["code"], d["range"]["start"]["line"]) for d in diags]
+    assert ("E001", 5) in got                 # 'stimulus' after 'decay 0.99 *'
+    assert ("E104", 9) in got                 # undefined 'stres', with the check's hint
+    assert ("E003", 10) in got                # the unclosed '(' at the end of the file
+    undefined = next(d for d in diags if d["code"] == "E104")
+    assert "did you mean 'stress'?" in undefined["message"]
+    assert undefined["range"] == {"start": {"line": 9, "character": 15}, "end": {"line": 9, "character": 20}}
+    assert all(d["source"] == "endocrine" and d["severity"] == 1 for d in diags)
+    # an incremental edit that fixes the last line
+    server.notify("textDocument/didChange", {"textDocument": {"uri": u, "version": 3}, "contentChanges": [
+        {"range": {"start": {"line": 10, "character": 8}, "end": {"line": 10, "character": 10}},
+         "text": "1"}]})
+    got = [(d["code"], d["range"]["start"]["line"]) for d in server.diagnostics(u)]
+    assert ("E003", 10) not in got and ("E104", 9) in got
+
+
+def test_diagnostics_of_an_import_on_its_import_line(server):
+    (server.root / "part.endo").write_text(PART.replace("gamma * avoiding", "gamma * avoidng"))
+    u = open_doc(server, server.root / "main.endo")
+    diags = server.diagnostics(u)
+    (d,) = [d for d in diags if d["code"] == "E104"]
+    assert d["range"]["start"]["line"] == 1 and "part.endo:6" in d["message"] and "avoidng" in d["message"]
+
+
+def test_hover(server):
+    part = server.root / "part.endo"
+    u = open_doc(server, server.root / "main.endo")
+    server.diagnostics(u)
+    # a hormone read in main.endo, defined in part.endo: the static analysis
+    h = server.result("textDocument/hover", {"textDocument": {"uri": u}, "position": pos(MAIN, "stress")})
+    md = h["contents"]["value"]
+    assert "**hormone** `stress`" in md and "how much it had to avoid" in md
+    assert "| settling point | 0 |" in md
+    assert "| relevance window | 5518.7 ticks |" in md         # ln(1/250)/ln(0.999)
+    assert "| reachable range | 0..200 |" in md                # 0.2 / (1 - 0.999)
+    assert "| saturates | no |" in md
+    pu = open_doc(server, part)
+    # an input: what the host profile says
+    h = server.result("textDocument/hover", {"textDocument": {"uri": pu}, "position": pos(PART, "* avoiding", offset=2)})
+    md = h["contents"]["value"]
+    assert "**input** `avoiding`" in md and "host `foraging`: type `bool`" in md and "meaning: the robot is avoiding" in md
+    # a parameter: its value and doc
+    h = server.result("textDocument/hover", {"textDocument": {"uri": pu}, "position": pos(PART, "gamma", 1)})
+    md = h["contents"]["value"]
+    assert "**parameter** `gamma`" in md and "weight of avoiding" in md and "(value 0.2)" in md
+    # a builtin
+    text = MAIN.replace("decay 0.99", "decay relevance(100, sat=250)")
+    server.notify("textDocument/didChange", {"textDocument": {"uri": u, "version": 2},
+                                             "contentChanges": [{"text": text}]})
+    h = server.result("textDocument/hover", {"textDocument": {"uri": u}, "position": pos(text, "relevance")})
+    assert "relevance(n, sat, fin=1)" in h["contents"]["value"]
+    # an input whose type differs from nothing: a float input with unit and range
+    text2 = "model q host foraging\ninput speed_now: float\nlet v = speed_now\n"
+    qu = open_doc(server, server.root / "q.endo", text2)
+    h = server.result("textDocument/hover", {"textDocument": {"uri": qu}, "position": pos(text2, "speed_now", 1)})
+    assert "unit cm/s, range 0..60" in h["contents"]["value"]
+
+
+def test_definition_and_references_across_imports_and_overrides(server):
+    u = open_doc(server, server.root / "main.endo")
+    pu = uri(server.root / "part.endo")
+    defs = server.result("textDocument/definition", {"textDocument": {"uri": u}, "position": pos(MAIN, "stress")})
+    assert [(d["uri"], d["range"]["start"]) for d in defs] == [(pu, {"line": 3, "character": 8})]
+    # a state: the override in main.endo and the transition it overrides in part.endo are one symbol
+    refs = server.result("textDocument/references", {"textDocument": {"uri": u}, "position": pos(MAIN, "rest ->"),
+                                                      "context": {"includeDeclaration": True}})
+    where = sorted((Path(r["uri"]).name, r["range"]["start"]["line"]) for r in refs)
+    assert where == [("main.endo", 7), ("part.endo", 7), ("part.endo", 9), ("part.endo", 10)]
+    refs = server.result("textDocument/references", {"textDocument": {"uri": pu},
+                                                     "position": pos(PART, "stress"),
+                                                     "context": {"includeDeclaration": False}})
+    where = sorted((Path(r["uri"]).name, r["range"]["start"]["line"]) for r in refs)
+    assert where == [("main.endo", 7), ("main.endo", 8), ("part.endo", 9), ("part.endo", 10)]
+    # an import line goes to the file
+    defs = server.result("textDocument/definition", {"textDocument": {"uri": u}, "position": pos(MAIN, "part.endo")})
+    assert defs[0]["uri"] == pu
+
+
+def test_completion(server):
+    text = MAIN + "let z = st"
+    u = open_doc(server, server.root / "main.endo", text)
+    server.diagnostics(u)
+    end = pos(text, "let z = st", offset=len("let z = st"))
+    res = server.result("textDocument/completion", {"textDocument": {"uri": u}, "position": end})
+    items = {i["label"]: i for i in res["items"]}
+    assert "stress" in items and "calm" in items and "gamma" in items        # names, imported ones too
+    assert "search" in items and items["search"]["detail"] == "state: random_walk"
+    assert "delivered" in items and "host input: bool" in items["delivered"]["detail"]   # from the profile
+    assert "go_home" in items                                                 # a behaviour of the host
+    assert "when" in items and items["when"]["kind"] == 14                    # keywords
+    for f in FUNCTIONS:                                                        # builtins with signatures
+        assert f in items and "(" in items[f]["detail"], f
+    assert items["weight_for"]["detail"] == "weight_for(sat, decay, max_stimulus)"
+    # after 'input ', the host's inputs not yet declared, with their type
+    text = MAIN + "input "
+    server.notify("textDocument/didChange", {"textDocument": {"uri": u, "version": 2}, "contentChanges": [{"text": text}]})
+    res = server.result("textDocument/completion", {"textDocument": {"uri": u},
+                                                    "position": pos(text, "input ", 1, offset=6)})
+    items = {i["label"]: i for i in res["items"]}
+    assert items["delivered"]["insertText"] == "delivered: bool" and "at_nest" not in items
+    # in a states block, behaviours
+    text = MAIN + "states { wander: "
+    server.notify("textDocument/didChange", {"textDocument": {"uri": u, "version": 3}, "contentChanges": [{"text": text}]})
+    res = server.result("textDocument/completion", {"textDocument": {"uri": u},
+                                                    "position": pos(text, "wander: ", offset=8)})
+    labels = {i["label"] for i in res["items"]}
+    assert {"random_walk", "go_home", "idle"} <= labels and "stress" not in labels
+
+
+def test_rename_across_files(server):
+    u = open_doc(server, server.root / "main.endo")
+    pu = uri(server.root / "part.endo")
+    edit = server.result("textDocument/rename", {"textDocument": {"uri": u}, "position": pos(MAIN, "stress"),
+                                                 "newName": "strain"})
+    changes = edit["changes"]
+    assert sorted(changes) == sorted([u, pu])
+    assert sorted(e["range"]["start"]["line"] for e in changes[u]) == [7, 8]
+    assert sorted(e["range"]["start"]["line"] for e in changes[pu]) == [3, 9, 10]
+    assert all(e["newText"] == "strain" for es in changes.values() for e in es)
+    # apply the edits: both files check clean with the new name
+    from endocrine import check_file
+    for f, doc_uri in (("main.endo", u), ("part.endo", pu)):
+        p = server.root / f
+        lines = p.read_text().split("\n")
+        for e in sorted(changes[doc_uri], key=lambda e: (e["range"]["start"]["line"], -e["range"]["start"]["character"])):
+            s, t = e["range"]["start"], e["range"]["end"]
+            ln = lines[s["line"]]
+            lines[s["line"]] = ln[:s["character"]] + e["newText"] + ln[t["character"]:]
+        p.write_text("\n".join(lines))
+    res = check_file(server.root / "main.endo")
+    assert res.ok and "strain" in [h.name for h in res.model.hormones]
+    # a parameter and a state rename; an input is refused (the host names it)
+    edit = server.result("textDocument/rename", {"textDocument": {"uri": pu}, "position": pos(PART, "gamma"),
+                                                 "newName": "weight"})
+    assert len(edit["changes"][pu]) == 2
+    edit = server.result("textDocument/rename", {"textDocument": {"uri": u}, "position": pos(MAIN, "search"),
+                                                 "newName": "explore"})
+    assert len(edit["changes"][u]) == 1 and len(edit["changes"][pu]) == 4
+    r = server.request("textDocument/rename", {"textDocument": {"uri": u}, "position": pos(MAIN, "at_nest"),
+                                               "newName": "home"})
+    assert "error" in r and "host profile" in r["error"]["message"]
+    r = server.request("textDocument/rename", {"textDocument": {"uri": u}, "position": pos(MAIN, "calm"),
+                                               "newName": "when"})
+    assert "error" in r
+
+
+def test_symbols_and_formatting(server):
+    text = "model m host foraging\ninput avoiding:bool\nhormone h in 0..1 {decay 0.9  # keep me\nstimulus 0.1*avoiding}\n"
+    u = open_doc(server, server.root / "f.endo", text)
+    syms = server.result("textDocument/documentSymbol", {"textDocument": {"uri": u}})
+    assert [(s["name"], s["detail"]) for s in syms] == [("avoiding", "input"), ("h", "hormone")]
+    edits = server.result("textDocument/formatting", {"textDocument": {"uri": u},
+                                                      "options": {"tabSize": 4, "insertSpaces": True}})
+    (e,) = edits
+    assert e["newText"] == ("model m host foraging\ninput avoiding: bool\nhormone h in 0..1 { decay 0.9  # keep me\n"
+                            "    stimulus 0.1 * avoiding }\n")
+    server.notify("textDocument/didChange", {"textDocument": {"uri": u, "version": 2},
+                                             "contentChanges": [{"text": e["newText"]}]})
+    assert server.result("textDocument/formatting", {"textDocument": {"uri": u},
+                                                     "options": {"tabSize": 4, "insertSpaces": True}}) == []
+
+
+def test_non_ascii_columns(server):
+    # columns are UTF-16 units in the protocol: a doc string with an astral character before a name
+    text = 'model m host foraging\ninput avoiding: bool\nlet x = 1 "\U0001F41D" let y = avoidng\n'
+    u = open_doc(server, server.root / "u.endo", text)
+    (d,) = [d for d in server.diagnostics(u) if d["code"] == "E104"]
+    line = text.split("\n")[2]
+    col = line.index("avoidng")
+    assert d["range"]["start"] == {"line": 2, "character": col + 1}     # the bee is two UTF-16 units
+
+
+def test_lsp_without_pygls_says_so(tmp_path):
+    """`endocrine lsp` is listed in the CLI help even when the extra is missing."""
+    out = subprocess.run([sys.executable, "-m", "endocrine", "lsp", "--help"], capture_output=True, text=True)
+    assert out.returncode == 0 and "language server" in out.stdout
