@@ -354,3 +354,99 @@ def test_lsp_without_pygls_says_so(tmp_path):
     """`endocrine lsp` is listed in the CLI help even when the extra is missing."""
     out = subprocess.run([sys.executable, "-m", "endocrine", "lsp", "--help"], capture_output=True, text=True)
     assert out.returncode == 0 and "language server" in out.stdout
+
+
+SHOT = """model sleepy host foraging
+import "part.endo"
+input at_nest: bool
+input delivered: bool
+param gamma_h = 5 "weight of a delivery on hunger"
+hormone hunger in 0..250 "the drive to forage" {
+    base 0.005
+    decay 0.999
+    stimulus gamma_h * delivered
+}
+override rest -> search when stress < hungr
+output speed = 10 + * stress
+"""
+
+
+def render_editor(text: str, diags: list[dict], hover_at: dict, hover_md: str, path: Path):
+    """Draw what an editor shows: the highlighted text (the Pygments lexer's colours), the
+    server's diagnostics as wavy underlines with their messages, and a hover box."""
+    import matplotlib
+    from PIL import Image, ImageDraw, ImageFont
+    from pygments.styles import get_style_by_name
+    from endocrine.lexer import EndoLexer
+    fonts = Path(matplotlib.__file__).parent / "mpl-data" / "fonts" / "ttf"
+    font = ImageFont.truetype(str(fonts / "DejaVuSansMono.ttf"), 15)
+    small = ImageFont.truetype(str(fonts / "DejaVuSansMono.ttf"), 13)
+    cw, lh, pad, gutter = font.getlength("m"), 22, 14, 44
+    lines = text.rstrip("\n").split("\n")
+    hover = [l for l in hover_md.split("\n") if l.strip() and not l.startswith("|---")]
+    hover = [l.replace("**", "").replace("`", "").replace("|", " ").strip() for l in hover][:10]
+    width = int(gutter + (max(len(l) for l in lines) + 3) * cw + 2 * pad + 330)
+    height = int(pad * 2 + lh * (len(lines) + 1) + 18 * (len(hover) + 1) + 20 * len(diags) + 30)
+    img = Image.new("RGB", (width, height), "#ffffff")
+    d = ImageDraw.Draw(img)
+    style = get_style_by_name("friendly")
+    for i, _ in enumerate(lines):
+        d.text((pad, pad + i * lh), f"{i + 1:>2}", font=small, fill="#999999")
+    x0, y0 = pad + gutter, pad
+    line, col = 0, 0
+    for tok, val in EndoLexer().get_tokens(text):
+        st = style.style_for_token(tok)
+        for j, part in enumerate(val.split("\n")):
+            if j:
+                line, col = line + 1, 0
+            if part:
+                d.text((x0 + col * cw, y0 + line * lh), part, font=font, fill="#" + (st["color"] or "000000"))
+                col += len(part)
+    for dg in diags:
+        s, e = dg["range"]["start"], dg["range"]["end"]
+        y = y0 + s["line"] * lh + 19
+        xa, xb = x0 + s["character"] * cw, x0 + max(e["character"], s["character"] + 1) * cw
+        colour = "#e51400" if dg["severity"] == 1 else "#bf8803"
+        pts = [(xa + k * 3, y + (2 if k % 2 else 0)) for k in range(int((xb - xa) / 3) + 1)]
+        d.line(pts, fill=colour, width=1)
+    # the hover box to the right of the text, joined to the hovered word
+    bw = max(small.getlength(l) for l in hover) + 16
+    hx = x0 + (max(len(l) for l in lines) + 3) * cw
+    hy = y0 + hover_at["line"] * lh
+    d.line([(x0 + (hover_at["character"] + 2) * cw, hy + 19), (hx, hy + 19)], fill="#c8c8c8")
+    d.rectangle([hx, hy, hx + bw, hy + 18 * len(hover) + 10], fill="#f3f3f3", outline="#c8c8c8")
+    for k, l in enumerate(hover):
+        d.text((hx + 8, hy + 6 + 18 * k), l, font=small, fill="#1f1f1f")
+    # the problems panel
+    py = max(hy + 18 * len(hover) + 24, y0 + len(lines) * lh + 16)
+    d.line([(0, py - 6), (width, py - 6)], fill="#dddddd")
+    for k, dg in enumerate(diags):
+        s = dg["range"]["start"]
+        msg = dg["message"].split("\n")[0]
+        d.text((pad, py + 20 * k), f"{dg['code']}  {s['line'] + 1}:{s['character'] + 1}  {msg}", font=small,
+               fill="#e51400" if dg["severity"] == 1 else "#bf8803")
+    img = img.crop((0, 0, width, int(py + 20 * len(diags) + 8)))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    img.save(path)
+
+
+def test_editor_screenshot(server, tmp_path):
+    """docs/editor.md's picture, from the server's real answers (written to docs/images when
+    ENDO_UPDATE_SCREENSHOTS=1)."""
+    u = open_doc(server, server.root / "main.endo", SHOT)
+    diags = server.diagnostics(u)
+    assert sorted(d["code"] for d in diags) == ["E001", "E104"]
+    at = pos(SHOT, "hunger in", offset=2)
+    h = server.result("textDocument/hover", {"textDocument": {"uri": u}, "position": at})
+    assert "| settling point | 5 |" in h["contents"]["value"]
+    out = tmp_path / "editor.png"
+    render_editor(SHOT, diags, at, h["contents"]["value"], out)
+    from PIL import Image
+    img = Image.open(out)
+    assert img.size[0] > 400 and img.size[1] > 300
+    assert len(img.convert("RGB").getcolors(1 << 24)) > 20         # colours: highlighting, squiggles
+    if os.environ.get("ENDO_UPDATE_SCREENSHOTS"):
+        target = Path(__file__).resolve().parents[1] / "docs" / "images" / "editor.png"
+        target.parent.mkdir(parents=True, exist_ok=True)
+        target.write_bytes(out.read_bytes())
+    assert (Path(__file__).resolve().parents[1] / "docs" / "images" / "editor.png").is_file()
