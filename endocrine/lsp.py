@@ -342,15 +342,21 @@ class Workspace:
         self.roots = [real(r) for r in roots or []]
         self.docs: dict[str, str] = {}          # real path -> text
         self._cache: dict[str, Analysed] = {}
+        self._index: Index | None = None
 
     # -- documents --
     def open(self, path: str, text: str):
         self.docs[real(path)] = text
-        self._cache.clear()
+        self.invalidate()
 
     def close(self, path: str):
         self.docs.pop(real(path), None)
+        self.invalidate()
+
+    def invalidate(self):
+        """Forget what was worked out (a document or a file on disk changed)."""
         self._cache.clear()
+        self._index = None
 
     def analysed(self, path: str) -> Analysed:
         p = real(path)
@@ -372,6 +378,11 @@ class Workspace:
 
     def index(self) -> Index:
         """Every open document and every model file under the workspace folders."""
+        if self._index is None:
+            self._index = self._build_index()
+        return self._index
+
+    def _build_index(self) -> Index:
         loader = Loader(dict(self.docs))
         files = list(self.docs)
         for r in self.roots:
@@ -730,6 +741,7 @@ def make_server():
         if not roots and ls.workspace.root_path:
             roots = [ls.workspace.root_path]
         ws.roots = [real(r) for r in roots]
+        ws.invalidate()
 
     @server.feature(T.TEXT_DOCUMENT_DID_OPEN)
     def did_open(ls, params: T.DidOpenTextDocumentParams):
@@ -744,7 +756,12 @@ def make_server():
 
     @server.feature(T.TEXT_DOCUMENT_DID_SAVE)
     def did_save(ls, params: T.DidSaveTextDocumentParams):
-        ws._cache.clear()
+        ws.invalidate()
+        publish_all()
+
+    @server.feature(T.WORKSPACE_DID_CHANGE_WATCHED_FILES)
+    def did_change_watched(ls, params: T.DidChangeWatchedFilesParams):
+        ws.invalidate()
         publish_all()
 
     @server.feature(T.TEXT_DOCUMENT_DID_CLOSE)

@@ -132,19 +132,34 @@ output speed = 10 + stress
 """
 
 
-@pytest.fixture()
-def server(tmp_path):
-    (tmp_path / "part.endo").write_text(PART)
-    (tmp_path / "main.endo").write_text(MAIN)
-    c = Client(tmp_path)
-    init = c.result("initialize", {"processId": os.getpid(), "rootUri": uri(tmp_path),
-                                   "workspaceFolders": [{"uri": uri(tmp_path), "name": "t"}],
+@pytest.fixture(scope="module")
+def lsp_process(tmp_path_factory):
+    """One server for the module (starting one takes a second or two); each test works in a
+    folder of its own under the workspace root."""
+    root = tmp_path_factory.mktemp("ws")
+    c = Client(root)
+    c.workspace = root
+    init = c.result("initialize", {"processId": os.getpid(), "rootUri": uri(root),
+                                   "workspaceFolders": [{"uri": uri(root), "name": "t"}],
                                    "capabilities": {}})
     c.notify("initialized", {})
     c.caps = init["capabilities"]
-    c.root = tmp_path
     yield c
     c.close()
+
+
+@pytest.fixture()
+def server(lsp_process, request):
+    c = lsp_process
+    c.tests = getattr(c, "tests", 0) + 1
+    folder = c.workspace / f"t{c.tests}"
+    folder.mkdir()
+    (folder / "part.endo").write_text(PART)
+    (folder / "main.endo").write_text(MAIN)
+    c.root = folder
+    c.drain()
+    yield c
+    c.drain()
 
 
 def pos(text: str, needle: str, nth: int = 0, offset: int = 0) -> dict:
@@ -307,6 +322,7 @@ def test_rename_across_files(server):
             ln = lines[s["line"]]
             lines[s["line"]] = ln[:s["character"]] + e["newText"] + ln[t["character"]:]
         p.write_text("\n".join(lines))
+    server.notify("workspace/didChangeWatchedFiles", {"changes": [{"uri": u, "type": 2}, {"uri": pu, "type": 2}]})
     res = check_file(server.root / "main.endo")
     assert res.ok and "strain" in [h.name for h in res.model.hormones]
     # a parameter and a state rename; an input is refused (the host names it)
@@ -450,3 +466,27 @@ def test_editor_screenshot(server, tmp_path):
         target.parent.mkdir(parents=True, exist_ok=True)
         target.write_bytes(out.read_bytes())
     assert (Path(__file__).resolve().parents[1] / "docs" / "images" / "editor.png").is_file()
+
+
+@pytest.mark.parametrize("text", [
+    "", "# only a comment\n", "model", "model m host nowhere\nlet x = y\n", "model m host foraging\nhormone h in 0..1 {",
+    "model m host foraging\nlet x = " + "(" * 100 + "1" + ")" * 100 + "\n", "model m host foraging\nimport \"nothere.endo\"\n",
+    "model m host foraging\nimport \"r.endo\"\n", "\ufeffmodel m host foraging\r\nlet x = 1\r\n",
+])
+def test_bad_documents_get_answers_not_crashes(server, text):
+    (server.root / "r.endo").write_text('model r host foraging\nimport "r.endo"\n')
+    u = open_doc(server, server.root / "r.endo" if "r.endo" in text else server.root / "bad.endo", text)
+    diags = server.diagnostics(u)
+    assert all(d["code"][0] in "EW" for d in diags)
+    assert diags or text.startswith("\ufeff")          # a byte-order mark and CRLFs are fine
+    for line in range(2):
+        for ch in (0, 8):
+            p = {"textDocument": {"uri": u}, "position": {"line": line, "character": ch}}
+            for method in ("textDocument/hover", "textDocument/definition", "textDocument/completion"):
+                r = server.request(method, p)
+                assert "error" not in r, (method, r)
+            r = server.request("textDocument/references", {**p, "context": {"includeDeclaration": True}})
+            assert "error" not in r
+    assert "error" not in server.request("textDocument/documentSymbol", {"textDocument": {"uri": u}})
+    assert server.result("textDocument/formatting", {"textDocument": {"uri": u},
+                                                     "options": {"tabSize": 4, "insertSpaces": True}}) in ([], None)
