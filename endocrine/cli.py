@@ -310,6 +310,78 @@ def lsp():
     serve()
 
 
+@main.command()
+@click.argument("model", type=click.Path())
+@click.option("--scenario", "scenario", required=True, help="a scenario name (e.g. ch4/octagon) or a TOML file")
+@click.option("--robots", type=click.IntRange(1, 100_000), default=None,
+              help="swarm size; the arena and items are scaled to keep the scenario's density")
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--param", "params", multiple=True, metavar="NAME=VALUE", help="override a model parameter")
+@click.option("--ticks", type=click.IntRange(1, 10_000_000), default=None, help="default: the scenario's")
+@click.option("--port", type=click.IntRange(0, 65535), default=8765, show_default=True,
+              help="port on 127.0.0.1 (0: any free one)")
+@click.option("--no-browser", is_flag=True, help="do not open a browser; print the address")
+def view(model, scenario, robots, seed, params, ticks, port, no_browser):
+    """Watch MODEL run in SCENARIO in the browser: the arena, the robots coloured by state,
+    play/pause/step/speed, click a robot to plot its hormones, the state machine.
+
+    Serves on the loopback address only (http://127.0.0.1:PORT/); each page gets its own
+    replicate. Needs the 'view' extra: pip install "endocrine[view]".
+    """
+    try:
+        import aiohttp  # noqa: F401
+        from sim.runner import ScenarioMismatch, Simulation
+        from sim.scenario import ScenarioError, load, scaled
+    except ImportError as e:
+        click.echo(f"the viewer needs aiohttp and the simulator: pip install \"endocrine[view]\" ({e})", err=True)
+        sys.exit(EXIT_USAGE)
+    from . import compile_model
+    from .frontend import check_file
+    from .viewer import Stepper, serve
+    overrides = {}
+    for p in params:
+        name, eq, value = p.partition("=")
+        if not eq or not name:
+            raise click.UsageError(f"--param wants NAME=VALUE, got '{p}'")
+        v = value.strip().lower()
+        try:
+            overrides[name] = 1.0 if v == "true" else 0.0 if v == "false" else float(value)
+        except ValueError:
+            raise click.UsageError(f"--param wants NAME=VALUE with a number, got '{p}'") from None
+    if not Path(model).exists():
+        raise click.UsageError(f"no such model file: {model}")
+    try:
+        sc = load(scenario)
+    except ScenarioError as e:
+        raise click.ClickException(str(e))
+    if robots and robots != sc.robots.count:
+        sc = scaled(sc, robots)
+    res = check_file(model)
+    if not res.ok:
+        _print_diags(res, sys.stderr.isatty())
+        raise click.ClickException(f"{model} has errors; nothing to show")
+    try:
+        ctl = compile_model(res.model, params=overrides)
+        Simulation(ctl, sc, ticks=ticks)          # the scenario can serve the model
+    except (ScenarioMismatch, ValueError) as e:
+        raise click.ClickException(str(e))
+    click.echo(f"compiling {res.model.name} for {sc.name} ...", err=True)
+    try:
+        Stepper(Simulation(ctl, sc, ticks=ticks), seed).step(1)      # compile (or load) before serving
+    except (RuntimeError, ValueError) as e:
+        raise click.ClickException(str(e))
+
+    def announce(url):
+        click.echo(f"endocrine view: {res.model.name} in {sc.name} at {url}  (Ctrl-C stops)", err=True)
+        click.echo(url)
+        sys.stdout.flush()
+    try:
+        serve(lambda: Simulation(ctl, sc, ticks=ticks), port=port, seed=seed, open_browser=not no_browser,
+              announce=announce)
+    except OSError as e:
+        raise click.ClickException(f"cannot serve on 127.0.0.1:{port}: {e.strerror or e}")
+
+
 def _register_simulator():
     try:
         from sim.cli import register
