@@ -188,8 +188,8 @@ def test_in_a_real_browser(tmp_path):
 
 @pytest.mark.slow
 def test_thousand_robots_frame_rate():
-    """1,000 robots (the octagon scaled at constant density): frames per second the page
-    receives and draws, at 10 ticks per frame (printed; docs/viewer.md quotes it)."""
+    """1,000 robots (the octagon scaled at constant density): the frames per second the page
+    receives and draws, at 1 and at 10 ticks per frame (printed; docs/viewer.md quotes them)."""
     exe = _browser()
     from playwright.sync_api import sync_playwright
     proc, url = _start("--scenario", "ch4/octagon", "--robots", "1000")
@@ -199,16 +199,17 @@ def test_thousand_robots_frame_rate():
             page = browser.new_page(viewport={"width": 1300, "height": 800})
             page.goto(url)
             page.wait_for_function("window.viewer.frame !== null", timeout=60000)
-            page.select_option("#speed", "10")
-            page.click("#play")
-            page.wait_for_function("window.viewer.tick >= 100", timeout=60000)
-            f0, t0 = page.evaluate("window.viewer.frames"), time.perf_counter()
-            time.sleep(10)
-            f1, t1 = page.evaluate("window.viewer.frames"), time.perf_counter()
-            fps = (f1 - f0) / (t1 - t0)
-            print(f"1000 robots: {fps:.1f} frames/s received and drawn (10 ticks per frame)")
             assert page.evaluate("window.viewer.frame.x.length") == 1000
-            assert fps > 5
+            for speed in ("1", "10"):
+                page.select_option("#speed", speed)
+                page.click("#play")
+                time.sleep(2)
+                f0, k0, t0 = page.evaluate("window.viewer.frames"), page.evaluate("window.viewer.tick"), time.perf_counter()
+                time.sleep(8)
+                f1, k1, t1 = page.evaluate("window.viewer.frames"), page.evaluate("window.viewer.tick"), time.perf_counter()
+                fps = (f1 - f0) / (t1 - t0)
+                print(f"1000 robots, {speed} tick(s)/frame: {fps:.1f} frames/s, {(k1 - k0) / (t1 - t0):.0f} ticks/s")
+                assert fps > 5
             browser.close()
     finally:
         _stop(proc)
