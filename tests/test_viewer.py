@@ -213,3 +213,16 @@ def test_thousand_robots_frame_rate():
             browser.close()
     finally:
         _stop(proc)
+
+
+@pytest.mark.parametrize("args, says", [
+    (["nothere.endo", "--scenario", "ch4/octagon"], "no such model file"),
+    ([str(MODEL), "--scenario", "no/such"], "scenario"),
+    ([str(ROOT / "models" / "ch5" / "hibas.endo"), "--scenario", "ch4/octagon"], "cannot run model"),
+    ([str(MODEL), "--scenario", "ch4/octagon", "--param", "oops"], "NAME=VALUE"),
+])
+def test_bad_arguments_are_messages(args, says):
+    pytest.importorskip("aiohttp", reason="the viewer needs the 'view' extra (aiohttp)")
+    out = subprocess.run([sys.executable, "-m", "endocrine", "view", *args, "--no-browser", "--port", "0"],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode in (1, 2) and says in out.stderr and "Traceback" not in out.stderr
