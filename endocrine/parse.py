@@ -104,6 +104,7 @@ class ParseResult:
 
 
 MAX_SYNTAX_ERRORS = 100
+MAX_REPARSED_CHARS = 20_000_000   # bounds the work of recovery on a large file
 
 # An item starts (outside strings and comments) at one of these words, at 'on enter NAME {', or
 # at 'NAME ->'. None of them can occur inside another item, so they are where a parse re-syncs.
@@ -172,7 +173,9 @@ def parse_recovering(src: Source) -> ParseResult:
     starts = item_starts(text)
     diags: list[Diagnostic] = []
     res = ParseResult(None, diags)
-    for _ in range(MAX_SYNTAX_ERRORS):
+    for attempt in range(MAX_SYNTAX_ERRORS):
+        if attempt and attempt * len(text) > MAX_REPARSED_CHARS:
+            return _stopped(res)    # a huge file with many errors: report those found so far
         try:
             res.tree = parser().parse(text)
             return res
@@ -201,6 +204,14 @@ def parse_recovering(src: Source) -> ParseResult:
             else:
                 res.broken_kinds.add("transition" if "->" in text[lo:hi] else "entry")
             text = _blank(text, lo, hi)
+    return _stopped(res)
+
+
+def _stopped(res: ParseResult) -> ParseResult:
+    d = res.diagnostics[-1]
+    res.diagnostics[-1] = replace(d, notes=d.notes + (
+        f"stopped after {len(res.diagnostics)} syntax errors; fix these and check again",))
+    res.tree = None
     return res
 
 

@@ -92,3 +92,10 @@ def test_language_server_features_on_damaged_models(tmp_path):
                 ws.rename(str(target), ln, col, "renamed_x")
             except ValueError:
                 pass
+
+
+def test_recovery_stops_after_many_errors():
+    text = "model m host foraging\n" + "".join(f"param p{i} = * {i}\n" for i in range(150))
+    res = parse_recovering(Source("s.endo", text))
+    assert len(res.diagnostics) == 100 and res.tree is None
+    assert "stopped after 100 syntax errors" in res.diagnostics[-1].notes[-1]
