@@ -11,7 +11,7 @@ What it offers an editor, all from the same front end as ``endocrine check``:
 * go to definition and find references, across imports and overrides (an ``override`` and
   what it overrides are one symbol); on an ``import`` line, the imported file;
 * completion of names, states, message fields, the host profile's inputs and behaviours,
-  types, keywords and builtins with their signatures;
+  types, keywords and builtins with their signatures; signature help inside a builtin's call;
 * rename of a hormone, parameter, state, derived value or memory, in every file of the
   workspace that uses it (inputs, outputs and host families are named by the host: refused);
 * document symbols, and formatting with :mod:`endocrine.fmt`.
@@ -589,6 +589,32 @@ class Workspace:
             add(k, "keyword", "keyword")
         return items
 
+    # -- signature help --
+    def signature(self, path: str, line: int, col: int) -> tuple[str, str, int] | None:
+        """(signature, doc, argument index) of the builtin call the cursor is inside."""
+        lines = self.text_of(path).split("\n")
+        if not 1 <= line <= len(lines):
+            return None
+        before = lines[line - 1][:col - 1]
+        depth, commas = 0, 0
+        for i in range(len(before) - 1, -1, -1):
+            ch = before[i]
+            if ch in ")]":
+                depth += 1
+            elif ch in "([":
+                if depth == 0:
+                    if ch == "[":
+                        return None
+                    m = re.search(r"([A-Za-z_]\w*)\s*$", before[:i])
+                    if m and m.group(1) in SIGNATURES:
+                        sig, doc = SIGNATURES[m.group(1)]
+                        return sig, doc, commas
+                    return None
+                depth -= 1
+            elif ch == "," and depth == 0:
+                commas += 1
+        return None
+
     # -- formatting --
     def format(self, path: str) -> str | None:
         text = self.text_of(path)
@@ -804,6 +830,20 @@ def make_server():
                 documentation=T.MarkupContent(kind=T.MarkupKind.Markdown, value=it["documentation"])
                 if it["documentation"] else None, insert_text=it["insert"]))
         return T.CompletionList(is_incomplete=False, items=items)
+
+    @server.feature(T.TEXT_DOCUMENT_SIGNATURE_HELP, T.SignatureHelpOptions(trigger_characters=["(", ","]))
+    def signature_help(ls, params: T.SignatureHelpParams):
+        found = ws.signature(*pos(params.text_document.uri, params.position))
+        if found is None:
+            return None
+        sig, doc, arg = found
+        first = sig.split("  |  ")[0]
+        inside = first[first.index("(") + 1:first.rindex(")")] if "(" in first else ""
+        names = [a.strip() for a in inside.split(",") if a.strip()]
+        info = T.SignatureInformation(label=sig, documentation=doc,
+                                      parameters=[T.ParameterInformation(label=a) for a in names])
+        return T.SignatureHelp(signatures=[info], active_signature=0,
+                               active_parameter=min(arg, max(0, len(names) - 1)))
 
     @server.feature(T.TEXT_DOCUMENT_PREPARE_RENAME)
     def prepare_rename(ls, params: T.PrepareRenameParams):

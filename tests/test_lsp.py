@@ -181,7 +181,8 @@ def open_doc(c: Client, path: Path, text: str | None = None) -> str:
 def test_capabilities(server):
     caps = server.caps
     for k in ("hoverProvider", "definitionProvider", "referencesProvider", "completionProvider",
-              "renameProvider", "documentSymbolProvider", "documentFormattingProvider"):
+              "renameProvider", "documentSymbolProvider", "documentFormattingProvider",
+              "signatureHelpProvider"):
         assert caps.get(k), k
 
 
@@ -300,6 +301,18 @@ def test_completion(server):
                                                     "position": pos(text, "wander: ", offset=8)})
     labels = {i["label"] for i in res["items"]}
     assert {"random_walk", "go_home", "idle"} <= labels and "stress" not in labels
+
+
+def test_signature_help(server):
+    text = MAIN + "let r = relevance(100, "
+    u = open_doc(server, server.root / "main.endo", text)
+    at = pos(text, "relevance(100, ", offset=len("relevance(100, "))
+    h = server.result("textDocument/signatureHelp", {"textDocument": {"uri": u}, "position": at})
+    assert h["signatures"][0]["label"] == "relevance(n, sat, fin=1)"
+    assert [p["label"] for p in h["signatures"][0]["parameters"]] == ["n", "sat", "fin=1"]
+    assert h["activeParameter"] == 1
+    at = pos(text, "calm", offset=2)
+    assert server.result("textDocument/signatureHelp", {"textDocument": {"uri": u}, "position": at}) is None
 
 
 def test_rename_across_files(server):
