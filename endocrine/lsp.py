@@ -659,7 +659,9 @@ def _describe(d, a: Analysed, text: str) -> str:
         lines.append(doc)
     if kind == "hormone":
         row = res.analysis.hormones.get(name) if res.analysis is not None else None
-        lines.append(f"range {_source_text(text, decl.range.lo.span)}..{_source_text(text, decl.range.hi.span)}"
+        written = f"{_source_text(text, decl.range.lo.span)}..{_source_text(text, decl.range.hi.span)}"
+        values = f"{_f(row.lo)}..{_f(row.hi)}" if row is not None and row.lo is not None and row.hi is not None else None
+        lines.append(f"range {written}" + (f" (= {values})" if values and values != written else "")
                      + (f", one per member of `{decl.index.family}`" if decl.index else ""))
         if row is not None:
             lines += ["", "| | |", "|---|---|",
