@@ -379,10 +379,10 @@ def test_non_ascii_columns(server):
     assert d["range"]["start"] == {"line": 2, "character": col + 1}     # the bee is two UTF-16 units
 
 
-def test_lsp_without_pygls_says_so(tmp_path):
-    """`endocrine lsp` is listed in the CLI help even when the extra is missing."""
+def test_lsp_command_has_help():
+    """`endocrine lsp --help` describes the server (and names the extra it needs)."""
     out = subprocess.run([sys.executable, "-m", "endocrine", "lsp", "--help"], capture_output=True, text=True)
-    assert out.returncode == 0 and "language server" in out.stdout
+    assert out.returncode == 0 and "language server" in out.stdout and "endocrine[lsp]" in out.stdout
 
 
 SHOT = """model sleepy host foraging
