@@ -32,7 +32,7 @@ from . import ir
 from . import syntax as S
 from .diagnostics import Diagnostic, Span, did_you_mean, too_deep
 from .lower import lower
-from .parse import parse
+from .parse import ParseResult, parse_recovering
 from .source import Source, read_source
 
 REDUCERS = {"sum", "count", "min", "max", "any", "all", "argmax", "argmin"}
@@ -95,10 +95,14 @@ MERGEABLE = {"input", "param", "family", "state", "transition"}
 
 
 class Loader:
-    def __init__(self):
+    def __init__(self, overlay: dict[str, str] | None = None):
+        # overlay: text to use instead of a file's contents, by real path (an editor's unsaved buffers)
+        self.overlay = {os.path.realpath(k): v for k, v in (overlay or {}).items()}
         self.diags: list[Diagnostic] = []
         self.cache: dict[str, Merged | None] = {}
         self.sources: dict[str, str] = {}
+        self.broken: dict[str, ParseResult] = {}   # files with syntax errors: what was skipped
+        self.modules: dict[str, S.Module] = {}     # every file's syntax tree, by its display name
 
     def load_text(self, text: str, display: str, base_dir: Path) -> Merged | None:
         from .source import decode_source
@@ -121,7 +125,11 @@ class Loader:
             self.diags.append(Diagnostic.make("E302", f"imports nested more than {MAX_IMPORT_DEPTH} deep",
                                               import_span))
             return None
-        src, d = read_source(path, display)
+        if key in self.overlay:
+            from .source import decode_source
+            src, d = decode_source(self.overlay[key].encode("utf-8", "surrogatepass"), display)
+        else:
+            src, d = read_source(path, display)
         if d:
             if import_span is not None and d[0].code == "E004" and not Path(path).exists():
                 d = []
@@ -134,8 +142,11 @@ class Loader:
 
     def _load_source(self, src: Source, base_dir: Path, stack: tuple[str, ...], key: str | None) -> Merged | None:
         self.sources[src.path] = src.text
-        tree, d = parse(src)
-        self.diags += d
+        parsed = parse_recovering(src)
+        tree = parsed.tree
+        self.diags += parsed.diagnostics
+        if parsed.diagnostics:
+            self.broken[src.path] = parsed
         if tree is None:
             return None
         try:
@@ -145,6 +156,7 @@ class Loader:
         self.diags += d
         if module is None:
             return None
+        self.modules[src.path] = module
         if key is None:
             key = os.path.realpath(base_dir / Path(src.path).name)
             stack = stack + (key,)
@@ -160,7 +172,7 @@ class Loader:
             if not isinstance(item, S.Import):
                 continue
             target = (base_dir / item.path)
-            if not item.path.strip() or not target.is_file():
+            if not item.path.strip() or not (target.is_file() or os.path.realpath(target) in self.overlay):
                 hint = "paths are relative to the importing file"
                 if target.is_dir():
                     hint = "import a .endo file, not a folder"
