@@ -35,7 +35,7 @@ class Stepper:
         self.E, self.sim = E, sim
         ctl = sim.ctl
         L = ctl.layout
-        self.kernel = runner_module(ctl).kernel
+        self.kernel = runner_module(ctl)
         self.R, self.st, _ = sim._replicate_arrays(k, seed)
         n = self.st.n
         self.n = n
@@ -65,8 +65,8 @@ class Stepper:
                 self.done = True
                 return
             t = self.t
-            E.apply_events(sim.W, R, t, *sim.events, sim.start_rect)
-            E.sense(sim.W, R, t, sim.uses_messages)
+            E.apply_events(sim.W, sim.S, R, t, *sim.events, sim.start_rect)
+            E.sense(sim.W, sim.S, R, t, sim.uses_messages)
             E.gather_inputs(R, self.xmap, self.X)
             self.kernel(self.n, t, self.P, st.F, st.I, self.X, self.O, st.EP, st.EN, st.off, self.fam,
                         R.msg_off, R.msg_src, R.msg_dist, R.msg_bear, self.err)
@@ -78,9 +78,9 @@ class Stepper:
                     raise RuntimeError(str(e)) from None
                 raise RuntimeError("the model failed at run time")
             st.EP[:, :] = st.EN
-            E.act(sim.W, R, t, self.O, self.omap, self.state, self.bmap)
+            E.act(sim.W, sim.S, R, t, self.O, self.omap, self.state, self.bmap)
             self.t = t + 1
-            if E.finished(sim.W, R):
+            if E.finished(sim.S, R):
                 self.done = True
 
     # -- what the page sees --
