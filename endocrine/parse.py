@@ -28,8 +28,15 @@ _TERMINAL_NAMES = {
 
 @lru_cache(maxsize=1)
 def parser() -> Lark:
-    return Lark(grammar_path().read_text(encoding="utf-8"), parser="lalr", lexer="contextual",
-                propagate_positions=True, maybe_placeholders=True, start="start")
+    """The LALR parser. Building its tables takes about a second, so Lark caches them (in the
+    system's temporary folder, under a name that includes the grammar's hash and Lark's version);
+    a cache that cannot be written or read only costs that second."""
+    text = grammar_path().read_text(encoding="utf-8")
+    kw = dict(parser="lalr", lexer="contextual", propagate_positions=True, maybe_placeholders=True, start="start")
+    try:
+        return Lark(text, cache=True, **kw)
+    except (OSError, EOFError, ValueError):
+        return Lark(text, **kw)
 
 
 def _terminal_text(name: str) -> str:
