@@ -166,17 +166,28 @@ def nearest_item(W, S, R, xi, yi, cam, need_los):
     iy0 = int((yi - W.bbox[1]) / icell)
     istart, iitems, ix, iy, istate = R.icell_start, R.icell_items, R.item_x, R.item_y, R.item_state
     walls, wall_on = W.walls, R.wall_on
-    for gy in range(max(iy0 - 1, 0), min(iy0 + 2, iny)):
-        for gx in range(max(ix0 - 1, 0), min(ix0 + 2, inx)):
-            c = gy * inx + gx
-            for q in range(istart[c], istart[c + 1]):
-                it = iitems[q]
-                if istate[it] != 0:
-                    continue
-                dx, dy = ix[it] - xi, iy[it] - yi
-                d2 = dx * dx + dy * dy
-                if d2 < best_d2 and (not need_los or _clear(walls, wall_on, xi, yi, ix[it], iy[it])):
-                    best, best_d2 = it, d2
+    # rings of cells outward from the robot's own; stop once a ring cannot hold anything nearer
+    # than the best so far (or than the camera's range)
+    for k in range(max(inx, iny)):
+        if k >= 1 and ((k - 1) * icell) ** 2 >= best_d2:
+            break
+        for gy in range(iy0 - k, iy0 + k + 1):
+            if gy < 0 or gy >= iny:
+                continue
+            edge = gy == iy0 - k or gy == iy0 + k
+            gx = ix0 - k
+            while gx <= ix0 + k:
+                if 0 <= gx < inx:
+                    c = gy * inx + gx
+                    for q in range(istart[c], istart[c + 1]):
+                        it = iitems[q]
+                        if istate[it] != 0:
+                            continue
+                        dx, dy = ix[it] - xi, iy[it] - yi
+                        d2 = dx * dx + dy * dy
+                        if d2 < best_d2 and (not need_los or _clear(walls, wall_on, xi, yi, ix[it], iy[it])):
+                            best, best_d2 = it, d2
+                gx += 1 if (edge or k == 0) else 2 * k
     return best
 
 
