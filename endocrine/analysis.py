@@ -16,6 +16,7 @@ import math
 from dataclasses import dataclass, field
 
 from . import ir
+from .backend.builtins import BUILTINS, PURE, fold_binary
 from .profiles import Profile
 
 INF = math.inf
@@ -37,14 +38,6 @@ def _mul(a: Interval, b: Interval) -> Interval:
             else:
                 ps.append(x * y)
     return (min(ps), max(ps))
-
-
-def _safe(f, *a):
-    try:
-        v = f(*a)
-        return v if isinstance(v, float) and not math.isnan(v) else float(v)
-    except (ValueError, ZeroDivisionError, OverflowError, TypeError):
-        return None
 
 
 def param_values(m: ir.Model, overrides: dict[str, float] | None = None) -> dict[str, float]:
@@ -90,54 +83,33 @@ def const_value(e, params: dict[str, float]) -> float | None:
         a, b = const_value(e.left, params), const_value(e.right, params)
         if a is None or b is None:
             return None
-        return _safe(_BIN[e.op], a, b)
+        return fold_binary(e.op, a, b)
     if isinstance(e, ir.IfElse):
         c = const_value(e.cond, params)
         if c is None:
             return None
         return const_value(e.then if c else e.other, params)
-    if isinstance(e, ir.Call) and e.func in _FUN:
+    if isinstance(e, ir.Call) and e.func in PURE:
         args = [const_value(a, params) for a in e.args]
         if any(a is None for a in args):
             return None
-        return _safe(_FUN[e.func], *args)
+        return BUILTINS[e.func].fold(*args)
     return None
-
-
-def _div(a, b):
-    return a / b
-
-
-_BIN = {
-    "+": lambda a, b: a + b, "-": lambda a, b: a - b, "*": lambda a, b: a * b, "/": _div,
-    "**": lambda a, b: float(a) ** b, "<": lambda a, b: float(a < b), "<=": lambda a, b: float(a <= b),
-    ">": lambda a, b: float(a > b), ">=": lambda a, b: float(a >= b), "==": lambda a, b: float(a == b),
-    "!=": lambda a, b: float(a != b), "and": lambda a, b: float(bool(a) and bool(b)),
-    "or": lambda a, b: float(bool(a) or bool(b)),
-}
 
 
 def relevance(n: float, sat: float, fin: float = 1.0) -> float:
     """Decay from a relevance window (Eq. 3.4): ``(fin / sat) ** (1 / n)``."""
-    return (fin / sat) ** (1.0 / n)
+    return BUILTINS["relevance"].fold(n, sat, fin)
 
 
 def weight_for(sat: float, decay: float, max_stimulus: float) -> float:
     """Weight that saturates only under constant maximal stimulus (Eq. 4.5)."""
-    return sat * (1.0 - decay) / max_stimulus
+    return BUILTINS["weight_for"].fold(sat, decay, max_stimulus)
 
 
 def base_for(settle: float, decay: float) -> float:
     """Base increment giving a settling point: ``settle * (1 - decay)``."""
-    return settle * (1.0 - decay)
-
-
-_FUN = {
-    "min": min, "max": max, "clamp": lambda x, lo, hi: min(max(x, lo), hi), "abs": abs,
-    "sign": lambda x: float((x > 0) - (x < 0)), "exp": math.exp, "log": math.log, "sqrt": math.sqrt,
-    "floor": lambda x: float(math.floor(x)), "relevance": relevance, "weight_for": weight_for,
-    "base_for": base_for,
-}
+    return BUILTINS["base_for"].fold(settle, decay)
 
 
 @dataclass
@@ -283,36 +255,10 @@ class IntervalEval:
         if isinstance(e, ir.IfElse):
             return hull(self._iv(e.then), self._iv(e.other))
         if isinstance(e, ir.Call):
-            args = [self._iv(a) for a in e.args]
-            f = e.func
-            if f == "min":
-                return (min(a[0] for a in args), min(a[1] for a in args))
-            if f == "max":
-                return (max(a[0] for a in args), max(a[1] for a in args))
-            if f == "clamp":
-                x, lo, hi = args
-                return (max(min(x[0], hi[1]), lo[0]), min(max(x[1], lo[0]), hi[1]))
-            if f == "abs":
-                x = args[0]
-                if x[0] >= 0:
-                    return x
-                if x[1] <= 0:
-                    return (-x[1], -x[0])
-                return (0.0, max(-x[0], x[1]))
-            if f == "sign":
-                return (-1.0, 1.0)
-            if f == "exp":
-                return (math.exp(min(args[0][0], 700)), math.exp(min(args[0][1], 700)))
-            if f == "sqrt" and args[0][0] >= 0:
-                return (math.sqrt(args[0][0]), math.sqrt(args[0][1]))
-            if f == "log" and args[0][0] > 0:
-                return (math.log(args[0][0]), math.log(args[0][1]) if args[0][1] < INF else INF)
-            if f == "floor":
-                x = args[0]
-                return (math.floor(x[0]) if x[0] > -INF else -INF, math.floor(x[1]) if x[1] < INF else INF)
-            if f == "random":
-                return (0.0, 1.0)
-            return TOP
+            rule = BUILTINS[e.func].interval
+            if rule is None:
+                return TOP
+            return rule(*[self._iv(a) for a in e.args])
         if isinstance(e, ir.Reduce):
             n = self.max_msgs if e.source == "received" else self.family_size(e.source)
             if e.op == "count":

@@ -29,6 +29,7 @@ import itertools
 import networkx as nx
 
 from . import ir
+from .backend.builtins import BUILTINS
 
 VALUE_KINDS = ("param", "input", "hormone", "let", "memory")
 
@@ -80,8 +81,9 @@ def _mono(e, key: tuple[str, str]):
         signs = [_mono(x, key) for x in e.args]
         if all(s is None for s in signs):
             return None
-        if e.func in ("min", "max", "clamp", "exp", "log", "sqrt", "floor", "sign"):
-            if e.func == "clamp":
+        rule = BUILTINS[e.func].mono
+        if rule in ("args", "first"):
+            if rule == "first":
                 signs = signs[:1] + [None if s is None else 0 for s in signs[1:]]
             out = None
             for s in signs:

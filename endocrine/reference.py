@@ -23,30 +23,10 @@ import numpy as np
 
 from . import ir
 from .graph import build_graph, evaluation_order
+from .backend.builtins import BUILTINS, uniform
 from .runtime import Layout, hoisted_constants, layout_of, _strip_key
 
-GOLDEN = 0x9E3779B97F4A7C15
-M1, M2 = 0xBF58476D1CE4E5B9, 0x94D049BB133111EB
-SITE_MUL = 0xD6E8FEB86659FD93
-
-
-def mix64(z: np.ndarray) -> np.ndarray:
-    """splitmix64's finaliser on uint64 arrays (wrapping arithmetic)."""
-    z = z ^ (z >> np.uint64(30))
-    z = z * np.uint64(M1)
-    z = z ^ (z >> np.uint64(27))
-    z = z * np.uint64(M2)
-    return z ^ (z >> np.uint64(31))
-
-
-def uniform(seed: np.ndarray, tick: int, site: int) -> np.ndarray:
-    """The random number of a robot (by its seed) at a tick and call site, in [0, 1)."""
-    with np.errstate(over="ignore"):
-        s = seed.astype(np.int64).view(np.uint64)
-        key = np.uint64((tick * GOLDEN + site * SITE_MUL) & 0xFFFFFFFFFFFFFFFF)
-        z = mix64(s ^ mix64(np.full_like(s, key)))
-        return (z >> np.uint64(11)).astype(np.float64) * (1.0 / 9007199254740992.0)
-
+__all__ = ["Reference", "reference_kernel", "uniform"]
 
 @dataclass
 class Domain:
@@ -216,7 +196,7 @@ class Reference:
                     x[c] = _num(self.ev(term.expr, t, dk.sub(c)))
                 v = v + x if term.sign > 0 else v - x
             lo, hi = _num(self.ev(h.lo, t, dk)), _num(self.ev(h.hi, t, dk))
-            return clamp(v, lo, hi)
+            return BUILTINS["clamp"].ref(v, lo, hi)
         return self.per_member(h.family, h.var, t, d, one)
 
     def read_memory(self, name, t: Tick, d: Domain, late=False):
@@ -356,29 +336,7 @@ class Reference:
             u = uniform(seeds, t.tick, e.site)
             return np.minimum(np.floor(u * k), k - 1).astype(np.int64)
         args = [_num(self.ev(a, t, d, late)) for a in e.args]
-        if f == "min":
-            out = args[0]
-            for b in args[1:]:
-                out = np.where(b < out, b, out)
-            return out
-        if f == "max":
-            out = args[0]
-            for b in args[1:]:
-                out = np.where(b > out, b, out)
-            return out
-        if f == "clamp":
-            return clamp(*args)
-        if f == "abs":
-            return np.abs(args[0])
-        if f == "sign":
-            x = args[0]
-            return np.where(x > 0, 1.0, np.where(x < 0, -1.0, 0.0))
-        if f in ("exp", "log", "sqrt", "floor"):
-            return getattr(np, f)(args[0])
-        # parameter helpers over non-constant arguments (rare; usually hoisted)
-        from .analysis import _FUN
-        fn = _FUN[f]
-        return np.array([fn(*vals) for vals in zip(*args)], dtype=np.float64)
+        return BUILTINS[f].ref(*args)       # the meaning, from the one table of builtins
 
     def ev_reduce(self, e: ir.Reduce, t: Tick, d: Domain, late):
         if e.source == "received":
@@ -454,11 +412,6 @@ class Reference:
                 out[r] = v
                 seen[r] = True
         return np.where(seen, out, default)
-
-
-def clamp(x, lo, hi):
-    """lo if x < lo, hi if x > hi, else x (NaN passes through, so checked mode sees it)."""
-    return np.where(x < lo, lo, np.where(x > hi, hi, x))
 
 
 def _loc(e) -> str:

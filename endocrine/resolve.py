@@ -30,20 +30,14 @@ from typing import Any
 
 from . import ir
 from . import syntax as S
+from .backend.builtins import BUILTINS, HELPERS, PURE
 from .diagnostics import Diagnostic, Span, did_you_mean, too_deep
 from .lower import lower
 from .parse import parse
 from .source import Source, read_source
 
 REDUCERS = {"sum", "count", "min", "max", "any", "all", "argmax", "argmin"}
-MATH1 = {"abs", "sign", "exp", "log", "sqrt", "floor"}
-HELPERS = {
-    # name: (parameter names, defaults)
-    "relevance": (("n", "sat", "fin"), {"fin": 1.0}),
-    "weight_for": (("sat", "decay", "max_stimulus"), {}),
-    "base_for": (("settle", "decay"), {}),
-}
-FUNCTIONS = sorted(REDUCERS | MATH1 | set(HELPERS) | {"clamp", "random", "random_index", "in_state", "prev"})
+FUNCTIONS = sorted(REDUCERS | set(BUILTINS) | {"prev"})
 MESSAGE_META = {"distance", "bearing"}
 BASIC_TYPES = {"bool": "bool", "int": "float", "float": "float"}
 MAX_IMPORT_DEPTH = 32
@@ -815,7 +809,7 @@ class Resolver:
     # -- calls and reductions --
     def x_Call(self, e: S.Call, c: Ctx):
         f = e.func
-        if c.owner in ("param", "range", "init") and f not in MATH1 | set(HELPERS) | {"min", "max", "clamp"}:
+        if c.owner in ("param", "range", "init") and f not in PURE:
             self.err("E507", f"'{f}(...)' is not a constant", e.span, hint="use numbers and parameters only")
             return ir.Num(span=e.span, value=0, type=ERROR)
         special = [a for a in e.args if isinstance(a, (S.Comprehension, S.Selection))]
@@ -882,11 +876,10 @@ class Resolver:
             return ir.Call(span=e.span, func=f, args=args, type="float")
         if kws:
             self.err("E105", f"{f} takes no named arguments", kws[0].span)
-        if f in MATH1 or f in ("min", "max", "clamp"):
-            want = {"clamp": (3, 3), "min": (2, 99), "max": (2, 99)}.get(f, (1, 1))
-            if not want[0] <= len(pos) <= want[1]:
-                shape = {"clamp": "clamp(x, low, high)", "min": "min(a, b, ...)", "max": "max(a, b, ...)"}.get(f, f"{f}(x)")
-                self.err("E105", f"wrong number of arguments to {f}", e.span, hint=shape)
+        if f in PURE:
+            lo, hi = BUILTINS[f].arity
+            if not lo <= len(pos) <= hi:
+                self.err("E105", f"wrong number of arguments to {f}", e.span, hint=BUILTINS[f].shape)
                 return ir.Num(span=e.span, value=0, type=ERROR)
             args = [self.expr(a, c) for a in pos]
             for a, src in zip(args, pos):

@@ -32,10 +32,11 @@ import numpy as np
 
 from . import ir
 from .analysis import const_value, param_values
+from .backend.builtins import PURE, robot_seed
+from .backend.builtins import mix64 as _mix64  # noqa: F401  (sim.runner seeds replicates with it)
 from .diagnostics import did_you_mean
 
-PARAM_ONLY_FUNCS = {"min", "max", "clamp", "abs", "sign", "exp", "log", "sqrt", "floor", "relevance",
-                    "weight_for", "base_for"}
+PARAM_ONLY_FUNCS = PURE
 
 
 # ---- what is where -----------------------------------------------------------------------
@@ -236,16 +237,6 @@ def layout_of(m: ir.Model) -> Layout:
 
 
 # ---- seeds and random numbers --------------------------------------------------------------
-MASK64 = (1 << 64) - 1
-
-
-def _mix64(z: int) -> int:
-    z &= MASK64
-    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & MASK64
-    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & MASK64
-    return z ^ (z >> 31)
-
-
 def robot_seeds(seed: int, n_robots: int, replicates: int = 1) -> np.ndarray:
     """Per-robot stream seeds: replicate k gets numpy SeedSequence(seed, spawn_key=(k,)), and
     robot i of it a seed derived from that and i; independent of batching and order."""
@@ -253,8 +244,7 @@ def robot_seeds(seed: int, n_robots: int, replicates: int = 1) -> np.ndarray:
     for k in range(replicates):
         base = int(np.random.SeedSequence(seed, spawn_key=(k,)).generate_state(1, dtype=np.uint64)[0])
         for i in range(n_robots):
-            v = _mix64(base ^ _mix64(i + 0x9E3779B97F4A7C15))
-            out[k * n_robots + i] = v - (1 << 64) if v >= (1 << 63) else v
+            out[k * n_robots + i] = robot_seed(base, i)
     return out
 
 

@@ -14,7 +14,9 @@ from pathlib import Path
 import numpy as np
 
 from . import ir
-from .codegen_c import CGenerator, cname
+from .backend.c import CPrinter, error_sites, generate_c
+from .backend.lowering import count_ops, lower
+from .backend.names import cname
 from .runtime import Controller, layout_of
 
 CFLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2"]
@@ -30,7 +32,7 @@ def c_compiler() -> str | None:
 
 def adapter_source(m: ir.Model, header_name: str) -> str:
     """C that unpacks the struct-of-arrays batch into per-robot structs and back."""
-    g = CGenerator(m)
+    g = CPrinter(lower(m))
     L = layout_of(m)
     p = g.p
     fam_index = {f: k for k, f in enumerate(L.families)}
@@ -62,7 +64,7 @@ def adapter_source(m: ir.Model, header_name: str) -> str:
 
     unpack, pack = [], []
     for s in L.F:
-        name = {"hormone": cname(s.name), "memory": cname(s.name), "prevlet": "prev_" + cname(s.name)}[s.kind]
+        name = {"hormone": cname(s.name), "memory": cname(s.name), "prevlet": "prev_" + s.name}[s.kind]
         cast = "(int32_t)" if s.dtype.startswith("index:") else ""
         unpack += loop(s, lambda a, k, name=name, cast=cast: f"s.{name}{k} = {cast}{a};", "F", s.family)
         pack += loop(s, lambda a, k, name=name: f"{a} = s.{name}{k};", "F", s.family)
@@ -105,13 +107,12 @@ def adapter_source(m: ir.Model, header_name: str) -> str:
 
 def build(m: ir.Model, families: dict[str, int], cache: Path | None = None) -> tuple[Path, str]:
     """Compile the header and the adapter into a shared library; (path, header source)."""
-    from .codegen_c import generate_c
-    from .targets import cache_dir
+    from .backend.cache import cache_dir
     cc = c_compiler()
     if cc is None:
         raise NoCompiler("no C compiler found (set CC, or install gcc or clang)")
     header, _ = generate_c(m)
-    g = CGenerator(m)
+    g = CPrinter(lower(m))
     defines = [f"-D{g.K(f.name)}={families[f.name]}" for f in m.families if f.members is None]
     key = hashlib.sha256((header + repr(defines) + cc).encode()).hexdigest()[:20]
     d = (cache or cache_dir()) / f"c_{key}"
@@ -146,8 +147,7 @@ def c_controller(m: ir.Model, families: dict[str, int] | None = None, params=Non
         assert a.flags["C_CONTIGUOUS"]
         return a.ctypes.data_as(t)
 
-    sites = CGenerator(m)
-    sites.generate()
+    sites = error_sites(m)
 
     def kernel(n, tick, P, F, I, X, O, EP, EN, off, fam, mo, ms, md, mb, err):
         args = [n, tick, ptr(np.ascontiguousarray(P), dp), ptr(F, dp), ptr(I, ip), ptr(np.ascontiguousarray(X), dp),
@@ -156,7 +156,7 @@ def c_controller(m: ir.Model, families: dict[str, int] | None = None, params=Non
                 ptr(np.ascontiguousarray(md), dp), ptr(np.ascontiguousarray(mb), dp), ptr(err, ip)]
         fn(*args)
         if err[3] == 3:
-            sp = sites.sites[int(err[2]) - 1]
+            sp = sites[int(err[2]) - 1]
             raise ZeroDivisionError(f"{sp.file}:{sp.line}:{sp.col}: division by zero")
         if err[3] == 4:
             raise ValueError(f"the C kernel was compiled for other family sizes ({sizes}); got {list(fam)}")
@@ -174,7 +174,6 @@ def c_controller(m: ir.Model, families: dict[str, int] | None = None, params=Non
 def resource_report(m: ir.Model, families: dict[str, int] | None = None) -> dict:
     """Bytes of state per robot, bytes per message, arithmetic operations per tick, for the
     C target (struct sizes, with C's alignment) and the Numba target (rows of float64/int64)."""
-    from .codegen_c import generate_c
     L = layout_of(m)
     sizes = {f.name: (len(f.members) if f.members is not None else (families or {}).get(f.name, 3)) for f in m.families}
     k = lambda s: sizes[s.family] if s.family else 1

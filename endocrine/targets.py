@@ -1,89 +1,37 @@
-"""Targets: turn a checked model into a kernel with the runtime signature.
+"""Targets: turn a checked model into a :class:`~endocrine.runtime.Controller`.
 
-* ``reference``: :class:`endocrine.reference.Reference`, the meaning of the model.
-* ``numba``: generated source (:mod:`endocrine.codegen`) written to an on-disk cache, keyed by
-  a hash of the IR, the options and the versions of endocrine, Numba, NumPy and Python, and
-  compiled with ``numba.njit(cache=True)``: a second compile of the same model loads the
-  machine code from the cache.
+The targets come from the registry (:mod:`endocrine.backend.registry`, entry points
+``endocrine.targets``): ``reference`` (the interpreter, the meaning of a model), ``numba``
+(:mod:`endocrine.backend.numba`), ``c`` (:mod:`endocrine.backend.c`) and ``jax``
+(:mod:`endocrine.backend.jax`, with the optional extra ``jax``).
 
-The cache lives in ``$ENDOCRINE_CACHE_DIR`` (default ``~/.cache/endocrine``).
+Compiled kernels are cached in ``$ENDOCRINE_CACHE_DIR`` (default ``~/.cache/endocrine``).
 """
 from __future__ import annotations
 
-import hashlib
-import importlib.util
-import os
-import platform
-import sys
-import threading
-from pathlib import Path
-
-import numpy as np
-
-from . import __version__, ir
-from .codegen import CODEGEN_VERSION, generate
+from . import ir
+from .backend import registry
+from .backend.cache import cache_dir
+from .backend.numba import cache_key, numba_module
 from .runtime import Controller
 
-TARGETS = ("numba", "reference", "c")
+__all__ = ["TARGETS", "cache_dir", "cache_key", "compile_model", "make_controller", "numba_module", "targets"]
 
 
-def cache_dir() -> Path:
-    d = Path(os.environ.get("ENDOCRINE_CACHE_DIR") or Path.home() / ".cache" / "endocrine") / "kernels"
-    d.mkdir(parents=True, exist_ok=True)
-    return d
+def targets() -> list[str]:
+    return registry.names()
 
 
-def cache_key(m: ir.Model, checked: bool) -> str:
-    import numba
-    h = hashlib.sha256()
-    for part in (m.model_dump_json(), f"checked={checked}", __version__, CODEGEN_VERSION, numba.__version__,
-                 np.__version__, platform.python_version(), platform.machine()):
-        h.update(part.encode() + b"\0")
-    return h.hexdigest()[:24]
-
-
-_LOCK = threading.RLock()
-
-
-def numba_module(m: ir.Model, checked: bool = False):
-    """(module, source, spans, cache hit?) for a model's Numba kernel (thread-safe)."""
-    with _LOCK:
-        return _numba_module(m, checked)
-
-
-def _numba_module(m: ir.Model, checked: bool = False):
-    key = cache_key(m, checked)
-    source, spans = generate(m, checked)
-    path = cache_dir() / f"endo_{key}.py"
-    hit = path.is_file() and path.read_text(encoding="utf-8") == source
-    if not hit:
-        tmp = path.with_suffix(f".tmp{os.getpid()}_{threading.get_ident()}")
-        tmp.write_text(source, encoding="utf-8")
-        os.replace(tmp, path)
-    name = f"endocrine_kernel_{key}"
-    mod = sys.modules.get(name)
-    if mod is None:
-        spec = importlib.util.spec_from_file_location(name, path)
-        mod = importlib.util.module_from_spec(spec)
-        sys.modules[name] = mod
-        spec.loader.exec_module(mod)
-    return mod, source, spans, hit
+TARGETS = tuple(registry.BUILTIN)
 
 
 def make_controller(m: ir.Model, target: str = "numba", params=None, checked: bool = False,
                     families: dict | None = None) -> Controller:
-    if target == "c":
-        from .target_c import c_controller
-        return c_controller(m, families, params)
-    if target == "reference":
-        from .reference import Reference
-        return Controller(m, Reference(m), "reference", params, checked=checked)
-    if target == "numba":
-        mod, source, spans, _ = numba_module(m, checked)
-        ctl = Controller(m, mod.step, "numba", params, checked=checked, source=source, spans=spans)
-        ctl.module_path = mod.__file__
-        return ctl
-    raise ValueError(f"unknown target '{target}'; targets are {', '.join(TARGETS)}")
+    t = registry.get(target)
+    why = t.missing() if t.missing else None
+    if why:
+        raise registry.UnknownTarget(f"target '{target}' is not available: {why}")
+    return t.controller(m, params=params, checked=checked, families=families)
 
 
 def compile_model(model, params=None, target: str = "numba", checked: bool = False) -> Controller:

@@ -135,7 +135,9 @@ def test_names_are_prefixed_and_mangled():
                                'hormone _x in 0..1 { decay double stimulus avoiding }\noutput speed = _x\n', "kw.endo")
     assert res.ok
     text = generate_c(res.model)[0]
-    assert "typedef struct" in text and "uint_params" in text and " double udouble;" in text and "u_x" in text
+    # docs/language.md, "Names in generated code": reserved names become u<k>_<name>
+    assert "typedef struct" in text and "u0_int_params" in text and " double u0_double;" in text
+    assert " double u1_x;" in text
 
 
 def test_golden_c_header(update_golden):

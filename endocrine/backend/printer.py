@@ -1,0 +1,219 @@
+"""Printers: target-neutral statements (:mod:`.lowering`) as source text.
+
+:class:`Printer` walks statements and expressions, dispatching on the node kind, and asks a
+few hooks for syntax (operators, literals, blocks, comments) and for the spelling of each kind
+of name; a target overrides only those (as Brian2's renderers and sqlglot's generators do).
+:class:`PythonPrinter` is Python's syntax (the Numba and JAX targets build on it); the C
+printer is in :mod:`.c`. Built-in functions are spelt from the table (:mod:`.builtins`).
+"""
+from __future__ import annotations
+
+from .builtins import BUILTINS
+from .lowering import Bin, Call, Cast, Comment, Cond, Decl, DivGuard, Finite, If, Lit, Loop, MsgLoop, Program, Rand, \
+    Set, Sym, Un
+from .names import py, py_comment
+
+INDENT = "    "
+
+# local names of a tick, per kind: "<prefix>_<model name>" (docs/language.md, "Names in generated code")
+LOCAL_PREFIX = {"x": "x", "hprev": "hp", "let": "l", "mem0": "m0", "mem1": "m1", "done": "dn"}
+
+
+def unwrap(text: str) -> str:
+    """``(a + b)`` as ``a + b`` when the outer parentheses enclose all of it."""
+    if not (text.startswith("(") and text.endswith(")")):
+        return text
+    depth = 0
+    for i, ch in enumerate(text):
+        depth += ch == "("
+        depth -= ch == ")"
+        if depth == 0 and i < len(text) - 1:
+            return text
+    return text[1:-1]
+
+
+def indent(lines: list[str], n: int = 1) -> list[str]:
+    pad = INDENT * n
+    return [pad + line if line else line for line in lines]
+
+
+class Printer:
+    target = ""                      # the name of its spellings in the builtins table
+    helper_prefix = ""               # {p} in those spellings
+    OPS = {"+": "+", "-": "-", "*": "*", "/": "/", "**": "**", "<": "<", "<=": "<=", ">": ">", ">=": ">=",
+           "==": "==", "!=": "!="}
+
+    def __init__(self, prog: Program):
+        self.prog = prog
+        self.m = prog.model
+        self.layout = prog.layout
+
+    # ---- expressions ----
+    def expr(self, e) -> str:
+        return getattr(self, "e_" + type(e).__name__.lower())(e)
+
+    def e_lit(self, e: Lit) -> str:
+        if e.type == "bool":
+            return self.TRUE if e.value else self.FALSE
+        if e.type == "int":
+            return str(int(e.value))
+        return self.float_lit(float(e.value))
+
+    def float_lit(self, v: float) -> str:
+        if v != v:
+            return self.NAN
+        if v in (float("inf"), float("-inf")):
+            return self.INF if v > 0 else f"(-{self.INF})"
+        r = repr(v)
+        return r if ("." in r or "e" in r) else r + ".0"
+
+    def e_un(self, e: Un) -> str:
+        x = self.expr(e.x)
+        return self.not_(x) if e.op == "not" else f"(-{x})"
+
+    def e_bin(self, e: Bin) -> str:
+        a, b = self.expr(e.a), self.expr(e.b)
+        if e.op in ("and", "or"):
+            return f"({a} {self.AND if e.op == 'and' else self.OR} {b})"
+        if e.op == "**":
+            return self.power(a, b)
+        return f"({a} {self.OPS[e.op]} {b})"
+
+    def power(self, a: str, b: str) -> str:
+        return f"({a} ** {b})"
+
+    def e_call(self, e: Call) -> str:
+        return BUILTINS[e.func].spell[self.target].format(*(self.expr(a) for a in e.args), p=self.helper_prefix)
+
+    def e_cast(self, e: Cast) -> str:
+        x = self.expr(e.x)
+        if e.to == "bool":
+            return f"({x} != 0.0)"
+        if e.to == "int":
+            return self.to_int(x)
+        return self.bool_to_float(x) if e.x.type == "bool" else self.int_to_float(x)
+
+    def e_sym(self, e: Sym) -> str:
+        return getattr(self, "sym_" + e.kind)(e)
+
+    def index(self, e: Sym) -> str:
+        return "" if e.index is None else f"[{self.expr(e.index)}]"
+
+    def local(self, e: Sym) -> str:
+        """A local of the tick: ``<prefix>_<name>``, or an array for a family's values."""
+        if e.family:
+            return py("t" + LOCAL_PREFIX.get(e.kind, e.kind[0]), e.name) + self.index(e)
+        return py(LOCAL_PREFIX.get(e.kind, e.kind[0]), e.name)
+
+    sym_x = sym_hprev = sym_let = sym_mem0 = sym_mem1 = sym_done = local
+
+    def sym_hnew(self, e: Sym) -> str:
+        return (py("th", e.name) + self.index(e)) if e.family else py("h", e.name)
+
+    def sym_loop(self, e: Sym) -> str:
+        return f"k{e.name}"
+
+    def sym_st0(self, e):
+        return "st0"
+
+    def sym_st1(self, e):
+        return "st1"
+
+    def sym_fired(self, e):
+        return "fired"
+
+    # ---- statements ----
+    def stmts(self, body: list) -> list[str]:
+        out = []
+        for s in body:
+            out += getattr(self, "s_" + type(s).__name__.lower())(s)
+        return out
+
+    def s_comment(self, s: Comment) -> list[str]:
+        return [self.comment(s.text)]
+
+    def s_set(self, s: Set) -> list[str]:
+        return [self.assign(s.target, s.value, s.decl)]
+
+    def assign(self, target: Sym, value, decl) -> str:
+        t, v = self.expr(target), self.expr(value)
+        if isinstance(value, Bin) and value.op in ("+", "-") and value.a == target:
+            return self.statement(f"{t} {value.op}= {unwrap(self.expr(value.b))}")
+        v = unwrap(v)
+        return self.statement(self.declare(t, decl) + f" = {v}" if decl else f"{t} = {v}")
+
+    def s_if(self, s: If) -> list[str]:
+        out = self.block(self.if_head(self.expr(s.cond)), self.stmts(s.then))
+        if s.other:
+            out = self.else_block(out, self.stmts(s.other))
+        return out
+
+    def s_loop(self, s: Loop) -> list[str]:
+        return self.block(self.loop_head(self.expr(s.var), self.family_size(s.family)), self.stmts(s.body))
+
+    def s_msgloop(self, s: MsgLoop) -> list[str]:
+        head, first = self.msgloop_head(s.var)
+        return self.block(head, first + self.stmts(s.body))
+
+    # ---- hooks every target gives ----
+    def s_decl(self, s: Decl) -> list[str]:
+        raise NotImplementedError
+
+    def s_divguard(self, s: DivGuard) -> list[str]:
+        raise NotImplementedError
+
+    def s_finite(self, s: Finite) -> list[str]:
+        return []
+
+    def e_rand(self, e: Rand) -> str:
+        raise NotImplementedError
+
+
+class PythonPrinter(Printer):
+    """Python syntax (Numba, JAX)."""
+    TRUE, FALSE, AND, OR, INF, NAN = "True", "False", "and", "or", "math.inf", "math.nan"
+
+    def not_(self, x: str) -> str:
+        return f"(not {x})"
+
+    def e_cond(self, e: Cond) -> str:
+        return f"({self.expr(e.a)} if {self.expr(e.c)} else {self.expr(e.b)})"
+
+    def bool_to_float(self, x: str) -> str:
+        return f"(1.0 if {x} else 0.0)"
+
+    def int_to_float(self, x: str) -> str:
+        return f"float({x})"
+
+    def to_int(self, x: str) -> str:
+        return f"int({x})"
+
+    def sym_tmp(self, e: Sym) -> str:
+        return f"_{e.name}"
+
+    def family_size(self, fam: str) -> str:
+        return py("K", fam)
+
+    def comment(self, text: str) -> str:
+        return f"# {py_comment(text)}"
+
+    def statement(self, text: str) -> str:
+        return text
+
+    def declare(self, target: str, type: str) -> str:
+        return target
+
+    def block(self, head: str, body: list[str]) -> list[str]:
+        return [head + ":"] + indent(body or ["pass"])
+
+    def else_block(self, if_lines: list[str], body: list[str]) -> list[str]:
+        return if_lines + ["else:"] + indent(body)
+
+    def if_head(self, cond: str) -> str:
+        return f"if {unwrap(cond)}"
+
+    def loop_head(self, var: str, count: str) -> str:
+        return f"for {var} in range({count})"
+
+    def s_decl(self, s: Decl) -> list[str]:
+        return []       # Python needs no declarations; family arrays are scratch (see the targets)
