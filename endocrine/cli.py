@@ -8,6 +8,7 @@ from pathlib import Path
 import click
 
 from . import __version__
+from .backend import registry
 from .diagnostics import render
 
 EXIT_OK, EXIT_ERRORS, EXIT_USAGE = 0, 1, 2
@@ -138,57 +139,60 @@ def graph(file, fmt, output, params):
 
 @main.command()
 @click.argument("file", type=click.Path())
-@click.option("--target", type=click.Choice(["ir", "numba", "c"]), default="ir", show_default=True,
-              help="ir: the validated IR as JSON; numba: the generated kernel module (Python source); "
-                   "c: one dependency-free C99 header")
+@click.option("--target", type=click.Choice(["ir"] + registry.with_source()), default="ir", show_default=True,
+              help="ir: the validated IR as JSON; " + "; ".join(f"{n}: {registry.get(n).description}"
+                                                           for n in registry.with_source()))
 @click.option("-o", "--output", type=click.Path(), default=None,
-              help="ir, c: a file (default stdout); numba: a directory")
+              help="a file (default stdout), or a directory for a target that writes a module (numba)")
 @click.option("--checked", is_flag=True, help="numba: the variant that traps NaN and infinities")
 @click.option("--report", is_flag=True, help="print the resources: bytes of state per robot and per message, "
                                              "operations per tick")
-def compile(file, target, output, checked, report):
+@click.option("--family", "families", multiple=True, metavar="NAME=K",
+              help="--report: size of a family the host defines (default 3)")
+def compile(file, target, output, checked, report, families):
     """Compile a model to a target."""
     res = _need_model(file)
     if report:
         from .target_c import format_report, resource_report
-        click.echo(format_report(resource_report(res.model)), err=bool(output) or target != "ir")
-    if target == "c":
-        from .codegen_c import generate_c
-        header, _ = generate_c(res.model)
-        if output:
-            Path(output).write_text(header, encoding="utf-8")
-            click.echo(f"wrote {output}", err=True)
-        else:
-            click.echo(header, nl=False)
-        return
+        try:
+            rep = resource_report(res.model, _family_sizes(families))
+        except ValueError as e:
+            raise click.UsageError(str(e)) from None
+        click.echo(format_report(rep), err=bool(output) or target != "ir")
     if target == "ir":
         if report and not output:
             return
-        text = res.model.model_dump_json(indent=2)
-        if output:
-            Path(output).write_text(text + "\n", encoding="utf-8")
-            click.echo(f"wrote {output}", err=True)
-        else:
-            click.echo(text)
-        return
-    from .codegen import generate
-    source, _ = generate(res.model, checked)
-    if not output:
-        click.echo(source, nl=False)
-        return
-    out = Path(output)
-    if out.exists() and not out.is_dir():
-        raise click.UsageError(f"--target numba writes into a directory; '{output}' is a file")
-    out.mkdir(parents=True, exist_ok=True)
-    path = out / f"{res.model.name}_kernel.py"
-    path.write_text(source, encoding="utf-8")
-    click.echo(f"wrote {path}", err=True)
+        text = res.model.model_dump_json(indent=2) + "\n"
+    else:
+        t = registry.get(target)
+        text = t.source(res.model, checked=checked)
+        if t.output == "dir" and output:
+            out = Path(output)
+            if out.exists() and not out.is_dir():
+                raise click.UsageError(f"--target {target} writes into a directory; '{output}' is a file")
+            out.mkdir(parents=True, exist_ok=True)
+            output = out / f"{res.model.name}{t.suffix}"
+    if output:
+        Path(output).write_text(text, encoding="utf-8")
+        click.echo(f"wrote {output}", err=True)
+    else:
+        click.echo(text, nl=False)
+
+
+def _family_sizes(families) -> dict:
+    sizes = {}
+    for f in families:
+        name, _, k = f.partition("=")
+        if not k.isdigit() or int(k) < 1:
+            raise click.UsageError(f"--family wants NAME=K with K >= 1, got '{f}'")
+        sizes[name] = int(k)
+    return sizes
 
 
 @main.command()
 @click.argument("file", type=click.Path())
-@click.option("--target", type=click.Choice(["numba", "reference", "c"]), default="numba", show_default=True,
-              help="c: compile the C header with the system C compiler and run it through a small adapter")
+@click.option("--target", type=click.Choice(registry.names()), default="numba", show_default=True,
+              help="; ".join(f"{n}: {registry.get(n).description}" for n in registry.names()))
 @click.option("--robots", type=click.IntRange(1, 100_000), default=16, show_default=True)
 @click.option("--ticks", type=click.IntRange(1, 10_000_000), default=300, show_default=True)
 @click.option("--seed", type=int, default=0, show_default=True)
@@ -198,14 +202,14 @@ def verify(file, target, robots, ticks, seed, families):
     """Drive a target and the reference interpreter with the same random admissible inputs and
     print the largest difference per hormone, memory and output. Exit 1 above 1e-12."""
     res = _need_model(file)
-    sizes = {}
-    for f in families:
-        name, _, k = f.partition("=")
-        if not k.isdigit() or int(k) < 1:
-            raise click.UsageError(f"--family wants NAME=K with K >= 1, got '{f}'")
-        sizes[name] = int(k)
+    sizes = _family_sizes(families)
     from .verify import verify as run_verify
     from .target_c import NoCompiler
+    t = registry.get(target)
+    why = t.missing() if t.missing else None
+    if why:
+        click.echo(f"error: target '{target}' is not available: {why}", err=True)
+        sys.exit(EXIT_USAGE)
     try:
         rep = run_verify(res.model, target, robots, ticks, seed, families=sizes)
     except NoCompiler as e:

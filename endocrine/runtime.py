@@ -206,8 +206,10 @@ def prev_lets(m: ir.Model) -> list[str]:
 def layout_of(m: ir.Model) -> Layout:
     lets = {l.name: l for l in m.lets}
     F, I, E, X, O = [], [], [], [], []
-    for h in m.hormones:
-        F.append(Slot(h.name, "hormone", "F", 0, h.family, "float", doc=h.doc))
+    defaults = param_values(m)
+    for h in m.hormones:     # the declared range, at the default parameters
+        F.append(Slot(h.name, "hormone", "F", 0, h.family, "float", const_value(h.lo, defaults),
+                      const_value(h.hi, defaults), doc=h.doc))
     for mem in m.memories:
         if mem.type.startswith("index:"):
             I.append(Slot(mem.name, "memory", "I", 0, None, mem.type, doc=mem.doc))
@@ -226,7 +228,8 @@ def layout_of(m: ir.Model) -> Layout:
         j += 1
     F, I, E = numbered[:len(F)], numbered[len(F):len(F) + len(I)], numbered[len(F) + len(I):]
     for k, i in enumerate(m.inputs):
-        X.append(Slot(i.name, "input", "X", k, None, i.type, i.lo, i.hi, i.doc))
+        lo, hi = (0.0, 1.0) if i.type == "bool" else (i.lo, i.hi)
+        X.append(Slot(i.name, "input", "X", k, None, i.type, lo, hi, i.doc))
     for k, o in enumerate(m.outputs):
         O.append(Slot(o.name, "output", "O", k, None, o.type, doc=o.doc))
     states = [s.name for s in m.states]
@@ -234,6 +237,27 @@ def layout_of(m: ir.Model) -> Layout:
                   params=[p.name for p in m.params], consts=hoisted_constants(m), states=states,
                   behaviours=[s.behaviour for s in m.states],
                   initial=states.index(m.initial) if m.initial in states else 0)
+
+
+def family_bounds(m: ir.Model, family: str) -> tuple[int, int | None]:
+    """(fewest, most) members the model's host profile allows a host-sized family."""
+    if not m.host:
+        return 1, None
+    from .profiles import ProfileError, load_profile
+    try:
+        spec = load_profile(m.host).families.get(family)
+    except ProfileError:
+        return 1, None
+    return (spec.min_size, spec.max_size) if spec is not None else (1, None)
+
+
+def check_family_size(m: ir.Model, family: str, k) -> int:
+    lo, hi = family_bounds(m, family)
+    if not isinstance(k, (int, np.integer)) or isinstance(k, bool) or k < lo or (hi is not None and k > hi):
+        allowed = f"{lo}..{hi}" if hi is not None else f">= {lo}"
+        raise ValueError(f"family '{family}' needs a whole number of members {allowed}"
+                         + (f" (host '{m.host}')" if hi is not None else "") + f", got {k!r}")
+    return int(k)
 
 
 # ---- seeds and random numbers --------------------------------------------------------------
@@ -422,10 +446,7 @@ class Controller:
                 if f.name not in families:
                     raise ValueError(f"family '{f.name}' comes from the host: give its size, e.g. "
                                      f"init(..., families={{'{f.name}': 2}})")
-                k = families[f.name]
-                if not isinstance(k, (int, np.integer)) or k < 1:
-                    raise ValueError(f"family '{f.name}' needs a whole number of members >= 1, got {k!r}")
-                sizes[f.name] = int(k)
+                sizes[f.name] = check_family_size(self.model, f.name, families[f.name])
         extra = [k for k in families if k not in sizes]
         if extra:
             raise ValueError(f"model '{self.model.name}' has no family '{extra[0]}'")

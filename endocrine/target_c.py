@@ -17,7 +17,7 @@ from . import ir
 from .backend.c import CPrinter, error_sites, generate_c
 from .backend.lowering import count_ops, lower
 from .backend.names import cname
-from .runtime import Controller, layout_of
+from .runtime import Controller, check_family_size, layout_of
 
 CFLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2"]
 
@@ -131,10 +131,7 @@ def build(m: ir.Model, families: dict[str, int], cache: Path | None = None) -> t
 
 
 def c_controller(m: ir.Model, families: dict[str, int] | None = None, params=None) -> Controller:
-    families = dict(families or {})
-    sizes = {}
-    for f in m.families:
-        sizes[f.name] = len(f.members) if f.members is not None else families.get(f.name, 3)
+    sizes = family_sizes(m, families)
     lib_path, header = build(m, sizes)
     lib = ctypes.CDLL(str(lib_path))
     fn = lib.endo_batch_step
@@ -171,30 +168,56 @@ def c_controller(m: ir.Model, families: dict[str, int] | None = None, params=Non
 
 
 
+def family_sizes(m: ir.Model, families: dict[str, int] | None = None) -> dict[str, int]:
+    """The size of every family: declared, given, or the default 3; a size above the host
+    profile's maximum (or below 1) is refused (ValueError)."""
+    families = dict(families or {})
+    unknown = [k for k in families if k not in {f.name for f in m.families}]
+    if unknown:
+        raise ValueError(f"model '{m.name}' has no family '{unknown[0]}'")
+    sizes = {}
+    for f in m.families:
+        if f.members is not None:
+            if f.name in families and families[f.name] != len(f.members):
+                raise ValueError(f"family '{f.name}' has {len(f.members)} members declared in the model")
+            sizes[f.name] = len(f.members)
+        else:
+            sizes[f.name] = check_family_size(m, f.name, families.get(f.name, 3))
+    return sizes
+
+
+def _struct(fields) -> tuple[int, int]:
+    """(sizeof, alignment) of a C struct of (size, alignment, count) fields, in order."""
+    off, align = 0, 1
+    for size, al, count in fields:
+        off = (off + al - 1) // al * al + size * count
+        align = max(align, al)
+    off = max(off, 1)
+    return (off + align - 1) // align * align, align
+
+
 def resource_report(m: ir.Model, families: dict[str, int] | None = None) -> dict:
     """Bytes of state per robot, bytes per message, arithmetic operations per tick, for the
-    C target (struct sizes, with C's alignment) and the Numba target (rows of float64/int64)."""
+    C target (``sizeof`` of its structs, with C's alignment) and the Numba target (rows of
+    float64/int64). Operations count a loop over a family once per member."""
     L = layout_of(m)
-    sizes = {f.name: (len(f.members) if f.members is not None else (families or {}).get(f.name, 3)) for f in m.families}
+    sizes = family_sizes(m, families)
     k = lambda s: sizes[s.family] if s.family else 1
-
-    def struct(fields):   # (size, count) in declaration order -> sizeof with natural alignment
-        off, align = 0, 1
-        for size, count in fields:
-            off = (off + size - 1) // size * size + size * count
-            align = max(align, size)
-        return max(1, (off + align - 1) // align * align)
-    state = [(8, k(s)) for s in L.F if s.kind == "hormone"]
-    state += [(4 if mm.type.startswith("index:") else 8, 1) for mm in m.memories]
-    state += [(4 if s.dtype.startswith("index:") else 8, k(s)) for s in L.F if s.kind == "prevlet"]
-    state += [(4, 1), (8, 1)]
-    message = [(8, k(s)) for s in L.E]
-    _, ops = generate_c(m)
+    num = lambda t: (4, 4) if t.startswith("index:") else (8, 8)
+    char = [(1, 1, 1)]
+    state = [(8, 8, k(s)) for s in L.F if s.kind == "hormone"]
+    state += [(*num(mm.type), 1) for mm in m.memories]
+    state += [(*num(s.dtype), k(s)) for s in L.F if s.kind == "prevlet"]
+    state += [(4, 4, 1), (8, 8, 1)]
+    message = _struct([(8, 8, k(s)) for s in L.E] or char)
+    received = _struct([(message[0], message[1], 1), (8, 8, 1), (8, 8, 1)])
+    inputs = _struct([(*num(s.dtype), 1) for s in L.X] or char)
+    params = _struct([(8, 8, len(L.params) + len(L.consts))] if (L.params or L.consts) else char)
+    ops = count_ops(lower(m), sizes)
     return {
         "model": m.name, "families": sizes,
-        "c": {"state_bytes_per_robot": struct(state), "message_bytes": struct(message) if message else 0,
-              "received_entry_bytes": (struct(message) if message else 1) + 16,
-              "inputs_bytes": struct([(4 if s.dtype.startswith("index:") else 8, 1) for s in L.X]) if L.X else 1,
+        "c": {"state_bytes_per_robot": _struct(state)[0], "message_bytes": message[0],
+              "received_entry_bytes": received[0], "inputs_bytes": inputs[0], "params_bytes": params[0],
               "ops_per_tick": ops["per_tick"], "ops_per_received_message": ops["per_message"]},
         "numba": {"state_bytes_per_robot": 8 * (sum(k(s) for s in L.F) + len(L.I)),
                   "message_bytes": 8 * sum(k(s) for s in L.E), "inputs_bytes": 8 * len(L.X)},

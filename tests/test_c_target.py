@@ -170,3 +170,81 @@ def test_mesa_example_matches_reference(monkeypatch):
         np.testing.assert_allclose(model.state.hormone(h), st.hormone(h), rtol=1e-12, atol=0)
     assert (model.state.state == st.state).all()
     assert len(model.inputs_log) == 300
+
+
+@needs_cc
+@pytest.mark.parametrize("path", MODELS[::3] + FIXTURES, ids=lambda p: p.stem)
+def test_report_sizes_are_sizeof(path, tmp_path):
+    """Every struct size in --report is the compiler's sizeof, with and without messages."""
+    m = endocrine.load_model(path)
+    rep = resource_report(m)["c"]
+    p = generate_c(m)[0]
+    from endocrine.backend.names import cname
+    n = cname(m.name)
+    exe = compile_c(tmp_path, {"m.h": p}, f'''#include "m.h"
+#include <stdio.h>
+int main(void) {{ printf("%zu %zu %zu %zu %zu\\n", sizeof({n}_state), sizeof({n}_message), sizeof({n}_received),
+                        sizeof({n}_inputs), sizeof({n}_params)); return 0; }}
+''')
+    out = subprocess.run([str(exe)], capture_output=True, text=True).stdout.split()
+    assert [int(x) for x in out] == [rep["state_bytes_per_robot"], rep["message_bytes"], rep["received_entry_bytes"],
+                                    rep["inputs_bytes"], rep["params_bytes"]]
+
+
+def test_report_ops_grow_with_family_sizes_and_sizes_are_bounded():
+    m = endocrine.load_model(ROOT / "models/ch5/hibas.endo")
+    small, large = resource_report(m, {"area": 2})["c"], resource_report(m, {"area": 8})["c"]
+    assert large["ops_per_tick"] > small["ops_per_tick"] and large["state_bytes_per_robot"] > small["state_bytes_per_robot"]
+    with pytest.raises(ValueError, match=r"family 'area' needs a whole number of members 1..16"):
+        resource_report(m, {"area": 17})
+    code, _, err = run_cli("compile", "models/ch5/hibas.endo", "--report", "--family", "area=17")
+    assert code == 2 and "1..16" in err
+    with pytest.raises(ValueError, match="1..16"):
+        endocrine.compile_model(m, target="reference").init(2, families={"area": 17})
+
+
+@needs_cc
+def test_robot_seed_in_c_equals_python(tmp_path):
+    from endocrine.runtime import robot_seeds
+    m = endocrine.load_model(ROOT / "models/ch4/sleep.endo")
+    seeds = [0, 1, 42, 2**32 - 1, 2**32 + 5, 2**63 + 12345]
+    calls = "\n".join(f'    for (uint64_t i = 0; i < 5; ++i) printf("%llu\\n", (unsigned long long)'
+                      f'sleep_arbitration_replicate_robot_seed(UINT64_C({s}), {k}, i));'
+                      for s in seeds for k in (0, 3))
+    exe = compile_c(tmp_path, {"s.h": generate_c(m)[0]}, f'''#include "s.h"
+#include <stdio.h>
+int main(void) {{
+{calls}
+    return sleep_arbitration_robot_seed(7, 2) == sleep_arbitration_replicate_robot_seed(7, 0, 2) ? 0 : 1;
+}}
+''')
+    res = subprocess.run([str(exe)], capture_output=True, text=True)
+    assert res.returncode == 0
+    got = [int(x) for x in res.stdout.split()]
+    want = []
+    for s in seeds:
+        for k in (0, 3):
+            want += [int(v) & (2**64 - 1) for v in robot_seeds(s, 5, 4)[k * 5:(k + 1) * 5]]
+    assert got == want
+
+
+@needs_cc
+def test_check_inputs_makes_pythons_checks(tmp_path):
+    m = endocrine.load_model(ROOT / "models/ch5/hibas.endo")
+    names = [s.name for s in endocrine.runtime.layout_of(m).X]
+    floor = names.index("floor") + 1
+    bool_in = next(k for k, s in enumerate(endocrine.runtime.layout_of(m).X) if s.dtype == "bool")
+    bname = names[bool_in]
+    exe = compile_c(tmp_path, {"h.h": generate_c(m)[0]}, f'''#include "h.h"
+#include <stdio.h>
+int main(void) {{
+    hibas_inputs in = {{0}};
+    printf("%d ", hibas_check_inputs(&in));
+    in.{bname} = 0.5; printf("%d ", hibas_check_inputs(&in)); in.{bname} = 1.0;
+    in.floor = 3; printf("%d ", hibas_check_inputs(&in)); in.floor = -1; printf("%d ", hibas_check_inputs(&in));
+    in.floor = 2; printf("%d\\n", hibas_check_inputs(&in));
+    return 0;
+}}
+''', ["-DHIBAS_AREA_SIZE=3"])
+    out = subprocess.run([str(exe)], capture_output=True, text=True).stdout.split()
+    assert out == ["0", str(bool_in + 1), str(floor), str(floor), "0"]
