@@ -376,6 +376,16 @@ class Controller:
         self.layout = layout_of(model)
         self._defaults = param_values(model)
         self.params = dict(self._defaults)
+        X = self.layout.X
+        self._x_names = tuple(s.name for s in X)
+        self._x_kind = np.array([1 if s.dtype == "bool" else 2 if s.dtype.startswith("index:") else 0 for s in X],
+                                dtype=np.int64)
+        self._x_lo = np.array([s.lo if s.lo is not None and s.hi is not None else -np.inf for s in X], dtype=np.float64)
+        self._x_hi = np.array([s.hi if s.lo is not None and s.hi is not None else np.inf for s in X], dtype=np.float64)
+        self._x_family = [s.dtype[6:] if s.dtype.startswith("index:") else None for s in X]
+        self._no_messages: dict[int, Messages] = {}
+        self._o_names = tuple(s.name for s in self.layout.O)
+        self._state_slot = self.layout.I[0].index
         if params:
             self.set_params(params)
 
@@ -426,12 +436,30 @@ class Controller:
         finally:
             self.params = saved
 
+    @property
+    def params(self) -> dict[str, float]:
+        return self._params
+
+    @params.setter
+    def params(self, values: Mapping[str, float]) -> None:
+        self._params = dict(values)
+        self._P = None
+
     def param_vector(self) -> np.ndarray:
-        vals = [self.params[n] for n in self.layout.params]
-        for e in self.layout.consts:
-            v = const_value(e, self.params)
-            vals.append(np.nan if v is None else v)
-        return np.asarray(vals, dtype=np.float64)
+        """Parameter values, then the parameter-only constants (a new array)."""
+        return self._param_vector().copy()
+
+    def _param_vector(self) -> np.ndarray:
+        if self._P is None:
+            vals = [self.params[n] for n in self.layout.params]
+            for e in self.layout.consts:
+                v = const_value(e, self.params)
+                if v is None:
+                    raise ZeroDivisionError(f"{_division_site(e, self.params)}: division by zero "
+                                            "(in a constant computed from the parameters)")
+                vals.append(v)
+            self._P = np.asarray(vals, dtype=np.float64)
+        return self._P
 
     # -- state --
     def family_sizes(self, families: Mapping[str, int] | None) -> dict[str, int]:
@@ -486,7 +514,35 @@ class Controller:
 
     # -- one tick --
     def inputs_array(self, state: State, inputs: Mapping[str, object]) -> np.ndarray:
-        """Validate the inputs of a tick into the X array; ValueError naming what is wrong."""
+        """Validate the inputs of a tick into the X array; ValueError naming what is wrong.
+
+        The usual case (NumPy arrays of the right shape and a numeric dtype, all admissible) is
+        checked in one compiled pass; anything else takes the slow path, which names the input."""
+        n = state.n
+        names = self._x_names
+        if len(inputs) == len(names):
+            X = np.empty((len(names), n))
+            k = 0
+            for name in names:
+                a = inputs.get(name)
+                if type(a) is not np.ndarray or a.shape != (n,) or a.dtype.kind not in "biuf":
+                    break
+                X[k] = a
+                k += 1
+            else:
+                plan = state.__dict__.get("_x_plan")
+                if plan is None:
+                    plan = state._x_plan = self._input_plan(state)
+                if _first_bad_input(X, plan) < 0:
+                    return X
+        return self._inputs_array_slow(state, inputs)
+
+    def _input_plan(self, state: State) -> np.ndarray:
+        """Rows: kind (0 float, 1 bool, 2 family member), low, high, family size."""
+        lim = [state.families[f] if f else 0 for f in self._x_family]
+        return np.array([self._x_kind, self._x_lo, self._x_hi, lim], dtype=np.float64).reshape(4, -1).copy()
+
+    def _inputs_array_slow(self, state: State, inputs: Mapping[str, object]) -> np.ndarray:
         n = state.n
         X = np.empty((len(self.layout.X), n))
         names = {s.name for s in self.layout.X}
@@ -520,7 +576,12 @@ class Controller:
     def messages_arrays(self, state: State, messages) -> Messages:
         n = state.n
         if messages is None:
-            return Messages.none(n)
+            none = self._no_messages.get(n)
+            if none is None:
+                none = self._no_messages[n] = Messages.none(n)
+            return none
+        if isinstance(messages, Messages) and _csr_ok(messages, n):
+            return messages
         if not isinstance(messages, Messages):
             try:
                 messages = Messages(*messages) if not isinstance(messages, Mapping) else Messages(**messages)
@@ -546,22 +607,39 @@ class Controller:
         """Advance every robot one tick. Returns the outputs by name, and "state"."""
         if not isinstance(state, State) or state.layout is not self.layout and state.layout.model != self.model.name:
             raise ValueError("state must come from this controller's init()")
-        X = self.inputs_array(state, inputs)
-        msgs = self.messages_arrays(state, messages)
-        O = np.zeros((len(self.layout.O), state.n))
+        return self._run(state, self.inputs_array(state, inputs), self.messages_arrays(state, messages))
+
+    def step_unchecked(self, state: State, inputs: Mapping[str, object], messages=None) -> dict[str, np.ndarray]:
+        """:meth:`step` without checking anything: for a host that knows its inputs are
+        admissible (bool 0/1, finite, family members in range, every input of shape (n,)) and
+        its messages well formed. Bad input here gives wrong numbers or a crash, not an error."""
+        X = np.empty((len(self._x_names), state.n))
+        for k, name in enumerate(self._x_names):
+            X[k] = inputs[name]
+        if messages is None:
+            messages = self.messages_arrays(state, None)
+        return self._run(state, X, messages)
+
+    def _run(self, state: State, X: np.ndarray, msgs: "Messages") -> dict[str, np.ndarray]:
+        O = np.empty((len(self.layout.O), state.n))       # the kernel writes every output of every robot
         self.raw_step(state, X, O, msgs)
-        out = {s.name: O[s.index].copy() for s in self.layout.O}
-        out["state"] = state.state.copy()
+        out = dict(zip(self._o_names, O))                  # rows of a fresh array: no copies needed
+        out["state"] = state.I[state.off[self._state_slot]].copy()
         return out
 
     def raw_step(self, state: State, X: np.ndarray, O: np.ndarray, msgs: Messages) -> None:
         """One tick on already-validated arrays (what a fast host calls)."""
-        err = np.zeros(4, dtype=np.int64)
-        fam = np.asarray([state.families[f] for f in self.layout.families], dtype=np.int64)
-        self.kernel(state.n, state.tick, self.param_vector(), state.F, state.I, X, O, state.EP, state.EN,
+        d = state.__dict__
+        fam, err = d.get("_fam"), d.get("_err")
+        if fam is None:
+            fam = state._fam = np.asarray([state.families[f] for f in self.layout.families], dtype=np.int64)
+            err = state._err = np.zeros(4, dtype=np.int64)
+        self.kernel(state.n, state.tick, self._param_vector(), state.F, state.I, X, O, state.EP, state.EN,
                     state.off, fam, msgs.offsets, msgs.sender, msgs.distance, msgs.bearing, err)
         if err[3] != 0:
-            self._raise(err, state)
+            e = err.copy()
+            err[:] = 0
+            self._raise(e, state)
         state.EP, state.EN = state.EN, state.EP
         state.tick += 1
 
@@ -571,6 +649,79 @@ class Controller:
         loc = f"{span.file}:{span.line}:{span.col}" if span else self.model.name
         raise KernelError(f"{loc}: {what} '{name}' became {'NaN' if kind == 1 else 'infinite'} "
                           f"at tick {tick} for robot {robot}")
+
+
+def _division_site(e, params) -> str:
+    """Where a constant divides by zero: the first division whose divisor folds to 0."""
+    for n in ir.walk(e):
+        if isinstance(n, ir.Binary) and n.op == "/" and const_value(n.right, params) == 0:
+            s = n.right.span
+            return f"{s.file}:{s.line}:{s.col}"
+    return f"{e.span.file}:{e.span.line}:{e.span.col}"
+
+
+_COMPILED: dict = {}
+
+
+def _njit(name, fn):
+    """A small validator, compiled on first use (NumPy when Numba is absent)."""
+    f = _COMPILED.get(name)
+    if f is None:
+        try:
+            from numba import njit
+            f = njit(cache=True, nogil=True)(fn)
+        except ImportError:      # pragma: no cover - numba is a dependency
+            f = fn
+        _COMPILED[name] = f
+    return f
+
+
+def _first_bad_input_py(X, plan):
+    for k in range(X.shape[0]):
+        kind, lo, hi, limit = plan[0, k], plan[1, k], plan[2, k], plan[3, k]
+        for r in range(X.shape[1]):
+            v = X[k, r]
+            if not (v - v == 0.0):           # NaN or infinite
+                return k
+            if kind == 1.0 and v != 0.0 and v != 1.0:
+                return k
+            if kind == 2.0 and (v < 0.0 or v >= limit or v != np.floor(v)):
+                return k
+            if v < lo or v > hi:
+                return k
+    return -1
+
+
+def _csr_ok_py(off, src, n):
+    if off.shape[0] != n + 1 or off[0] != 0:
+        return False
+    for r in range(n):
+        if off[r + 1] < off[r]:
+            return False
+    m = off[n]
+    if src.shape[0] != m:
+        return False
+    for j in range(m):
+        if src[j] < 0 or src[j] >= n:
+            return False
+    return True
+
+
+def _first_bad_input(X, plan) -> int:
+    f = _COMPILED.get("inputs") or _njit("inputs", _first_bad_input_py)
+    return f(X, plan)
+
+
+def _csr_ok(m: "Messages", n: int) -> bool:
+    off, src, d, b = m.offsets, m.sender, m.distance, m.bearing
+    if not (type(off) is np.ndarray and type(src) is np.ndarray and type(d) is np.ndarray and type(b) is np.ndarray):
+        return False
+    if off.dtype != np.int64 or src.dtype != np.int64 or d.dtype != np.float64 or b.dtype != np.float64 \
+            or off.ndim != 1 or src.ndim != 1 or d.shape != src.shape or b.shape != src.shape:
+        return False
+    if not (off.flags.c_contiguous and src.flags.c_contiguous and d.flags.c_contiguous and b.flags.c_contiguous):
+        return False
+    return _njit("csr", _csr_ok_py)(off, src, n)
 
 
 def _dtype_word(s: Slot) -> str:

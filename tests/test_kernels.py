@@ -246,3 +246,33 @@ def test_golden_generated_source(name, update_golden):
     if update_golden or not path.exists():
         path.write_text(src)
     assert src == path.read_text(), "generated source changed; rerun with --update-golden if intended"
+
+
+def test_step_unchecked_equals_step_and_fast_checks_still_name_the_input():
+    ctl = compile_model(HIBAS)
+    a, b = ctl.init(6, seed=3, families={"area": 2}), ctl.init(6, seed=3, families={"area": 2})
+    rng = np.random.default_rng(2)
+    msgs = Messages.from_lists([[((r + 1) % 6, 30.0, 0.5)] for r in range(6)])
+    for _ in range(30):
+        inputs = {s.name: (rng.integers(0, 2, 6) if s.dtype.startswith("index:") else rng.random(6) < 0.3)
+                  for s in ctl.layout.inputs}
+        oa, ob = ctl.step(a, inputs, msgs), ctl.step_unchecked(b, inputs, msgs)
+        for k in oa:
+            np.testing.assert_array_equal(oa[k], ob[k])
+    np.testing.assert_array_equal(a.F, b.F)
+    bad = {**inputs, "floor": np.array([0, 1, 2, 0, 1, 0])}
+    with pytest.raises(ValueError, match="input 'floor' is a member of 'area'"):
+        ctl.step(a, bad, msgs)
+    with pytest.raises(ValueError, match="NaN"):
+        ctl.step(a, {**inputs, "collision": np.array([0, 1, np.nan, 0, 0, 0])}, msgs)
+    out = ctl.step(a, {k: v.tolist() for k, v in inputs.items()}, msgs)      # lists take the slow path
+    assert out["state"].shape == (6,)
+
+
+def test_a_constant_dividing_by_zero_names_its_line(tmp_path):
+    p = tmp_path / "k.endo"
+    p.write_text("model k host foraging\nparam w = 2\ninput demand: float\nlet y = demand * (1 / w)\noutput speed = y\n")
+    ctl = endocrine.compile_model(p)
+    with pytest.raises(ZeroDivisionError, match=r"k.endo:4:23: division by zero"):
+        ctl.set_params({"w": 0})
+        ctl.step(ctl.init(1), {"demand": np.array([1.0])})
