@@ -17,7 +17,7 @@ from typing import Callable, Optional
 GROUP = "endocrine.targets"
 # the targets endocrine itself ships (used when the package metadata is not installed)
 BUILTIN = {"reference": "endocrine.backend.reference_target:TARGET", "numba": "endocrine.backend.numba:TARGET",
-           "c": "endocrine.backend.c:TARGET"}
+           "c": "endocrine.backend.c:TARGET", "jax": "endocrine.backend.jax:TARGET"}
 
 
 @dataclass(frozen=True)
