@@ -26,8 +26,8 @@ from .. import __version__, ir
 from .builtins import GOLDEN, INV_2_53, M1, M2, SHIFTS, SITE_MUL
 from .lowering import Decl, DivGuard, Finite, If, Lit, MsgLoop, Program, Rand, Set, Sym, lower, walk, where
 from .names import py
-from .numba import ROW_PREFIX
-from .printer import PythonPrinter, indent, unwrap
+from .numba import ROW_PREFIX, NumbaPrinter
+from .printer import indent, unwrap
 from .registry import Target
 
 CODEGEN_VERSION = "1"
@@ -38,14 +38,14 @@ def _missing():
     return None if importlib.util.find_spec("jax") else "JAX is not installed (pip install 'endocrine[jax]')"
 
 
-class JaxPrinter(PythonPrinter):
+class JaxPrinter(NumbaPrinter):
     target = "jax"
     INF, NAN = "jnp.inf", "jnp.nan"
 
+    SYMS = {**NumbaPrinter.SYMS, "input": "X[{xrow}]", "stored": "{arr}[{row}]", "field": "EPm[{msg}, {row}]"}
+
     def __init__(self, prog: Program):
         super().__init__(prog)
-        self.x_rows = {s.name: s.index for s in self.layout.X}
-        self.o_rows = {s.name: s.index for s in self.layout.O}
         self.pred: str | None = None       # the predicate the current statements run under
         self.n = 0
 
@@ -80,32 +80,6 @@ class JaxPrinter(PythonPrinter):
             return u
         K = self.family_size(e.family)
         return f"jnp.minimum(jnp.floor({u} * {K}).astype(jnp.int64), {K} - 1)"
-
-    # -- names: this robot's columns --
-    def sym_param(self, e):
-        return py("p", e.name)
-
-    def sym_const(self, e):
-        return f"c{e.name}"
-
-    def sym_input(self, e):
-        return f"X[{self.x_rows[e.name]}]"
-
-    def row(self, slot, name, index):
-        r = "r_state" if slot == "state" else py(ROW_PREFIX[slot], name)
-        return r if index is None else f"{r} + {self.expr(index)}"
-
-    def sym_stored(self, e):
-        return f"{'I' if e.slot == 'state' or e.type == 'int' else 'F'}[{self.row(e.slot, e.name, e.index)}]"
-
-    def sym_field(self, e):
-        return f"EPm[{self.expr(e.msg)}, {self.row('emit', e.name, e.index)}]"
-
-    def sym_distance(self, e):
-        return f"md[{self.expr(e.msg)}]"
-
-    def sym_bearing(self, e):
-        return f"mb[{self.expr(e.msg)}]"
 
     # -- statements under a predicate --
     def guarded(self, new: str, old: str) -> str:

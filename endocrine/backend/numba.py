@@ -20,7 +20,7 @@ import numpy as np
 from .. import __version__, ir
 from .builtins import GOLDEN, INV_2_53, M1, M2, SHIFTS, SITE_MUL
 from .cache import cache_dir
-from .lowering import Decl, DivGuard, Finite, Program, Rand, Sym, lower, where
+from .lowering import Decl, DivGuard, Finite, Rand, Sym, lower, where
 from .names import py
 from .printer import PythonPrinter, indent
 from .registry import Target
@@ -62,50 +62,17 @@ def prelude(decorate: str, np_name: str = "np") -> list[str]:
 class NumbaPrinter(PythonPrinter):
     target = "numba"
 
-    def __init__(self, prog: Program):
-        super().__init__(prog)
-        self.x_rows = {s.name: s.index for s in self.layout.X}
-        self.o_rows = {s.name: s.index for s in self.layout.O}
-
-    # -- names: stored values are rows of the batch arrays, robot r --
-    def sym_param(self, e):
-        return py("p", e.name)
-
-    def sym_const(self, e):
-        return f"c{e.name}"
-
-    def sym_input(self, e):
-        return f"X[{self.x_rows[e.name]}, r]"
+    SYMS = {**PythonPrinter.SYMS, "tmp": "_{name}", "param": "p_{name}", "const": "c{name}", "input": "X[{xrow}, r]",
+            "stored": "{arr}[{row}, r]", "field": "EP[{row}, _s{msgname}]", "distance": "md[{msg}]",
+            "bearing": "mb[{msg}]", "out": "O[{orow}, r]", "emit": "EN[{row}, r]"}
 
     def row(self, slot: str, name: str, index) -> str:
         r = "r_state" if slot == "state" else py(ROW_PREFIX[slot], name)
         return r if index is None else f"{r} + {self.expr(index)}"
 
-    def sym_stored(self, e: Sym):
-        arr = "I" if e.slot == "state" or e.type == "int" else "F"
-        return f"{arr}[{self.row(e.slot, e.name, e.index)}, r]"
-
-    def sym_field(self, e: Sym):
-        return f"EP[{self.row('emit', e.name, e.index)}, {self.sender(e.msg)}]"
-
-    def sender(self, j: Sym) -> str:
-        return f"_s{j.name}"
-
-    def sym_distance(self, e):
-        return f"md[{self.expr(e.msg)}]"
-
-    def sym_bearing(self, e):
-        return f"mb[{self.expr(e.msg)}]"
-
-    def sym_out(self, e):
-        return f"O[{self.o_rows[e.name]}, r]"
-
-    def sym_emit(self, e):
-        return f"EN[{self.row('emit', e.name, e.index)}, r]"
-
     def msgloop_head(self, j: Sym):
         v = self.expr(j)
-        return f"for {v} in range(mo[r], mo[r + 1])", [f"{self.sender(j)} = ms[{v}]"]
+        return f"for {v} in range(mo[r], mo[r + 1])", [f"_s{j.name} = ms[{v}]"]
 
     def e_rand(self, e: Rand) -> str:
         u = f"_uniform(I[r_seed, r], tick, {e.site})"

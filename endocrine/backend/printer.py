@@ -11,7 +11,7 @@ from __future__ import annotations
 from .builtins import BUILTINS
 from .lowering import Bin, Call, Cast, Comment, Cond, Decl, DivGuard, Finite, If, Lit, Loop, MsgLoop, Program, Rand, \
     Set, Sym, Un
-from .names import py, py_comment
+from .names import cname, py, py_comment
 
 INDENT = "    "
 
@@ -47,6 +47,8 @@ class Printer:
         self.prog = prog
         self.m = prog.model
         self.layout = prog.layout
+        self.x_rows = {s.name: s.index for s in self.layout.X}
+        self.o_rows = {s.name: s.index for s in self.layout.O}
 
     # ---- expressions ----
     def expr(self, e) -> str:
@@ -93,8 +95,17 @@ class Printer:
             return self.to_int(x)
         return self.bool_to_float(x) if e.x.type == "bool" else self.int_to_float(x)
 
+    # how each kind of name is spelt: a format over the fields of _Fields (or a sym_<kind> method)
+    SYMS = {"loop": "k{name}", "st0": "st0", "st1": "st1", "fired": "fired"}
+
     def e_sym(self, e: Sym) -> str:
+        spell = self.SYMS.get(e.kind)
+        if spell is not None:
+            return spell.format_map(_Fields(self, e))
         return getattr(self, "sym_" + e.kind)(e)
+
+    def row(self, slot: str, name: str, index) -> str:
+        raise NotImplementedError
 
     def index(self, e: Sym) -> str:
         return "" if e.index is None else f"[{self.expr(e.index)}]"
@@ -109,18 +120,6 @@ class Printer:
 
     def sym_hnew(self, e: Sym) -> str:
         return (py("th", e.name) + self.index(e)) if e.family else py("h", e.name)
-
-    def sym_loop(self, e: Sym) -> str:
-        return f"k{e.name}"
-
-    def sym_st0(self, e):
-        return "st0"
-
-    def sym_st1(self, e):
-        return "st1"
-
-    def sym_fired(self, e):
-        return "fired"
 
     # ---- statements ----
     def stmts(self, body: list) -> list[str]:
@@ -169,6 +168,30 @@ class Printer:
         raise NotImplementedError
 
 
+class _Fields(dict):
+    """The parts a name's spelling may use, computed when asked for."""
+
+    def __init__(self, printer: Printer, e: Sym):
+        super().__init__()
+        self.p, self.e = printer, e
+
+    def __missing__(self, key):
+        p, e = self.p, self.e
+        value = {
+            "name": lambda: e.name,
+            "cname": lambda: cname(e.name),
+            "index": lambda: p.index(e),
+            "msg": lambda: p.expr(e.msg),
+            "msgname": lambda: e.msg.name,
+            "xrow": lambda: p.x_rows[e.name],
+            "orow": lambda: p.o_rows[e.name],
+            "row": lambda: p.row("emit" if e.kind in ("field", "emit") else e.slot, e.name, e.index),
+            "arr": lambda: "I" if e.slot == "state" or e.type == "int" else "F",
+        }[key]()
+        self[key] = value
+        return value
+
+
 class PythonPrinter(Printer):
     """Python syntax (Numba, JAX)."""
     TRUE, FALSE, AND, OR, INF, NAN = "True", "False", "and", "or", "math.inf", "math.nan"
@@ -187,9 +210,6 @@ class PythonPrinter(Printer):
 
     def to_int(self, x: str) -> str:
         return f"int({x})"
-
-    def sym_tmp(self, e: Sym) -> str:
-        return f"_{e.name}"
 
     def family_size(self, fam: str) -> str:
         return py("K", fam)
