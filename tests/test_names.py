@@ -138,7 +138,8 @@ def test_clang_weverything_finds_nothing_the_header_could_avoid(path, tmp_path):
     m = endocrine.load_model(path)
     (tmp_path / "m.h").write_text(generate_c(m)[0])
     (tmp_path / "m.c").write_text('#include "m.h"\nint main(void) { return 0; }\n')
-    # -Wpadded: a struct's padding is the host's layout; -Wfloat-equal: the division guards compare with 0 on purpose
-    res = subprocess.run([CLANG, "-std=c99", "-Weverything", "-Werror", "-Wno-padded", "-Wno-float-equal",
-                          "-Wno-unused-macros", "-c", "m.c"], capture_output=True, text=True, cwd=tmp_path)
+    # what the header cannot avoid: declarations after statements are C99 (the warning is about C90), and the
+    # division guards and the bool checks compare floating-point numbers with 0 and 1 on purpose
+    res = subprocess.run([CLANG, "-std=c99", "-Weverything", "-Werror", "-Wno-declaration-after-statement",
+                          "-Wno-float-equal", "-c", "m.c"], capture_output=True, text=True, cwd=tmp_path)
     assert res.returncode == 0, res.stderr

@@ -541,9 +541,10 @@ class Lowering:
         late, out = Env(late=True), []
         for o in self.m.outputs:
             s, x = self.ex(o.expr, late)
-            v = self.tmp("o")
-            out += [Comment(f"{where(o.span)} output {o.name}")] + s + [Set(v, to_float(x), decl="float")]
-            out += self.finite(v, "output", o.name, o.span) + [Set(Sym("out", o.name), v)]
+            t = "int" if _ty(o.type) == "int" else "float"     # a family member stays a whole number
+            v = self.tmp("o", t)
+            out += [Comment(f"{where(o.span)} output {o.name}")] + s + [Set(v, x if t == "int" else to_float(x), decl=t)]
+            out += (self.finite(v, "output", o.name, o.span) if t == "float" else []) + [Set(Sym("out", o.name, t), v)]
         for em in self.m.emits:
             def body(env, k, em=em):
                 s, x = self.ex(em.expr, Env(True, env.loops))
