@@ -234,4 +234,4 @@ def format_report(r: dict) -> str:
         f"         about {c['ops_per_tick']} arithmetic operations per tick, plus {c['ops_per_received_message']} per received message",
         f"  Numba: {n['state_bytes_per_robot']} bytes of state per robot, {n['message_bytes']} bytes per message, "
         f"{n['inputs_bytes']} bytes of inputs (float64/int64 rows)",
-        "  (operations: arithmetic, comparisons and calls in the generated step, counted once each)"])
+        "  (operations: arithmetic, comparisons and calls in the generated step; a loop over a family counts once per member)"])
