@@ -150,6 +150,7 @@ class Input(Node):
     lo: Optional[float] = None
     hi: Optional[float] = None
     doc: Optional[str] = None
+    whole: bool = False                     # declared `int`: a whole number (float64 at run time)
 
 
 class Term(Node):

@@ -455,7 +455,7 @@ class Resolver:
                          hint="remove the range")
             elif lo is not None and hi is not None and lo > hi:
                 self.err("E505", f"range {lo:g}..{hi:g} is empty", i.range.span, hint="write LOW..HIGH")
-        return ir.Input(span=i.name_span, name=i.name, type=t, lo=lo, hi=hi, doc=i.doc)
+        return ir.Input(span=i.name_span, name=i.name, type=t, lo=lo, hi=hi, doc=i.doc, whole=i.type == "int")
 
     def const(self, e: S.Expr) -> float | None:
         """A range bound of an input: a literal number only."""

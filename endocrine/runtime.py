@@ -52,6 +52,7 @@ class Slot:
     lo: float | None = None
     hi: float | None = None
     doc: str | None = None
+    whole: bool = False       # an `int` input: whole numbers only
 
 
 @dataclass
@@ -229,7 +230,7 @@ def layout_of(m: ir.Model) -> Layout:
     F, I, E = numbered[:len(F)], numbered[len(F):len(F) + len(I)], numbered[len(F) + len(I):]
     for k, i in enumerate(m.inputs):
         lo, hi = (0.0, 1.0) if i.type == "bool" else (i.lo, i.hi)
-        X.append(Slot(i.name, "input", "X", k, None, i.type, lo, hi, i.doc))
+        X.append(Slot(i.name, "input", "X", k, None, i.type, lo, hi, i.doc, whole=i.whole))
     for k, o in enumerate(m.outputs):
         O.append(Slot(o.name, "output", "O", k, None, o.type, doc=o.doc))
     states = [s.name for s in m.states]
@@ -378,8 +379,8 @@ class Controller:
         self.params = dict(self._defaults)
         X = self.layout.X
         self._x_names = tuple(s.name for s in X)
-        self._x_kind = np.array([1 if s.dtype == "bool" else 2 if s.dtype.startswith("index:") else 0 for s in X],
-                                dtype=np.int64)
+        self._x_kind = np.array([1 if s.dtype == "bool" else 2 if s.dtype.startswith("index:") else 3 if s.whole else 0
+                                 for s in X], dtype=np.int64)
         self._x_lo = np.array([s.lo if s.lo is not None and s.hi is not None else -np.inf for s in X], dtype=np.float64)
         self._x_hi = np.array([s.hi if s.lo is not None and s.hi is not None else np.inf for s in X], dtype=np.float64)
         self._x_family = [s.dtype[6:] if s.dtype.startswith("index:") else None for s in X]
@@ -564,6 +565,8 @@ class Controller:
                 raise ValueError(f"input '{s.name}' contains NaN or infinity")
             if s.dtype == "bool" and not np.all((a == 0) | (a == 1)):
                 raise ValueError(f"input '{s.name}' is bool: values must be 0/1 or False/True")
+            if s.whole and not np.all(a == np.floor(a)):
+                raise ValueError(f"input '{s.name}' is int: values must be whole numbers")
             if s.dtype.startswith("index:"):
                 k = state.families[s.dtype[6:]]
                 if not np.all((a == np.floor(a)) & (a >= 0) & (a < k)):
@@ -686,6 +689,8 @@ def _first_bad_input_py(X, plan):
             if kind == 1.0 and v != 0.0 and v != 1.0:
                 return k
             if kind == 2.0 and (v < 0.0 or v >= limit or v != np.floor(v)):
+                return k
+            if kind == 3.0 and v != np.floor(v):
                 return k
             if v < lo or v > hi:
                 return k

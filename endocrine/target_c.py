@@ -78,7 +78,7 @@ def adapter_source(m: ir.Model, header_name: str) -> str:
             unpack.append(f"        s.{cname(s.name)} = (int32_t)I[off[{s.index}] * n + r];")
             pack.append(f"        I[off[{s.index}] * n + r] = s.{cname(s.name)};")
     for s in L.X:
-        cast = "(int32_t)" if s.dtype.startswith("index:") else ""
+        cast = "(int32_t)" if s.dtype.startswith("index:") or s.whole else ""
         unpack.append(f"        in.{cname(s.name)} = {cast}X[{s.index} * n + r];")
     lines += unpack
     lines += ["        int64_t cnt = 0;", "        for (int64_t e = mo[r]; e < mo[r + 1]; ++e) {",
@@ -211,7 +211,7 @@ def resource_report(m: ir.Model, families: dict[str, int] | None = None) -> dict
     state += [(4, 4, 1), (8, 8, 1)]
     message = _struct([(8, 8, k(s)) for s in L.E] or char)
     received = _struct([(message[0], message[1], 1), (8, 8, 1), (8, 8, 1)])
-    inputs = _struct([(*num(s.dtype), 1) for s in L.X] or char)
+    inputs = _struct([((4, 4) if s.whole else num(s.dtype)) + (1,) for s in L.X] or char)
     params = _struct([(8, 8, len(L.params) + len(L.consts))] if (L.params or L.consts) else char)
     ops = count_ops(lower(m), sizes)
     return {

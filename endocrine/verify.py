@@ -98,6 +98,10 @@ class TraceGenerator:
                 out[s.name] = self.rng.random(self.n) < 0.3
             elif s.dtype.startswith("index:"):
                 out[s.name] = self.rng.integers(0, self.families[s.dtype[6:]], self.n)
+            elif s.whole:
+                lo, hi = self.ranges[s.name]
+                a, b = int(np.ceil(lo)), int(np.floor(hi))
+                out[s.name] = self.rng.integers(a, max(a, b) + 1, self.n).astype(float)
             else:
                 lo, hi = self.ranges[s.name]
                 v = self.rng.uniform(lo, hi, self.n)

@@ -248,3 +248,13 @@ int main(void) {{
 ''', ["-DHIBAS_AREA_SIZE=3"])
     out = subprocess.run([str(exe)], capture_output=True, text=True).stdout.split()
     assert out == ["0", str(bool_in + 1), str(floor), str(floor), "0"]
+
+
+def test_int_inputs_are_typed_int():
+    m = endocrine.load_model(ROOT / "models/ch3/system2.endo")
+    assert "    int32_t swarm_size;" in generate_c(m)[0]
+    ctl = endocrine.compile_model(m, target="reference")
+    inputs = {s.name: np.zeros(2) for s in ctl.layout.inputs}
+    with pytest.raises(ValueError, match="input 'swarm_size' is int: values must be whole numbers"):
+        ctl.step(ctl.init(2), {**inputs, "swarm_size": np.array([5.0, 5.5])})
+    ctl.step(ctl.init(2), {**inputs, "swarm_size": np.array([5.0, 6.0])})

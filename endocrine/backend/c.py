@@ -195,7 +195,8 @@ class CPrinter(Printer):
         inputs = []
         for s in L.X:
             rng = f" in {s.lo:g}..{s.hi:g}" if s.lo is not None and s.hi is not None else ""
-            inputs.append(self.field(c_type(s.dtype), cname(s.name), None, f"{s.dtype}{rng}{doc(s.doc)}"))
+            ty = "int32_t" if s.whole else c_type(s.dtype)
+            inputs.append(self.field(ty, cname(s.name), None, f"{'int' if s.whole else s.dtype}{rng}{doc(s.doc)}"))
         outputs = [self.field(c_type(s.dtype), cname(s.name), None, s.dtype) for s in L.O] + ["    int32_t state;"]
         message = [self.field("double", cname(em.name), em.family, where(em.span)) for em in m.emits]
         return (self.struct("parameters (defaults in _default_params), then constants derived from them", "params", params)
@@ -276,6 +277,10 @@ class CPrinter(Printer):
                 bad = f"!({v} == 0.0 || {v} == 1.0)"
             elif s.dtype.startswith("index:"):
                 bad = f"{v} < 0 || {v} >= {self.K(s.dtype[6:])}"
+            elif s.whole:
+                if s.lo is None or s.hi is None:
+                    continue                              # an int is always a whole number
+                bad = f"{v} < {self.float_lit(s.lo)} || {v} > {self.float_lit(s.hi)}"
             else:
                 bad = f"!isfinite({v})"
                 if s.lo is not None and s.hi is not None:
