@@ -92,10 +92,12 @@ def test_hostile_names_compile_and_docs_stay_comments(tmp_path, compiler):
     assert int(size) == 8 * 7            # seven parameters, no injected member
 
 
-@pytest.mark.parametrize("target", ["numba", "c", "reference"])
+@pytest.mark.parametrize("target", ["numba", "c", "jax", "reference"])
 def test_hostile_names_verify(tmp_path, target):
     if target == "c" and CC is None:
         pytest.skip("no C compiler")
+    if target == "jax":
+        pytest.importorskip("jax", reason="JAX is not installed (pip install 'endocrine[jax]')")
     rep = verify(hostile(tmp_path), target, robots=6, ticks=40)
     assert rep.ok, rep.table()
 
