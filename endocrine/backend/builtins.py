@@ -219,22 +219,20 @@ MASK64 = (1 << 64) - 1
 INV_2_53 = "(1.0 / 9007199254740992.0)"
 
 
-def mix64(z: int) -> int:
-    """splitmix64's finaliser on a Python int (wrapping 64-bit arithmetic)."""
-    z &= MASK64
-    z = ((z ^ (z >> SHIFTS[0])) * M1) & MASK64
-    z = ((z ^ (z >> SHIFTS[1])) * M2) & MASK64
-    return z ^ (z >> SHIFTS[2])
-
-
 def mix64_array(z: np.ndarray) -> np.ndarray:
-    """The same finaliser on uint64 arrays."""
+    """splitmix64's finaliser on uint64 arrays (wrapping arithmetic): the one definition;
+    the targets print it from the constants above."""
     with np.errstate(over="ignore"):
         z = z ^ (z >> np.uint64(SHIFTS[0]))
         z = z * np.uint64(M1)
         z = z ^ (z >> np.uint64(SHIFTS[1]))
         z = z * np.uint64(M2)
         return z ^ (z >> np.uint64(SHIFTS[2]))
+
+
+def mix64(z: int) -> int:
+    """The finaliser on a Python int."""
+    return int(mix64_array(np.array([z & MASK64], dtype=np.uint64))[0])
 
 
 def uniform(seed: np.ndarray, tick: int, site: int) -> np.ndarray:
