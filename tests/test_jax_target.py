@@ -77,3 +77,14 @@ def test_the_jax_host_example_runs(monkeypatch):
     import jax_host
     diff, same = jax_host.main(replicates=2, robots=4, ticks=50)
     assert same and diff < 1e-9
+
+
+def test_compile_target_jax_writes_an_importable_module(tmp_path):
+    out = tmp_path / "sleep_jax.py"
+    code, _, err = run_cli("compile", "models/ch4/sleep.endo", "--target", "jax", "-o", out)
+    assert code == 0, err
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("sleep_jax", out)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert callable(mod.make) and callable(mod.batch)

@@ -145,3 +145,12 @@ def test_clang_weverything_finds_nothing_the_header_could_avoid(path, tmp_path):
     res = subprocess.run([CLANG, "-std=c99", "-Weverything", "-Werror", "-Wno-declaration-after-statement",
                           "-Wno-float-equal", "-c", "m.c"], capture_output=True, text=True, cwd=tmp_path)
     assert res.returncode == 0, res.stderr
+
+
+@pytest.mark.skipif(CLANG is None, reason="clang is not installed")
+def test_clang_weverything_on_the_hostile_names(tmp_path):
+    (tmp_path / "new.h").write_text(generate_c(hostile(tmp_path))[0])
+    (tmp_path / "m.c").write_text('#include "new.h"\nint main(void) { return 0; }\n')
+    res = subprocess.run([CLANG, "-std=c99", "-Weverything", "-Werror", "-Wno-declaration-after-statement",
+                          "-Wno-float-equal", "-c", "m.c"], capture_output=True, text=True, cwd=tmp_path)
+    assert res.returncode == 0, res.stderr

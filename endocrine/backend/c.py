@@ -98,7 +98,7 @@ class CPrinter(Printer):
     def loop_head(self, var, count):
         return f"for (int {var} = 0; {var} < {count}; ++{var})"
 
-    def msgloop_head(self, j):
+    def msgloop_head(self, j, body):
         v = self.expr(j)
         return f"for (size_t {v} = 0; {v} < n_received; ++{v})", []
 

@@ -70,9 +70,10 @@ class NumbaPrinter(PythonPrinter):
         r = "r_state" if slot == "state" else py(ROW_PREFIX[slot], name)
         return r if index is None else f"{r} + {self.expr(index)}"
 
-    def msgloop_head(self, j: Sym):
+    def msgloop_head(self, j: Sym, body: list):
         v = self.expr(j)
-        return f"for {v} in range(mo[r], mo[r + 1])", [f"_s{j.name} = ms[{v}]"]
+        sender = [f"_s{j.name} = ms[{v}]"] if ("field", j.name) in _senders(body) else []
+        return f"for {v} in range(mo[r], mo[r + 1])", sender
 
     def e_rand(self, e: Rand) -> str:
         u = f"_uniform(I[r_seed, r], tick, {e.site})"
@@ -115,6 +116,21 @@ class NumbaPrinter(PythonPrinter):
         body += [self.scratch(d) for d in self.prog.scratch]
         body += self.block("for r in range(n)", self.stmts(self.prog.body))
         return "\n".join(head + indent(body)) + "\n"
+
+
+def _senders(body: list) -> set:
+    """("field", message variable) for each message whose sender's fields the body reads."""
+    from .lowering import expr_nodes, walk
+    out = set()
+    for st in walk(body):
+        for attr in ("value", "cond"):
+            e = getattr(st, attr, None)
+            if e is not None:
+                out |= {("field", n.msg.name) for n in expr_nodes(e) if isinstance(n, Sym) and n.kind == "field"}
+        t = getattr(st, "target", None)
+        if t is not None and t.index is not None:
+            out |= {("field", n.msg.name) for n in expr_nodes(t.index) if isinstance(n, Sym) and n.kind == "field"}
+    return out
 
 
 def generate(m: ir.Model, checked: bool = False) -> tuple[str, list]:

@@ -151,7 +151,7 @@ class Printer:
         return self.block(self.loop_head(self.expr(s.var), self.family_size(s.family)), self.stmts(s.body))
 
     def s_msgloop(self, s: MsgLoop) -> list[str]:
-        head, first = self.msgloop_head(s.var)
+        head, first = self.msgloop_head(s.var, s.body)
         return self.block(head, first + self.stmts(s.body))
 
     # ---- hooks every target gives ----
