@@ -21,21 +21,15 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from kernels import machine  # noqa: E402
+from kernels import arrays, machine  # noqa: E402
 
 MODELS = {"ch4 sleep": ("models/ch4/sleep.endo", {}), "ch5 hibas": ("models/ch5/hibas.endo", {"area": 2})}
 
 
 def inputs_for(ctl, n, fams, rng):
-    out = {}
-    for s in ctl.layout.X:
-        if s.dtype == "bool":
-            out[s.name] = rng.random(n) < 0.2
-        elif s.dtype.startswith("index:"):
-            out[s.name] = rng.integers(0, fams[s.dtype[6:]], n)
-        else:
-            out[s.name] = rng.uniform(s.lo if s.lo is not None else 0, s.hi if s.hi is not None else 1, n)
-    return out
+    """This tick's inputs as a host passes them: a mapping of name -> array (shape (n,))."""
+    _, X, *_ = arrays(ctl, n, fams, rng)
+    return {s.name: (X[s.index] != 0) if s.dtype == "bool" else X[s.index].copy() for s in ctl.layout.X}
 
 
 def messages_for(ctl, n, rng, k=4):
