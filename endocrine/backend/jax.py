@@ -35,7 +35,11 @@ DTYPE = {"float": "jnp.float64", "bool": "jnp.bool_", "int": "jnp.int64"}
 
 
 def _missing():
-    return None if importlib.util.find_spec("jax") else "JAX is not installed (pip install 'endocrine[jax]')"
+    try:
+        found = importlib.util.find_spec("jax") is not None
+    except (ImportError, ValueError):
+        found = False
+    return None if found else "JAX is not installed (pip install 'endocrine[jax]')"
 
 
 class JaxPrinter(NumbaPrinter):
