@@ -666,16 +666,13 @@ def _division_site(e, params) -> str:
 _COMPILED: dict = {}
 
 
-def _njit(name, fn):
-    """A small validator, compiled on first use (NumPy when Numba is absent)."""
+def _njit(name, fn, signature):
+    """A small validator, compiled on first use for exactly ``signature``: arguments of other
+    types raise TypeError (the dispatcher is the type check)."""
     f = _COMPILED.get(name)
     if f is None:
-        try:
-            from numba import njit
-            f = njit(cache=True, nogil=True)(fn)
-        except ImportError:      # pragma: no cover - numba is a dependency
-            f = fn
-        _COMPILED[name] = f
+        from numba import njit
+        f = _COMPILED[name] = njit(signature, cache=True, nogil=True)(fn)
     return f
 
 
@@ -697,8 +694,8 @@ def _first_bad_input_py(X, plan):
     return -1
 
 
-def _csr_ok_py(off, src, n):
-    if off.shape[0] != n + 1 or off[0] != 0:
+def _csr_ok_py(off, src, dist, bear, n):
+    if off.shape[0] != n + 1 or off[0] != 0 or dist.shape[0] != src.shape[0] or bear.shape[0] != src.shape[0]:
         return False
     for r in range(n):
         if off[r + 1] < off[r]:
@@ -713,20 +710,19 @@ def _csr_ok_py(off, src, n):
 
 
 def _first_bad_input(X, plan) -> int:
-    f = _COMPILED.get("inputs") or _njit("inputs", _first_bad_input_py)
+    f = _COMPILED.get("inputs") or _njit("inputs", _first_bad_input_py, "int64(float64[:, ::1], float64[:, ::1])")
     return f(X, plan)
 
 
 def _csr_ok(m: "Messages", n: int) -> bool:
-    off, src, d, b = m.offsets, m.sender, m.distance, m.bearing
-    if not (type(off) is np.ndarray and type(src) is np.ndarray and type(d) is np.ndarray and type(b) is np.ndarray):
+    """Well-formed CSR arrays of the kernel's types (int64 offsets and senders, float64
+    distances and bearings, contiguous); anything else is False (the slow path names it)."""
+    f = _COMPILED.get("csr") or _njit("csr", _csr_ok_py,
+                                      "boolean(int64[::1], int64[::1], float64[::1], float64[::1], int64)")
+    try:
+        return f(m.offsets, m.sender, m.distance, m.bearing, n)
+    except TypeError:
         return False
-    if off.dtype != np.int64 or src.dtype != np.int64 or d.dtype != np.float64 or b.dtype != np.float64 \
-            or off.ndim != 1 or src.ndim != 1 or d.shape != src.shape or b.shape != src.shape:
-        return False
-    if not (off.flags.c_contiguous and src.flags.c_contiguous and d.flags.c_contiguous and b.flags.c_contiguous):
-        return False
-    return _njit("csr", _csr_ok_py)(off, src, n)
 
 
 def _dtype_word(s: Slot) -> str:
