@@ -362,6 +362,7 @@ class Simulation:
             msg_off=np.zeros(n + 1, np.int64), msg_src=np.zeros(cap, np.int64), msg_dist=np.zeros(cap),
             msg_bear=np.zeros(cap), near_wall_x=F(), near_wall_y=F(), near_wall_d=F(), near_rob_d=F(),
             near_rob_b=F(), diff_x=F(), diff_y=F(), near_obst_d=F(), vis_item=F(-1, np.int64),
+            cam_x=F(np.nan), cam_y=F(np.nan), cam_ver=F(-1, np.int64),
             blocked_ticks=F(0, np.int64), moving_ticks=F(0, np.int64), max_dist=F(),
             state_ticks=np.zeros(max(1, len(self.ctl.layout.states)), np.int64),
             state_blocked=np.zeros(max(1, len(self.ctl.layout.states)), np.int64))

@@ -72,12 +72,14 @@ Rep = namedtuple("Rep", [
     "msg_off", "msg_src", "msg_dist", "msg_bear",
     # what sensing found, per robot
     "near_wall_x", "near_wall_y", "near_wall_d", "near_rob_d", "near_rob_b", "diff_x", "diff_y", "near_obst_d",
-    "vis_item",
+    "vis_item", "cam_x", "cam_y", "cam_ver",
     # jam figures, per robot
     "blocked_ticks", "moving_ticks", "max_dist", "state_ticks", "state_blocked"])
 
 # counters (int64)
-CT_DELIVERED, CT_ACTIVE, CT_STOP_TICK, CT_NMAP, CT_NMSG, CT_DROPPED, CT_ITEMS_DIRTY = range(7)
+# CT_ITEMS_VERSION: bumped whenever what a camera could see changes (an item picked up, freed or
+# moved, a wall removed), so a robot that has not moved reuses what it saw
+CT_DELIVERED, CT_ACTIVE, CT_STOP_TICK, CT_NMAP, CT_NMSG, CT_DROPPED, CT_ITEMS_DIRTY, CT_ITEMS_VERSION = range(8)
 N_COUNTERS = 8
 
 GOLDEN = np.uint64(0x9E3779B97F4A7C15)

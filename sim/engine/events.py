@@ -5,7 +5,7 @@ import math
 
 from numba import njit
 
-from .core import CT_ACTIVE, CT_ITEMS_DIRTY, rand
+from .core import CT_ACTIVE, CT_ITEMS_DIRTY, CT_ITEMS_VERSION, rand
 from .physics import free_spot
 
 
@@ -35,6 +35,7 @@ def apply_events(W, S, R, tick, ev_tick, ev_kind, ev_a, ev_b, start_rect):
             for w in range(W.walls.shape[0]):
                 if W.wall_group[w] == ev_a[e]:
                     R.wall_on[w] = False
+                    R.counters[CT_ITEMS_VERSION] += 1
         elif k == 1:    # swap two floor types across the areas
             for a in range(R.area_floor.shape[0]):
                 if R.area_floor[a] == ev_a[e]:
@@ -65,6 +66,7 @@ def apply_events(W, S, R, tick, ev_tick, ev_kind, ev_a, ev_b, start_rect):
                         R.item_x[it], R.item_y[it] = R.x[i], R.y[i]
                         R.carry[i] = -1
                         R.counters[CT_ITEMS_DIRTY] = 1
+                        R.counters[CT_ITEMS_VERSION] += 1
                     left -= 1
     if not fired:
         return

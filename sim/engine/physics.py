@@ -7,7 +7,7 @@ import math
 
 from numba import njit
 
-from .core import CT_DELIVERED, CT_ITEMS_DIRTY, rand, region_at, seg_point
+from .core import CT_DELIVERED, CT_ITEMS_DIRTY, CT_ITEMS_VERSION, rand, region_at, seg_point
 
 NO_TURN, SOFT_TURN, HARD_TURN = 0, 1, 2
 
@@ -90,6 +90,7 @@ def pick_up(R, i, it):
     R.carry[i] = it
     R.item_state[it] = 1
     R.picked_ev[i] = True
+    R.counters[CT_ITEMS_VERSION] += 1
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
@@ -103,6 +104,7 @@ def deposit(W, S, R, i, tick):
     if S.respawn and respawn_item(W, S, R, it, tick):
         R.item_state[it] = 0
         R.counters[CT_ITEMS_DIRTY] = 1
+        R.counters[CT_ITEMS_VERSION] += 1
     else:
         R.item_state[it] = 2
 

@@ -12,7 +12,7 @@ import math
 
 from numba import njit
 
-from .core import (CT_ACTIVE, CT_DELIVERED, CT_DROPPED, CT_ITEMS_DIRTY, CT_NMSG, I_AT_NEST, I_AVOIDING,
+from .core import (CT_ACTIVE, CT_DELIVERED, CT_DROPPED, CT_ITEMS_DIRTY, CT_ITEMS_VERSION, CT_NMSG, I_AT_NEST, I_AVOIDING,
                    I_COLLISION, I_DELIVERED, I_DEMAND, I_FLOOR, I_HOLDING, I_IN_AREA, I_ITEM_VISIBLE, I_OBSTACLE,
                    I_PICKED_UP, I_SPEED_NOW, I_SWARM_SIZE, build_grid, in_nest, line_of_sight, region_at,
                    seg_point, segments_cross, wrap)
@@ -44,6 +44,8 @@ def sense(W, S, R, tick, need_msgs):
     # arrays taken out of R once: an attribute of a tuple read inside a loop can cost an atomic
     # reference count per read (see the performance notes in sim/engine/__init__.py)
     r_HX = R.HX
+    r_cam_x, r_cam_y, r_cam_ver = R.cam_x, R.cam_y, R.cam_ver
+    items_ver = R.counters[CT_ITEMS_VERSION]
     r_active = R.active
     r_avoid_flag = R.avoid_flag
     r_carry = R.carry
@@ -131,13 +133,16 @@ def sense(W, S, R, tick, need_msgs):
         r_near_obst_d[i] = min(wd, rd)
         # item camera: the nearest free item in range with line of sight
         best = -1
-        if cam > 0:
+        if cam > 0 and r_cam_ver[i] == items_ver and r_cam_x[i] == xi and r_cam_y[i] == yi:
+            best = r_vis_item[i]          # it has not moved and nothing it could see changed
+        elif cam > 0:
             # the nearest item in range; line of sight is tested for it alone, and only if
             # that fails are all candidates tested (same answer, far fewer tests)
             best = nearest_item(W, S, R, xi, yi, cam, False)
             if best >= 0 and not line_of_sight(W, R, xi, yi, r_item_x[best], r_item_y[best]):
                 best = nearest_item(W, S, R, xi, yi, cam, True)
         r_vis_item[i] = best
+        r_cam_x[i], r_cam_y[i], r_cam_ver[i] = xi, yi, items_ver
         area_reg = region_at(W, xi, yi, 1) if S.nareas > 0 else -1
         HX[I_AVOIDING, i] = 1.0 if r_avoid_flag[i] else 0.0
         HX[I_COLLISION, i] = 1.0 if touch else 0.0
