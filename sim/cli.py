@@ -302,7 +302,9 @@ def register(main: click.Group):
     @click.option("--replicates", type=click.IntRange(1, 100_000), default=None, help="override every replicate count")
     @click.option("--workers", type=click.IntRange(1, 256), default=1, show_default=True)
     @click.option("--scheduler", default=None, metavar="tcp://HOST:PORT", help="run on a Dask distributed cluster")
-    def reproduce(chapter, out, quick, replicates, workers, scheduler):
+    @click.option("--allow-degenerate", is_flag=True, help="exit 0 even when a comparison is degenerate (identical "
+                                                           "samples, a missing partner); they stay flagged")
+    def reproduce(chapter, out, quick, replicates, workers, scheduler, allow_degenerate):
         """Run the thesis' protocols for a chapter (or all) and write report.md and results.json
         into OUT/<chapter>/. Resumable: running it again runs only what is missing."""
         from .reproduce import run_chapter
@@ -310,6 +312,7 @@ def register(main: click.Group):
         chapters = ["ch3", "ch4", "ch5", "ch6"] if chapter == "all" else [chapter]
         t0 = time.perf_counter()
         total_rt = 0
+        degenerate = 0
         for ch in chapters:
             try:
                 res = run_chapter(ch, Path(out), quick, replicates, workers, scheduler)
@@ -321,8 +324,15 @@ def register(main: click.Group):
             n_better = sum(1 for c in res["comparisons"] if c["better"] not in ("neither",))
             click.echo(f"{ch}: {len(res['comparisons'])} comparisons ({n_better} significant) -> "
                        f"{Path(out) / ch / 'report.md'}")
+            degenerate += res.get("degenerate", 0)
+            if res.get("flags"):
+                click.echo(f"{ch}: {len(res['flags'])} flags (see the report's Flags section)", err=True)
         wall = time.perf_counter() - t0
         click.echo(f"{wall:.0f} s in all, {total_rt:.3g} robot-ticks")
+        if degenerate and not allow_degenerate:
+            click.echo(f"{degenerate} degenerate comparisons (identical samples or a missing partner): exit 3; "
+                       "--allow-degenerate to accept them", err=True)
+            sys.exit(3)
 
     @main.command()
     @click.argument("db", type=click.Path(exists=True, dir_okay=False))

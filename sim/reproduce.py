@@ -32,13 +32,46 @@ RESULTS_SCHEMA = {
             "type": "object",
             "required": ["study", "a", "b", "metric", "median_a", "median_b", "p", "A", "magnitude", "n_a", "n_b", "better"],
             "properties": {"study": {"type": "string"}, "a": {"type": "string"}, "b": {"type": "string"},
-                           "metric": {"type": "string"}, "median_a": {"type": "number"}, "median_b": {"type": "number"},
+                           "metric": {"type": "string"}, "median_a": {"type": "number"}, "median_b": {"type": ["number", "null"]},
                            "p": {"type": ["number", "null"]}, "A": {"type": "number"},
                            "magnitude": {"enum": ["negligible", "small", "medium", "large"]},
                            "n_a": {"type": "integer"}, "n_b": {"type": "integer"}, "robots": {"type": ["integer", "null"]},
-                           "better": {"type": "string"}}}},
+                           "better": {"type": "string"},
+                           "flags": {"type": "array", "items": {"type": "string"}}}}},
+        "flags": {"type": "array", "items": {"type": "string"}},
     },
 }
+
+#: a comparison carrying one of these flags is degenerate: `reproduce` exits 3 (unless
+#: --allow-degenerate) because the two samples cannot tell the conditions apart
+DEGENERATE = ("identical samples", "missing partner")
+
+
+def result_flags(va, vb, rows_a, rows_b) -> list[str]:
+    """What makes a comparison untrustworthy: identical samples, a side with zero variance, and
+    runs in which robots ended carrying or were blocked (the simulator's jam figures).
+
+    >>> result_flags([1, 2], [1, 2], [], [])
+    ['identical samples']
+    >>> result_flags([1, 1], [1, 2], [], [])
+    ['zero variance in a']
+    """
+    flags = []
+    if sorted(va) == sorted(vb):
+        flags.append("identical samples")
+    else:
+        if len(va) > 1 and len(set(va)) == 1:
+            flags.append("zero variance in a")
+        if len(vb) > 1 and len(set(vb)) == 1:
+            flags.append("zero variance in b")
+    for side, rows in (("a", rows_a), ("b", rows_b)):
+        carrying = [r.get("carrying_end_pct") for r in rows if r.get("carrying_end_pct") is not None]
+        blocked = [r.get("blocked_pct") for r in rows if r.get("blocked_pct") is not None]
+        if carrying and float(np.median(carrying)) > 20:
+            flags.append(f"jam in {side}: median {np.median(carrying):.0f}% of robots carrying at the end")
+        if blocked and float(np.median(blocked)) > 30:
+            flags.append(f"jam in {side}: robots blocked {np.median(blocked):.0f}% of the time they drove")
+    return flags
 
 
 @dataclass
@@ -46,7 +79,7 @@ class Study:
     name: str
     title: str
     exp: Experiment
-    compare: list[tuple] = field(default_factory=list)   # (a, b, metric, higher is better)
+    compare: list[tuple] = field(default_factory=list)   # (a, b, metric, higher is better[, robots])
     boxes: list[str] = field(default_factory=list)        # metrics to box-plot
     series: list[str] = field(default_factory=list)       # metrics over time
     sweep: tuple | None = None                             # (sweep name, param, baseline value, metric)
@@ -124,7 +157,7 @@ def chapter4(quick: bool, reps: int | None, out: Path, workers: int, tune_budget
         conds = [conds[0]] + [c.model_copy(update={"name": f"timer_n{c.robots[0]}"}) for c in conds[1:]]
         studies.append(Study(arena, f"Experiment {'4.1' if arena == 'octagon' else '4.2'}: hormone vs tuned timer",
                              Experiment(name=f"ch4_{arena}", replicates=R, seed=4, conditions=conds),
-                             compare=[("hormone", f"timer_n{n}", "energy_efficiency", True) for n in sizes],
+                             compare=[("hormone", f"timer_n{n}", "energy_efficiency", True, n) for n in sizes],
                              boxes=["energy_efficiency"], series=["items_delivered"]))
     return studies, ["The timer baseline is GA-tuned (population 30, 30 generations, 3 trials, energy efficiency) "
                      "for each swarm size and arena, with Th_A and Th_S in 0..3000 ticks.",
@@ -223,13 +256,21 @@ def run_chapter(ch: str, out: Path, quick: bool, reps: int | None, workers: int,
         robot_ticks += res["robot_ticks"]
         seconds += res["seconds"]
         sections.append(analyse(st, Store(out / f"{st.name}.sqlite"), figdir, comparisons))
+    flags = sorted({f"{c['study']}: {c['a']} vs {c['b']} ({c['metric']}, {c['robots']} robots): {f}"
+                    for c in comparisons for f in c.get("flags", [])})
     result = {"chapter": ch, "quick": quick, "version": __version__, "decisions": decisions,
-              "comparisons": comparisons, "robot_ticks": robot_ticks, "seconds": seconds}
+              "comparisons": comparisons, "robot_ticks": robot_ticks, "seconds": seconds, "flags": flags,
+              "degenerate": sum(1 for c in comparisons if any(f in DEGENERATE for f in c.get("flags", [])))}
     (out / "results.json").write_text(json.dumps(result, indent=2, default=_json))
     report = [f"# Reproduction of {ch}" + (" (quick)" if quick else ""), "",
               f"Generated by endocrine {__version__} (`endocrine reproduce {ch}{' --quick' if quick else ''}`). "
               f"{robot_ticks:.3g} robot-ticks in {seconds:.0f} s of simulation.", "",
-              "Decisions taken where the spec is silent:", ""] + [f"- {d}" for d in decisions] + [""] + sections
+              "Decisions taken where the spec is silent:", ""] + [f"- {d}" for d in decisions] + [""]
+    if flags:
+        report += ["## Flags", "", "Comparisons whose samples cannot be trusted as they stand (identical samples, zero "
+                   "variance, a missing partner at the same swarm size, runs that jammed):", ""]
+        report += [f"- {f}" for f in flags] + [""]
+    report += sections
     (out / "report.md").write_text("\n".join(report) + "\n")
     return result
 
@@ -246,33 +287,40 @@ def analyse(st: Study, store: Store, figdir: Path, comparisons: list) -> str:
     groups: dict = {}
     for r in rows:
         groups.setdefault((r["condition"], r["robots"]), []).append(r)
-    for a, b, metric, hib in st.compare:
-        sizes = sorted({n for (c, n) in groups if c == a}, key=lambda x: (x is None, x))
+    for spec in st.compare:
+        a, b, metric, hib = spec[:4]
+        # (a, b, metric, higher is better[, the one swarm size this pair is for])
+        sizes = [spec[4]] if len(spec) > 4 else sorted({n for (c, n) in groups if c == a}, key=lambda x: (x is None, x))
         for n in sizes:
-            if (b, n) not in groups:
-                bn = [k for k in groups if k[0] == b]
-                if not bn:
-                    continue
-                key_b = bn[0]
-            else:
-                key_b = (b, n)
+            if (a, n) not in groups:
+                continue
             va = [r[metric] for r in groups[(a, n)]]
-            vb = [r[metric] for r in groups[key_b]]
+            if (b, n) not in groups:
+                # a comparison is only ever between the same swarm size (and, within a study,
+                # the same arena and target): a missing partner is reported, never replaced
+                comparisons.append({"study": st.name, "robots": n, "a": a, "b": b, "metric": metric,
+                                    "median_a": float(np.median(va)), "median_b": None, "p": None, "A": 0.5,
+                                    "magnitude": "negligible", "n_a": len(va), "n_b": 0, "better": "missing",
+                                    "flags": ["missing partner"]})
+                continue
+            vb = [r[metric] for r in groups[(b, n)]]
             if len(set(va + vb)) == 1:
                 c = {"a": a, "b": b, "metric": metric, "median_a": float(np.median(va)), "median_b": float(np.median(vb)),
                      "p": None, "A": 0.5, "magnitude": "negligible", "n_a": len(va), "n_b": len(vb), "better": "neither"}
             else:
                 c = compare(va, vb, a, b, metric, hib).to_json()
-            c.update({"study": st.name, "robots": n})
+            c.update({"study": st.name, "robots": n, "flags": result_flags(va, vb, groups[(a, n)], groups[(b, n)])})
             comparisons.append(c)
     mine = [c for c in comparisons if c["study"] == st.name]
     if mine:
-        lines += ["| robots | a | b | metric | median a | median b | p | A | magnitude | n | better |",
-                  "|---|---|---|---|---:|---:|---:|---:|---|---:|---|"]
+        lines += ["| robots | a | b | metric | median a | median b | p | A | magnitude | n | better | flags |",
+                  "|---|---|---|---|---:|---:|---:|---:|---|---:|---|---|"]
         for c in mine:
             p = "-" if c["p"] is None else f"{c['p']:.3g}"
-            lines.append(f"| {c['robots']} | {c['a']} | {c['b']} | {c['metric']} | {c['median_a']:.4g} | {c['median_b']:.4g} "
-                         f"| {p} | {c['A']:.3f} | {c['magnitude']} | {c['n_a']}/{c['n_b']} | {c['better']} |")
+            flags = "; ".join(c.get("flags", [])) or "-"
+            mb = "-" if c["median_b"] is None else f"{c['median_b']:.4g}"
+            lines.append(f"| {c['robots']} | {c['a']} | {c['b']} | {c['metric']} | {c['median_a']:.4g} | {mb} "
+                         f"| {p} | {c['A']:.3f} | {c['magnitude']} | {c['n_a']}/{c['n_b']} | {c['better']} | {flags} |")
         lines.append("")
     metric0 = (st.compare[0][2] if st.compare else (st.sweep[3] if st.sweep else (st.boxes[0] if st.boxes else None)))
     if metric0 and groups:

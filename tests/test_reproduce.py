@@ -55,3 +55,32 @@ def test_plot_and_stats_of_an_existing_database(tmp_path):
     rows = json.loads(out)
     assert code == 0 and {r["replicates"] for r in rows} == {3}
     assert [a["size"] for a in rows[0]["a_test_consistency"]] == [5, 50, 75, 100]
+
+
+def test_comparisons_never_cross_swarm_sizes_and_degenerate_ones_are_flagged(tmp_path):
+    """A comparison is only between the same swarm size; a missing partner is reported as
+    missing; identical samples raise a flag and make `reproduce` exit 3."""
+    import numpy as np
+    from sim.reproduce import Study, analyse, result_flags
+
+    class FakeStore:
+        def __init__(self, rows):
+            self.rows = rows
+
+        def finals(self):
+            return self.rows
+
+    rows = [{"condition": c, "robots": n, "energy_efficiency": v, "carrying_end_pct": 0.0, "blocked_pct": 1.0}
+            for c, n, vals in (("hormone", 5, [1, 2, 3]), ("hormone", 10, [4, 5, 6]), ("timer_n5", 5, [1, 2, 3]))
+            for v in vals]
+    st = Study(name="s", title="t", exp=None, compare=[("hormone", "timer_n5", "energy_efficiency", True, 5),
+                                                       ("hormone", "timer_n10", "energy_efficiency", True, 10)])
+    comps = []
+    analyse(st, FakeStore(rows), tmp_path, comps)
+    by = {(c["robots"], c["b"]): c for c in comps}
+    assert set(by) == {(5, "timer_n5"), (10, "timer_n10")}          # no hormone@10 against timer@5
+    assert by[(5, "timer_n5")]["flags"] == ["identical samples"]
+    assert by[(10, "timer_n10")]["better"] == "missing" and by[(10, "timer_n10")]["n_b"] == 0
+    assert result_flags([1, 2, 3], [4, 5, 7], [{"carrying_end_pct": 40.0}], []) == \
+        ["jam in a: median 40% of robots carrying at the end"]
+    assert np.isfinite(by[(5, "timer_n5")]["median_b"])
