@@ -53,6 +53,7 @@ def act(W, S, R, tick, O, omap, state, bmap):
     r_speed_now = R.speed_now
     r_state_ticks = R.state_ticks
     r_state_blocked = R.state_blocked
+    r_diff_y = R.diff_y
     r_th = R.th
     r_typ = R.typ
     r_vis_item = R.vis_item
@@ -111,13 +112,23 @@ def act(W, S, R, tick, O, omap, state, bmap):
         r_th[i] = th
         moved = False
         if v > 0:
-            nxp = r_x[i] + v * math.cos(th)
-            nyp = r_y[i] + v * math.sin(th)
-            if free_spot(W, S, R, i, nxp, nyp, 1):
-                r_x[i], r_y[i] = nxp, nyp
-                moved = True
-                if r_carry[i] >= 0:
-                    r_item_x[r_carry[i]], r_item_y[r_carry[i]] = nxp, nyp
+            # straight on; if that overlaps, slide: 30 then 60 degrees away from the side the
+            # obstacles are on, at the speed's component along that way (bodies pushed along
+            # each other, as a physics engine would; without it two touching robots can stand
+            # for ever, one trying to pass the other)
+            side = -1.0 if r_diff_y[i] > 0 else 1.0
+            for k in range(3):
+                a_k = k * 0.5235987755982988
+                step = v * math.cos(a_k)
+                nxp = r_x[i] + step * math.cos(th + side * a_k)
+                nyp = r_y[i] + step * math.sin(th + side * a_k)
+                if free_spot(W, S, R, i, nxp, nyp, 1):
+                    r_x[i], r_y[i] = nxp, nyp
+                    moved = True
+                    v = step
+                    if r_carry[i] >= 0:
+                        r_item_x[r_carry[i]], r_item_y[r_carry[i]] = nxp, nyp
+                    break
         if r_carry[i] >= 0 and in_nest(S, r_x[i], r_y[i]):
             deposit(W, S, R, i, tick)
         r_speed_now[i] = (v / (0.01 * dt)) if moved else 0.0
