@@ -1,3 +1,5 @@
+import os
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -11,9 +13,59 @@ def pytest_addoption(parser):
     parser.addoption("--update-golden", action="store_true", help="rewrite golden files from current output")
 
 
+def test_kernel_cache_dir() -> Path:
+    """The one kernel cache every test session shares, kept between sessions.
+
+    ``ENDOCRINE_TEST_CACHE_DIR`` chooses it (point it at an empty folder to time a cold run);
+    otherwise ``.test-kernel-cache`` in the checkout, or a folder in the temp directory when
+    the checkout is read-only. The cache key covers the IR, the code generator and the
+    versions of endocrine, Numba, NumPy and Python, so a stale entry is never used.
+    """
+    chosen = os.environ.get("ENDOCRINE_TEST_CACHE_DIR")
+    if chosen:
+        return Path(chosen)
+    here = ROOT / ".test-kernel-cache"
+    try:
+        here.mkdir(exist_ok=True)
+        probe = here / ".probe"
+        probe.write_text("")
+        probe.unlink()
+        return here
+    except OSError:
+        return Path(tempfile.gettempdir()) / f"endocrine-test-kernels-{os.getuid()}"
+
+
+test_kernel_cache_dir.__test__ = False
+
+
+@pytest.fixture(scope="session", autouse=True)
+def kernel_cache():
+    """One persistent kernel cache for the whole session (see :func:`test_kernel_cache_dir`)."""
+    path = test_kernel_cache_dir()
+    path.mkdir(parents=True, exist_ok=True)
+    old = os.environ.get("ENDOCRINE_CACHE_DIR")
+    os.environ["ENDOCRINE_CACHE_DIR"] = str(path)
+    yield path
+    if old is None:
+        os.environ.pop("ENDOCRINE_CACHE_DIR", None)
+    else:
+        os.environ["ENDOCRINE_CACHE_DIR"] = old
+
+
 @pytest.fixture
 def update_golden(request):
     return request.config.getoption("--update-golden")
+
+
+def check_golden(path: Path, text: str, update: bool) -> None:
+    """Compare ``text`` with a golden file. A missing golden file is a failure, never written
+    silently: ``--update-golden`` writes it."""
+    if update:
+        path.write_text(text)
+        return
+    if not path.exists():
+        pytest.fail(f"golden file {path.relative_to(ROOT)} is missing; run pytest --update-golden to create it")
+    assert text == path.read_text(), f"{path.name} changed; rerun with --update-golden if intended"
 
 
 def run_cli(*args, input=None):

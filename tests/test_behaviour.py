@@ -7,10 +7,6 @@ from endocrine import Messages
 from conftest import ROOT
 
 
-@pytest.fixture(autouse=True)
-def private_cache(tmp_path_factory, monkeypatch):
-    monkeypatch.setenv("ENDOCRINE_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "kernel-cache"))
-
 
 def ctl(path, **kw):
     return endocrine.compile_model(ROOT / path, **kw)

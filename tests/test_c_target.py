@@ -8,16 +8,12 @@ import endocrine
 from endocrine.codegen_c import generate_c
 from endocrine.target_c import CFLAGS, c_compiler, resource_report
 from endocrine.verify import verify
-from conftest import MODELS, ROOT, run_cli
+from conftest import MODELS, ROOT, check_golden, run_cli
 
 CC = c_compiler()
 needs_cc = pytest.mark.skipif(CC is None, reason="no C compiler on this machine (set CC or install gcc)")
 FIXTURES = sorted((ROOT / "tests/fixtures/check/valid").glob("*.endo"))
 
-
-@pytest.fixture(autouse=True)
-def private_cache(tmp_path_factory, monkeypatch):
-    monkeypatch.setenv("ENDOCRINE_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "kernel-cache"))
 
 
 def header_of(path):
@@ -142,9 +138,7 @@ def test_golden_c_header(update_golden):
     text = header_of(ROOT / "tests/fixtures/check/valid/modules/speedy.endo")
     text = text.replace(str(ROOT) + "/", "")
     path = ROOT / "tests/golden/speedy.h.txt"
-    if update_golden or not path.exists():
-        path.write_text(text)
-    assert text == path.read_text(), "generated C changed; rerun with --update-golden if intended"
+    check_golden(path, text, update_golden)
 
 
 def test_compile_target_c_and_report(tmp_path):

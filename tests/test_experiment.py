@@ -33,10 +33,6 @@ ticks = {ticks}
 """
 
 
-@pytest.fixture(autouse=True)
-def private_cache(tmp_path_factory, monkeypatch):
-    monkeypatch.setenv("ENDOCRINE_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "kernel-cache"))
-
 
 def write(tmp_path, reps=2, ticks=300, text=None):
     p = tmp_path / "exp.toml"

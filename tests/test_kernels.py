@@ -10,16 +10,12 @@ from endocrine.codegen import generate
 from endocrine.runtime import Controller
 from endocrine.targets import numba_module
 from endocrine.verify import verify
-from conftest import MODELS, ROOT, run_cli
+from conftest import MODELS, ROOT, check_golden, run_cli
 
 FIXTURE_MODELS = sorted((ROOT / "tests/fixtures/check/valid").glob("*.endo"))
 SLEEP = ROOT / "models/ch4/sleep.endo"
 HIBAS = ROOT / "models/ch5/hibas.endo"
 
-
-@pytest.fixture(autouse=True)
-def private_cache(tmp_path_factory, monkeypatch):
-    monkeypatch.setenv("ENDOCRINE_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "kernel-cache"))
 
 
 def sleep_inputs(n, **over):
@@ -242,6 +238,4 @@ GOLDEN = {"sleep": SLEEP, "composed": ROOT / "tests/fixtures/check/valid/modules
 def test_golden_generated_source(name, update_golden):
     src, _ = generate(load_model(GOLDEN[name].relative_to(ROOT)))
     path = ROOT / "tests/golden" / f"{name}_kernel.py.txt"
-    if update_golden or not path.exists():
-        path.write_text(src)
-    assert src == path.read_text(), "generated source changed; rerun with --update-golden if intended"
+    check_golden(path, src, update_golden)

@@ -8,10 +8,6 @@ from sim.reproduce import RESULTS_SCHEMA
 from conftest import run_cli
 
 
-@pytest.fixture(autouse=True)
-def private_cache(tmp_path_factory, monkeypatch):
-    monkeypatch.setenv("ENDOCRINE_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "kernel-cache"))
-
 
 def test_reproduce_ch4_quick(tmp_path):
     code, out, err = run_cli("reproduce", "ch4", "--quick", "--out", tmp_path)

@@ -21,10 +21,6 @@ initial search
 """
 
 
-@pytest.fixture(autouse=True)
-def private_cache(tmp_path_factory, monkeypatch):
-    monkeypatch.setenv("ENDOCRINE_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "kernel-cache"))
-
 
 def controller(text, tmp_path, name="m.endo"):
     p = tmp_path / name

@@ -9,10 +9,6 @@ ARGS = ["tune", "models/ch6/static_speed.endo", "--scenario", "ch6/square", "--p
         "--population", "6", "--generations", "3", "--trials", "1", "--ticks", "600", "--objective", "items_delivered"]
 
 
-@pytest.fixture(autouse=True)
-def private_cache(tmp_path_factory, monkeypatch):
-    monkeypatch.setenv("ENDOCRINE_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "kernel-cache"))
-
 
 def test_tune_is_elitist_deterministic_and_writes_params(tmp_path):
     out = tmp_path / "best.toml"
