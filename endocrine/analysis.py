@@ -51,21 +51,34 @@ def param_values(m: ir.Model, overrides: dict[str, float] | None = None) -> dict
     """Parameter values: defaults (which may use earlier parameters), then overrides."""
     vals: dict[str, float] = {}
     overrides = overrides or {}
-    pending = list(m.params)
-    for _ in range(len(pending) + 1):
-        left = []
-        for p in pending:
-            if p.name in overrides:
-                vals[p.name] = float(overrides[p.name])
+    by_name = {p.name: p for p in m.params}
+    deps = {p.name: [] if p.name in overrides else
+            [x.name for x in ir.walk(p.default) if isinstance(x, ir.Ref) and x.target == "param"]
+            for p in m.params}
+    # each parameter after those its default reads (an iterative depth-first order, linear in
+    # the model; a parameter on a cycle gets no value, E510 reports it)
+    state: dict[str, int] = {}          # 1: being visited, 2: done
+    for start in by_name:
+        if start in state:
+            continue
+        stack = [(start, iter(deps[start]))]
+        state[start] = 1
+        while stack:
+            name, it = stack[-1]
+            nxt = next(it, None)
+            if nxt is None:
+                stack.pop()
+                state[name] = 2
+                if name in overrides:
+                    vals[name] = float(overrides[name])
+                else:
+                    v = const_value(by_name[name].default, vals)
+                    if v is not None:
+                        vals[name] = v
                 continue
-            v = const_value(p.default, vals)
-            if v is None:
-                left.append(p)
-            else:
-                vals[p.name] = v
-        if not left or len(left) == len(pending):
-            break
-        pending = left
+            if nxt in by_name and nxt not in state:
+                state[nxt] = 1
+                stack.append((nxt, iter(deps[nxt])))
     return vals
 
 
@@ -177,6 +190,10 @@ class IntervalEval:
         self.emits = {x.name: x for x in m.emits}
         self.inputs = {x.name: x for x in m.inputs}
         self.busy: set[str] = set()
+        # intervals of derived values, valid while the hormone ranges stay as they are
+        self.memo: dict[str, Interval] = {}
+        self.let_deps = {l.name: [x.name for x in ir.walk(l.expr) if isinstance(x, ir.Ref) and x.target == "let"]
+                         for l in m.lets}
         msgs = profile.messages if profile else None
         self.max_msgs = float(msgs.max_neighbours) if msgs else 100.0
         self.distance = tuple(msgs.distance) if msgs else (0.0, INF)
@@ -205,6 +222,37 @@ class IntervalEval:
                 hi = r[1] if hi is None else hi
         return (lo if lo is not None else -INF, hi if hi is not None else INF)
 
+    def set_hormone(self, name: str, iv: Interval) -> None:
+        self.h[name] = iv
+        self.memo.clear()
+
+    def _let_iv(self, name: str) -> Interval:
+        """A derived value's interval, memoised; the derived values it reads are evaluated
+        first, in an iterative post-order, so a long chain of lets needs no deep recursion."""
+        if name in self.memo:
+            return self.memo[name]
+        order, stack, seen = [], [(name, False)], set()
+        while stack:
+            n, done = stack.pop()
+            if done:
+                order.append(n)
+                continue
+            if n in seen or n in self.memo or n not in self.lets or "let:" + n in self.busy:
+                continue
+            seen.add(n)
+            stack.append((n, True))
+            stack.extend((d, False) for d in self.let_deps[n] if d not in seen and d not in self.memo)
+        for n in order:
+            if n in self.memo:
+                continue
+            key = "let:" + n
+            self.busy.add(key)
+            try:
+                self.memo[n] = self._iv(self.lets[n].expr)
+            finally:
+                self.busy.discard(key)
+        return self.memo.get(name, TOP)
+
     def __call__(self, e) -> Interval:
         try:
             return self._iv(e)
@@ -231,14 +279,9 @@ class IntervalEval:
             if e.target == "hormone":
                 return self.h.get(e.name, TOP)
             if e.target == "let":
-                key = "let:" + e.name
-                if key in self.busy or e.name not in self.lets:
+                if "let:" + e.name in self.busy or e.name not in self.lets:
                     return TOP
-                self.busy.add(key)
-                try:
-                    return self._iv(self.lets[e.name].expr)
-                finally:
-                    self.busy.discard(key)
+                return self._let_iv(e.name)
             if e.target == "memory":
                 key = "mem:" + e.name
                 mem = self.mems.get(e.name)
@@ -369,7 +412,7 @@ def analyse(m: ir.Model, profile: Profile | None, overrides: dict[str, float] | 
                 if h.name in iv.h and (new[0] < iv.h[h.name][0] - 1e-12 or new[1] > iv.h[h.name][1] + 1e-12):
                     new = hull(new, iv.h[h.name])   # keep the iteration monotone
                 if iv.h.get(h.name) != new:
-                    iv.h[h.name] = new
+                    iv.set_hormone(h.name, new)
                     changed = True
             base_c = const_value(h.base, params) if h.base is not None else 0.0
             settle = None

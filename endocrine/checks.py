@@ -234,6 +234,94 @@ def division_by_zero(c: CheckContext) -> list[Diagnostic]:
     return out
 
 
+def _rng(iv) -> str:
+    return f"{iv[0]:g}..{iv[1]:g}"
+
+
+@rule
+def function_domains(c: CheckContext) -> list[Diagnostic]:
+    """An argument of ``sqrt``, ``log``, ``**`` or a helper whose range, from the declared ranges,
+    leaves the function's domain: an error when it always does (E511, or E503 for a divisor
+    that is always 0), a warning when it may (W607). A divisor inside a helper that can be 0
+    is E503, like ``/``.
+
+        let r = sqrt(0 - 1 - avoiding)         # E511: always negative (-2..-1)
+        decay weight_for(250, 1, 0)            # E503: max_stimulus is 0 (0 / 0)
+    """
+    out = []
+    iv = c.analysis.intervals
+    pv = c.analysis.params
+
+    def known(r):  # something is known about the range (as in E503)
+        return not (math.isinf(r[0]) and math.isinf(r[1]))
+
+    def divisor(arg, what: str, n):
+        r = iv(arg)
+        if r[0] <= 0 <= r[1] and known(r):
+            word = "is 0" if r == (0.0, 0.0) else f"can be 0 (its range is {_rng(r)})"
+            out.append(D("E503", f"{what} {word}: it divides", arg.span,
+                         hint="keep it away from zero, e.g. max(x, 0.001)"))
+            return True
+        return False
+
+    for owner, role, e in ir.model_exprs(c.model):
+        for n in ir.walk(e):
+            if n.type == "error":
+                continue
+            if isinstance(n, ir.Call) and n.func in ("sqrt", "log") and n.args:
+                r = iv(n.args[0])
+                if not known(r):
+                    continue
+                if n.func == "sqrt":
+                    always, may, dom = r[1] < 0, r[0] < 0, "negative"
+                else:
+                    always, may, dom = r[1] <= 0, r[0] <= 0, "zero or negative"
+                if always:
+                    out.append(D("E511", f"the argument of {n.func} is always {dom} (its range is {_rng(r)}); "
+                                 "the result is not a number", n.args[0].span,
+                                 hint=f"{n.func} needs a {'positive' if n.func == 'log' else 'non-negative'} "
+                                 "argument"))
+                elif may:
+                    out.append(D("W607", f"the argument of {n.func} can be {dom} (its range is {_rng(r)}); "
+                                 "the result is then not a number", n.args[0].span,
+                                 hint=f"keep it in the domain, e.g. {n.func}(max(x, "
+                                 f"{'0.001' if n.func == 'log' else '0'}))"))
+            elif isinstance(n, ir.Binary) and n.op == "**":
+                a, b = iv(n.left), iv(n.right)
+                bc = const_value(n.right, pv)
+                whole = bc is not None and float(bc).is_integer()
+                if not whole and known(a) and a[0] < 0:
+                    if a[1] < 0 and bc is not None:
+                        out.append(D("E511", f"a negative number ({_rng(a)}) to the power {bc:g} is not a number",
+                                     n.left.span, hint="raise only non-negative numbers to fractional powers"))
+                    else:
+                        out.append(D("W607", f"the base of '**' can be negative (its range is {_rng(a)}) with "
+                                     "a fractional power; the result is then not a number", n.left.span,
+                                     hint="keep the base non-negative, e.g. max(x, 0) ** y"))
+                elif known(a) and a[0] <= 0 <= a[1] and b[0] < 0:
+                    always = a == (0.0, 0.0) and b[1] < 0
+                    out.append(D("E511" if always else "W607",
+                                 f"the base of '**' {'is' if always else 'can be'} 0 with a negative power "
+                                 f"({_rng(b)}); the result is then infinite", n.left.span,
+                                 hint="keep the base away from zero"))
+            elif isinstance(n, ir.Call) and n.func == "weight_for" and len(n.args) == 3:
+                divisor(n.args[2], "max_stimulus of weight_for", n)
+            elif isinstance(n, ir.Call) and n.func == "relevance" and len(n.args) == 3:
+                nn, sat, fin = n.args
+                bad = divisor(nn, "the window n of relevance", n)
+                bad |= divisor(sat, "sat of relevance", n)
+                if not bad:
+                    q = iv(ir.Binary(span=n.span, op="/", left=fin, right=sat, type="float"))
+                    if known(q) and q[1] <= 0:
+                        out.append(D("E511", f"fin / sat of relevance is never positive ({_rng(q)}); "
+                                     "the decay is not a number", n.span, hint="sat and fin are both positive"))
+                    elif known(q) and q[0] <= 0:
+                        out.append(D("W607", f"fin / sat of relevance can be zero or negative ({_rng(q)}); "
+                                     "the decay is then not a number", n.span,
+                                     hint="sat and fin are both positive"))
+    return out
+
+
 @rule
 def hormone_ranges(c: CheckContext) -> list[Diagnostic]:
     """A hormone's range is not empty and its initial value lies inside it.
@@ -368,16 +456,14 @@ def unused_params(c: CheckContext) -> list[Diagnostic]:
     g = c.graph
     out = []
     root = c.model.files[0] if c.model.files else None
+    used_by_params = {x.name for q in c.model.params for e in (q.default, q.lo, q.hi) if e is not None
+                      for x in ir.walk(e) if isinstance(x, ir.Ref) and x.target == "param"}
     for p in c.model.params:
         if root is not None and p.span.file != root:
             continue
         nid = node_id("param", p.name)
-        if nid in g and g.out_degree(nid) == 0:
-            used_by_param = any(
-                isinstance(x, ir.Ref) and x.target == "param" and x.name == p.name
-                for q in c.model.params for e in (q.default, q.lo, q.hi) if e is not None for x in ir.walk(e))
-            if not used_by_param:
-                out.append(D("W605", f"parameter '{p.name}' is never used", p.span, hint="remove it"))
+        if nid in g and g.out_degree(nid) == 0 and p.name not in used_by_params:
+            out.append(D("W605", f"parameter '{p.name}' is never used", p.span, hint="remove it"))
     return out
 
 

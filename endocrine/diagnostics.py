@@ -76,6 +76,7 @@ CATALOG: dict[str, str] = {
     "E304": "conflicting transitions",
     "E305": "override of nothing",
     "E306": "conflicting hosts",
+    "E307": "imports nested too deep",
     # E4xx: host profile
     "E401": "unknown host profile",
     "E402": "input not provided by the host",
@@ -95,6 +96,8 @@ CATALOG: dict[str, str] = {
     "E507": "not a constant",
     "E508": "invalid message",
     "E509": "value outside the parameter's range",
+    "E510": "parameter defined in terms of itself",
+    "E511": "argument always outside the function's domain",
     # W6xx: warnings
     "W601": "unreachable state",
     "W602": "state with no way out",
@@ -102,6 +105,7 @@ CATALOG: dict[str, str] = {
     "W604": "threshold never reached",
     "W605": "unused parameter",
     "W606": "override of an identical definition",
+    "W607": "argument may leave the function's domain",
     # E9xx: the compiler itself
     "E999": "internal compiler error",
 }

@@ -41,9 +41,10 @@ class CheckResult:
         return [d for d in self.diagnostics if d.severity == "error"]
 
 
-def check_file(path: str | Path, display: str | None = None) -> CheckResult:
-    """Check one model file and everything it imports."""
-    loader = Loader()
+def check_file(path: str | Path, display: str | None = None, search_path=()) -> CheckResult:
+    """Check one model file and everything it imports. Imports are looked up relative to the
+    importing file, then in ``search_path`` and ``$ENDO_PATH``."""
+    loader = Loader(search_path)
     name = display or str(path)
     try:
         merged = loader.load_path(Path(path), name)
@@ -52,9 +53,9 @@ def check_file(path: str | Path, display: str | None = None) -> CheckResult:
     return _finish(name, loader, merged)
 
 
-def check_text(text: str, name: str = "<string>", base_dir: str | Path = ".") -> CheckResult:
-    """Check model text (imports are relative to ``base_dir``)."""
-    loader = Loader()
+def check_text(text: str, name: str = "<string>", base_dir: str | Path = ".", search_path=()) -> CheckResult:
+    """Check model text (imports are relative to ``base_dir``, then ``search_path``, ``$ENDO_PATH``)."""
+    loader = Loader(search_path)
     merged = loader.load_text(text, name, Path(base_dir))
     return _finish(name, loader, merged)
 

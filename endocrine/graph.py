@@ -226,8 +226,20 @@ def same_tick_graph(g: nx.DiGraph) -> nx.DiGraph:
 def same_tick_cycle(g: nx.DiGraph) -> list[str] | None:
     """A same-tick cycle as a list of node ids (first == last), or None."""
     sub = same_tick_graph(g)
+    if nx.is_directed_acyclic_graph(sub):      # linear; find_cycle alone is quadratic on a long chain
+        return None
+    # search only from the nodes that can reach a cycle (the same first cycle find_cycle reports)
+    cond = nx.condensation(sub)
+    members = cond.graph["mapping"]
+    cyclic = {c for c in cond if len(cond.nodes[c]["members"]) > 1 or
+              any(sub.has_edge(n, n) for n in cond.nodes[c]["members"])}
+    reaches = set(cyclic)
+    for c in reversed(list(nx.topological_sort(cond))):
+        if any(s in reaches for s in cond.successors(c)):
+            reaches.add(c)
+    keep = [n for n in sub if members[n] in reaches]
     try:
-        edges = nx.find_cycle(sub)
+        edges = nx.find_cycle(sub.subgraph(keep))
     except nx.NetworkXNoCycle:
         return None
     return [u for u, _ in edges] + [edges[0][0]]

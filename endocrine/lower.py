@@ -260,6 +260,9 @@ def lower(tree: Tree, file: str) -> tuple[S.Module | None, list[Diagnostic]]:
     except VisitError as e:
         if isinstance(e.orig_exc, LowerError):
             return None, [e.orig_exc.diag]
+        if isinstance(e.orig_exc, RecursionError):
+            from .diagnostics import too_deep
+            return None, [too_deep(Span(file=file, line=1, col=1, end_line=1, end_col=2))]
         raise
     except LowerError as e:
         return None, [e.diag]

@@ -13,7 +13,17 @@ from ._resources import grammar_path
 from .diagnostics import Diagnostic, Span
 from .source import Source, span_at
 
-MAX_DEPTH = 64  # brackets nested deeper than this are refused (E007) before parsing
+# The one nesting limit of the language (E007): brackets, and operations inside one expression
+# (each operator, 'not', unary minus, 'if', '**', call, index, field or reduction is a level).
+# Every later stage - the lowering, the resolver, the IR's JSON form, the Python and C code
+# generators and their compilers - handles expressions of this depth; deeper ones are refused
+# here with a location, before anything recurses over them.
+MAX_DEPTH = 64
+DEPTH_HINT = "name intermediate values with 'let'"
+
+# Lark tree nodes that are one level of an expression (the grammar's expression aliases)
+_EXPR_NODES = frozenset({"ifelse", "or_op", "and_op", "not_op", "compare", "binary", "neg", "pow", "index",
+                         "attr", "call", "kwarg", "comprehension", "selection", "where"})
 
 # How terminals are named to a user.
 _TERMINAL_NAMES = {
@@ -72,7 +82,7 @@ def _nesting(src: Source) -> Diagnostic | None:
             if depth > MAX_DEPTH:
                 return Diagnostic.make("E007", f"brackets nested more than {MAX_DEPTH} deep",
                                        span_at(src.path, line, col),
-                                       hint="name intermediate values with 'let'")
+                                       hint=DEPTH_HINT)
         elif ch in ")]}":
             depth = max(0, depth - 1)
     return None
@@ -87,9 +97,33 @@ def parse(src: Source) -> tuple[Tree | None, list[Diagnostic]]:
     if deep:
         return None, [deep]
     try:
-        return parser().parse(src.text), []
+        tree = parser().parse(src.text)
     except UnexpectedInput as e:
         return None, [_syntax_diagnostic(src, e)]
+    deep = _expression_depth(src, tree)
+    if deep:
+        return None, [deep]
+    return tree, []
+
+
+def _expression_depth(src: Source, tree: Tree) -> Diagnostic | None:
+    """E007 at the first expression level deeper than MAX_DEPTH (an iterative walk: the tree
+    itself may be far deeper than Python's recursion limit)."""
+    stack = [(tree, 0)]
+    while stack:
+        node, depth = stack.pop()
+        if node.data in _EXPR_NODES:
+            depth += 1
+            if depth > MAX_DEPTH:
+                meta = node.meta
+                line = getattr(meta, "line", 1)
+                col = getattr(meta, "column", 1)
+                return Diagnostic.make("E007", f"expression nested more than {MAX_DEPTH} deep",
+                                       span_at(src.path, line, col), hint=DEPTH_HINT)
+        for ch in node.children:
+            if isinstance(ch, Tree):
+                stack.append((ch, depth))
+    return None
 
 
 def _syntax_diagnostic(src: Source, e: UnexpectedInput) -> Diagnostic:

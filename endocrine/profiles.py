@@ -84,9 +84,11 @@ def load_profile(name: str) -> Profile:
 def _load(name: str, seen: tuple[str, ...]) -> Profile:
     if name in seen:
         raise ProfileError(f"host profile '{name}' extends itself (through {' -> '.join(seen)})")
+    # only a name from the list is turned into a path (a 300-character name must not reach the
+    # file system: OSError 'File name too long')
+    if not name.isidentifier() or name not in available_profiles():
+        raise ProfileError(f"unknown host profile '{name[:80]}{'...' if len(name) > 80 else ''}'")
     path = PROFILE_DIR / f"{name}.toml"
-    if not name.isidentifier() or not path.is_file():
-        raise ProfileError(f"unknown host profile '{name}'")
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
         prof = Profile.model_validate({"name": name, **data})

@@ -47,6 +47,19 @@ FUNCTIONS = sorted(REDUCERS | MATH1 | set(HELPERS) | {"clamp", "random", "random
 MESSAGE_META = {"distance", "bearing"}
 BASIC_TYPES = {"bool": "bool", "int": "float", "float": "float"}
 MAX_IMPORT_DEPTH = 32
+MODULE_SUFFIX = ".endo"
+
+
+def search_path(extra=()) -> list[Path]:
+    """Folders an import is looked up in after the importing file's own folder: ``extra``
+    (``--path``), then ``$ENDO_PATH`` (separated like ``PATH``)."""
+    env = os.environ.get("ENDO_PATH", "")
+    return [Path(x) for x in extra] + [Path(x) for x in env.split(os.pathsep) if x.strip()]
+
+
+def _short(text: str, n: int = 60) -> str:
+    text = text.encode("unicode_escape").decode("ascii")
+    return text if len(text) <= n else text[:n] + "..."
 
 
 # ---- loading and merging modules ---------------------------------------------------------
@@ -95,7 +108,8 @@ MERGEABLE = {"input", "param", "family", "state", "transition"}
 
 
 class Loader:
-    def __init__(self):
+    def __init__(self, path=()):
+        self.search = search_path(path)
         self.diags: list[Diagnostic] = []
         self.cache: dict[str, Merged | None] = {}
         self.sources: dict[str, str] = {}
@@ -118,14 +132,12 @@ class Loader:
         if key in self.cache:
             return self.cache[key]
         if len(stack) > MAX_IMPORT_DEPTH:
-            self.diags.append(Diagnostic.make("E302", f"imports nested more than {MAX_IMPORT_DEPTH} deep",
-                                              import_span))
+            self.diags.append(Diagnostic.make(
+                "E307", f"imports nested more than {MAX_IMPORT_DEPTH} deep (a chain of modules, each "
+                "importing the next)", import_span, hint="import the modules from one file instead"))
             return None
         src, d = read_source(path, display)
-        if d:
-            if import_span is not None and d[0].code == "E004" and not Path(path).exists():
-                d = []
-            self.diags += d
+        self.diags += d
         if src is None:
             return None
         merged = self._load_source(src, Path(path).resolve().parent, stack + (key,), key)
@@ -159,12 +171,8 @@ class Loader:
         for item in module.items:
             if not isinstance(item, S.Import):
                 continue
-            target = (base_dir / item.path)
-            if not item.path.strip() or not target.is_file():
-                hint = "paths are relative to the importing file"
-                if target.is_dir():
-                    hint = "import a .endo file, not a folder"
-                self.diags.append(Diagnostic.make("E301", f"cannot find module '{item.path}'", item.span, hint=hint))
+            target = self.find_module(item, base_dir)
+            if target is None:
                 continue
             child = self.load_path(target, _display(target, module.file, item.path), stack, item.span)
             if child is None:
@@ -216,6 +224,42 @@ class Loader:
                     notes=[f"also defined at {a.span}", f"both imported by {module.file}"],
                     hint=f"define it in {module.file} with 'override' to say which one applies"))
         return acc
+
+    def find_module(self, item: S.Import, base_dir: Path) -> Path | None:
+        """The file an import names, or None after an E301. Only ``.endo`` files are read (so no
+        other file's content ever reaches a diagnostic), found relative to the importing file's
+        folder, then to each folder of the search path (``--path``, ``$ENDO_PATH``)."""
+        raw = item.path
+
+        def fail(msg, hint):
+            self.diags.append(Diagnostic.make("E301", msg, item.span, hint=hint))
+            return None
+
+        where = "paths are relative to the importing file's folder, or to a folder on ENDO_PATH / --path"
+        if not raw.strip():
+            return fail("an import needs the path of a module", where)
+        if not raw.endswith(MODULE_SUFFIX):
+            hint = "import a .endo file, not a folder" if raw.rstrip("/\\") in (".", "..", "") or \
+                raw.endswith(("/", "\\")) else "modules are .endo files"
+            return fail(f"cannot import '{_short(raw)}': only {MODULE_SUFFIX} files can be imported", hint)
+        if Path(raw).is_absolute():
+            return fail(f"cannot import '{_short(raw)}': an import is a relative path", where)
+        folder_seen = False
+        for root in [base_dir] + self.search:
+            cand = root / raw
+            try:
+                if cand.is_file():
+                    real = os.path.realpath(cand)
+                    if not real.endswith(MODULE_SUFFIX):
+                        return fail(f"cannot import '{_short(raw)}': it links to a file that is not a "
+                                    f"{MODULE_SUFFIX} file", "modules are .endo files")
+                    return cand
+                folder_seen |= cand.is_dir()
+            except (OSError, ValueError) as e:
+                why = getattr(e, "strerror", None) or str(e)
+                return fail(f"cannot import '{_short(raw)}': {why}", "shorten the path")
+        return fail(f"cannot find module '{_short(raw)}'",
+                    "import a .endo file, not a folder" if folder_seen else where)
 
     def _own_definitions(self, module: S.Module, acc: Merged, resolved: set) -> None:
         own_seen: dict[tuple[str, Any], Def] = {}
@@ -372,6 +416,8 @@ class Resolver:
                 params.append(self.param(d.decl))
             elif d.kind == "input":
                 inputs.append(self.input(d.decl))
+        self.param_cycles(params)
+        self.resolve_lets_in_order()
         for name, d in m.names.items():
             if d.kind == "hormone":
                 hormones.append(self.hormone(d.decl))
@@ -451,6 +497,43 @@ class Resolver:
             self.err("E109", "a range makes no sense on a true/false parameter", p.range.span, hint="remove it")
         return ir.Param(span=p.name_span, name=p.name, default=d, lo=lo, hi=hi, doc=p.doc, type=t)
 
+    def param_cycles(self, params: list[ir.Param]) -> None:
+        """E510 for a parameter whose default needs its own value (``param p = p``, or
+        ``param a = b`` with ``param b = a``): it has no value to start from."""
+        uses = {p.name: [n for n in ir.walk(p.default) if isinstance(n, ir.Ref) and n.target == "param"]
+                for p in params}
+        by_name = {p.name: p for p in params}
+        done: set[str] = set()
+        for start in by_name:
+            if start in done:
+                continue
+            # iterative depth-first search; 'path' is the chain of parameters being followed
+            path, on_path, stack = [], set(), [(start, iter(uses[start]))]
+            path.append(start)
+            on_path.add(start)
+            while stack:
+                name, it = stack[-1]
+                ref = next(it, None)
+                if ref is None:
+                    stack.pop()
+                    path.pop()
+                    on_path.discard(name)
+                    done.add(name)
+                    continue
+                nxt = ref.name
+                if nxt in on_path:
+                    cyc = path[path.index(nxt):] + [nxt]
+                    msg = (f"parameter '{nxt}' is defined in terms of itself" if len(cyc) == 2 else
+                           "parameters defined in terms of each other: " + " -> ".join(cyc))
+                    self.err("E510", msg, ref.span, hint="give one of them a number as its default")
+                    done.update(on_path)
+                    continue
+                if nxt in done or nxt not in by_name:
+                    continue
+                stack.append((nxt, iter(uses[nxt])))
+                path.append(nxt)
+                on_path.add(nxt)
+
     def input(self, i: S.InputDecl) -> ir.Input:
         t = self.type_name(i.type, i.type_span)
         lo = hi = None
@@ -513,6 +596,25 @@ class Resolver:
             decay = ir.Num(span=h.name_span, value=1.0)
         return ir.Hormone(span=h.name_span, name=h.name, family=fam, var=h.index.var if h.index else None,
                           lo=lo, hi=hi, base=base, decay=decay, init=init, terms=terms, doc=h.doc)
+
+    def resolve_lets_in_order(self) -> None:
+        """Resolve every derived value after the derived values it names (an iterative
+        post-order), so that resolving one never recurses down a long chain of lets."""
+        lets = {n: d.decl for n, d in self.m.names.items() if d.kind == "let"}
+        deps = {n: [x for x in _names_in(decl.expr) if x in lets] for n, decl in lets.items()}
+        seen: set[str] = set()
+        for start in lets:
+            stack = [(start, False)]
+            while stack:
+                n, done = stack.pop()
+                if done:
+                    self.let(n)
+                    continue
+                if n in seen:
+                    continue
+                seen.add(n)
+                stack.append((n, True))
+                stack.extend((x, False) for x in deps[n] if x not in seen)
 
     def let(self, name: str) -> ir.Let:
         if name in self.let_ir:
@@ -1026,6 +1128,20 @@ class Resolver:
         if op == "count" or (op == "any" and body is None):
             body = None
         return ir.Reduce(span=e.span, op=op, var=var, source=source, where=where, body=body, default=default, type=t)
+
+
+def _names_in(e) -> list[str]:
+    """Every name an expression's syntax mentions (an iterative walk)."""
+    out, stack = [], [e]
+    while stack:
+        x = stack.pop()
+        if isinstance(x, S.Name):
+            out.append(x.id)
+        elif isinstance(x, tuple):
+            stack.extend(x)
+        elif dataclasses.is_dataclass(x) and not isinstance(x, Span):
+            stack.extend(getattr(x, f.name) for f in dataclasses.fields(x) if "span" not in f.name)
+    return out
 
 
 def _type_word(t: str) -> str:

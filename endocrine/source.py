@@ -25,15 +25,21 @@ def read_source(path: str | Path, display: str | None = None) -> tuple[Source | 
     p = Path(path)
     try:
         if p.is_dir():
-            return None, [Diagnostic.make("E004", f"'{name}' is a directory, not a model file", None,
+            return None, [Diagnostic.make("E004", f"'{name}' is a directory, not a model file", span_at(name),
+                                          hint="give the path of a .endo file")]
+        if not p.is_file():
+            what = "does not exist" if not p.exists() else "is not a regular file (a device, pipe or socket)"
+            return None, [Diagnostic.make("E004", f"'{name}' {what}", span_at(name),
                                           hint="give the path of a .endo file")]
         size = p.stat().st_size
         if size > MAX_BYTES:
             return None, [Diagnostic.make("E006", f"file is {size} bytes; models are limited to {MAX_BYTES}",
                                           span_at(name), hint="split the model into modules and import them")]
-        data = p.read_bytes()
-    except OSError as e:
-        return None, [Diagnostic.make("E004", f"cannot read '{name}': {e.strerror or e}", None,
+        with open(p, "rb") as fh:       # never more than the limit (a /proc file says size 0)
+            data = fh.read(MAX_BYTES + 1)
+    except (OSError, ValueError) as e:   # ValueError: a NUL in the path
+        why = getattr(e, "strerror", None) or str(e)
+        return None, [Diagnostic.make("E004", f"cannot read '{name}': {why}", span_at(name),
                                       hint="check the path and its permissions")]
     return decode_source(data, name)
 

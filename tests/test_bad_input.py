@@ -43,8 +43,11 @@ def test_deep_nesting():
 
 
 def test_long_expression_chain():
-    res = check_text("model m host foraging\noutput speed = " + " + ".join(["1"] * 300))
+    """A sum of 65 terms is 64 operations deep: the one nesting limit (E007) applies."""
+    res = check_text("model m host foraging\noutput speed = " + " + ".join(["1"] * 65))
     assert res.ok
+    res = check_text("model m host foraging\noutput speed = " + " + ".join(["1"] * 66))
+    assert codes(res) == ["E007"]
     res = check_text("model m host foraging\noutput speed = " + " + ".join(["1"] * 5000))
     assert codes(res) == ["E007"] and "let" in res.diagnostics[0].hint
 
