@@ -24,9 +24,19 @@ def _expand(files: tuple[str, ...]) -> list[Path]:
     return out
 
 
-def _check_one(path: Path):
+def _check_one(path: Path, search=()):
     from .frontend import check_file
-    return check_file(path, str(path))
+    return check_file(path, str(path), search)
+
+
+PATH_OPTION = click.option("--path", "search", multiple=True, type=click.Path(file_okay=False),
+                           metavar="DIR", help="a folder to look up imports in, after the importing file's "
+                                               "own (repeatable; also $ENDO_PATH)")
+
+
+def _inputs(file, res) -> list:
+    """Every file a command read: the model and each module it imports."""
+    return [file] + [f for f in (res.model.files if res.model else []) if f]
 
 
 def _print_diags(res, color: bool, stream=None):
@@ -34,12 +44,12 @@ def _print_diags(res, color: bool, stream=None):
         click.echo(render(d, res.sources, color=color), file=stream or sys.stderr)
 
 
-def _need_model(path: str):
+def _need_model(path: str, search=()):
     """Check a file; print its diagnostics and exit 1 if it has errors."""
     p = Path(path)
     if not p.exists():
         raise click.UsageError(f"no such file: {path}")
-    res = _check_one(p)
+    res = _check_one(p, search)
     if not res.ok:
         _print_diags(res, sys.stderr.isatty())
         n = len(res.errors)
@@ -61,7 +71,8 @@ def main():
               help="text for people, json for editors and other tools")
 @click.option("--explain", is_flag=True, help="print the static analysis of every hormone as a table")
 @click.option("--color/--no-color", default=None, help="colour the diagnostics (default: when a terminal)")
-def check(files, fmt, explain, color):
+@PATH_OPTION
+def check(files, fmt, explain, color, search):
     """Check .endo models (and folders of them): syntax, names, types, host profile, meaning.
 
     Exit status: 0 when there are no errors (warnings are printed), 1 when there are errors,
@@ -75,7 +86,7 @@ def check(files, fmt, explain, color):
     for p in paths:
         if not p.exists():
             raise click.UsageError(f"no such file: {p}")
-        res = _check_one(p)
+        res = _check_one(p, search)
         results.append(res)
         any_err |= not res.ok
         if fmt == "text":
@@ -107,7 +118,8 @@ def check(files, fmt, explain, color):
               help="default: from the extension of -o, else dot")
 @click.option("-o", "--output", type=click.Path(), default=None, help="where to write (default: stdout for dot/json)")
 @click.option("--params", is_flag=True, help="also draw the parameters")
-def graph(file, fmt, output, params):
+@PATH_OPTION
+def graph(file, fmt, output, params, search):
     """Draw the hormone network: inputs, derived values, hormones, memories, states, outputs.
 
     Stimulus edges are green, inhibitor edges red with a bar, previous-tick edges dashed.
@@ -118,7 +130,10 @@ def graph(file, fmt, output, params):
             raise click.UsageError(f"cannot tell the format from '{output}'; give --format dot|json|svg|png")
     if fmt in ("svg", "png") and not output:
         raise click.UsageError(f"--format {fmt} needs -o FILE")
-    res = _need_model(file)
+    from .outputs import atomic_output, atomic_write, check_output
+    if output:
+        check_output(output, [file], "-o")
+    res = _need_model(file, search)
     from .drawing import draw, to_dot
     from .graph import to_json
     if fmt == "dot":
@@ -126,11 +141,12 @@ def graph(file, fmt, output, params):
     elif fmt == "json":
         text = json.dumps(to_json(res.graph), indent=2)
     else:
-        draw(res.graph, output, fmt, params, title=f"{res.model.name}: {res.model.doc or ''}".strip(": "))
+        with atomic_output(output, _inputs(file, res), "-o") as tmp:
+            draw(res.graph, tmp, fmt, params, title=f"{res.model.name}: {res.model.doc or ''}".strip(": "))
         click.echo(f"wrote {output}", err=True)
         return
     if output:
-        Path(output).write_text(text, encoding="utf-8")
+        atomic_write(output, text, _inputs(file, res), "-o")
         click.echo(f"wrote {output}", err=True)
     else:
         click.echo(text, nl=False)
@@ -146,9 +162,13 @@ def graph(file, fmt, output, params):
 @click.option("--checked", is_flag=True, help="numba: the variant that traps NaN and infinities")
 @click.option("--report", is_flag=True, help="print the resources: bytes of state per robot and per message, "
                                              "operations per tick")
-def compile(file, target, output, checked, report):
+@PATH_OPTION
+def compile(file, target, output, checked, report, search):
     """Compile a model to a target."""
-    res = _need_model(file)
+    from .outputs import OutputError, atomic_write, check_output
+    if output:
+        check_output(output, [file], "-o", folder=target == "numba")
+    res = _need_model(file, search)
     if report:
         from .target_c import format_report, resource_report
         click.echo(format_report(resource_report(res.model)), err=bool(output) or target != "ir")
@@ -156,7 +176,7 @@ def compile(file, target, output, checked, report):
         from .codegen_c import generate_c
         header, _ = generate_c(res.model)
         if output:
-            Path(output).write_text(header, encoding="utf-8")
+            atomic_write(output, header, _inputs(file, res), "-o")
             click.echo(f"wrote {output}", err=True)
         else:
             click.echo(header, nl=False)
@@ -166,7 +186,7 @@ def compile(file, target, output, checked, report):
             return
         text = res.model.model_dump_json(indent=2)
         if output:
-            Path(output).write_text(text + "\n", encoding="utf-8")
+            atomic_write(output, text + "\n", _inputs(file, res), "-o")
             click.echo(f"wrote {output}", err=True)
         else:
             click.echo(text)
@@ -179,9 +199,12 @@ def compile(file, target, output, checked, report):
     out = Path(output)
     if out.exists() and not out.is_dir():
         raise click.UsageError(f"--target numba writes into a directory; '{output}' is a file")
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise OutputError(f"-o: cannot create the folder '{output}': {e.strerror or e}") from None
     path = out / f"{res.model.name}_kernel.py"
-    path.write_text(source, encoding="utf-8")
+    atomic_write(path, source, _inputs(file, res), "-o")
     click.echo(f"wrote {path}", err=True)
 
 
@@ -191,13 +214,14 @@ def compile(file, target, output, checked, report):
               help="c: compile the C header with the system C compiler and run it through a small adapter")
 @click.option("--robots", type=click.IntRange(1, 100_000), default=16, show_default=True)
 @click.option("--ticks", type=click.IntRange(1, 10_000_000), default=300, show_default=True)
-@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
 @click.option("--family", "families", multiple=True, metavar="NAME=K",
               help="size of a family the host defines (default 3)")
-def verify(file, target, robots, ticks, seed, families):
+@PATH_OPTION
+def verify(file, target, robots, ticks, seed, families, search):
     """Drive a target and the reference interpreter with the same random admissible inputs and
     print the largest difference per hormone, memory and output. Exit 1 above 1e-12."""
-    res = _need_model(file)
+    res = _need_model(file, search)
     sizes = {}
     for f in families:
         name, _, k = f.partition("=")
@@ -225,7 +249,8 @@ def schema(output):
     from .ir import json_schema
     text = json.dumps(json_schema(), indent=2)
     if output:
-        Path(output).write_text(text + "\n", encoding="utf-8")
+        from .outputs import atomic_write
+        atomic_write(output, text + "\n", (), "-o")
     else:
         click.echo(text)
 

@@ -33,10 +33,12 @@ class VerifyReport:
     first_mismatch: str | None = None
     tol: float = TOL
     states_visited: list[str] = field(default_factory=list)
+    not_finite: str | None = None     # the first NaN or infinite value, in the reference
 
     @property
     def ok(self) -> bool:
-        return self.state_mismatches == 0 and all(d <= self.tol for d in self.diffs.values())
+        return self.state_mismatches == 0 and all(d <= self.tol for d in self.diffs.values()) and \
+            self.not_finite is None
 
     def table(self) -> str:
         w = max([len(k) for k in self.diffs] + [5])
@@ -50,6 +52,9 @@ class VerifyReport:
             lines.append(f"states visited: {', '.join(self.states_visited)}")
         if self.first_mismatch:
             lines.append(f"first mismatch: {self.first_mismatch}")
+        if self.not_finite:
+            lines.append(f"not a number: {self.not_finite} (NaN positions are compared: equal on both sides "
+                         "counts as no difference, but the model is broken)")
         lines.append("OK" if self.ok else "FAILED")
         return "\n".join(lines)
 
@@ -65,6 +70,15 @@ def _diff(a: np.ndarray, b: np.ndarray) -> float:
     d = np.where(both_nan | same_inf, 0.0, d)
     d = np.where(np.isnan(d), np.inf, d)
     return float(d.max())
+
+
+def _first_not_finite(rep: "VerifyReport", key: str, values, tick: int) -> None:
+    if rep.not_finite is None:
+        arr = np.asarray(values, float)
+        bad = np.argwhere(~np.isfinite(arr))
+        if bad.size:
+            where = tuple(bad[0])
+            rep.not_finite = f"{key} is {float(arr[where])} at tick {tick}, robot {int(where[0])}"
 
 
 class TraceGenerator:
@@ -151,9 +165,11 @@ def verify(model: ir.Model, target: str = "numba", robots: int = 16, ticks: int 
             b = s_tgt.hormone(s.name) if s.kind == "hormone" else s_tgt.memory(s.name)
             key = f"{s.kind} {s.name}"
             rep.diffs[key] = max(rep.diffs[key], _diff(a, b))
+            _first_not_finite(rep, key, a, t)
         for s in L.O:
             key = f"output {s.name}"
             rep.diffs[key] = max(rep.diffs[key], _diff(o_ref[s.name], o_tgt[s.name]))
+            _first_not_finite(rep, key, o_ref[s.name], t)
         for s in L.E:
             key = f"emit {s.name}"
             start = int(s_ref.off[s.index])

@@ -38,13 +38,15 @@ def _params(pairs) -> dict:
     return out
 
 
-def load_everything(model, scenario, params, robots=None, ticks=None):
-    """(controller, simulation), or a click error naming what is wrong."""
+def load_everything(model, scenario, params, robots=None, ticks=None, checked=True):
+    """(controller, simulation), or a click error naming what is wrong. ``checked``: a value
+    becoming NaN or infinite stops the run with robot, tick, value and .endo line."""
     import endocrine
+    from .experiment import short_run
     from .runner import ScenarioMismatch, Simulation
     from .scenario import ScenarioError, load
     try:
-        sc = load(scenario)
+        sc = short_run(load(scenario), ticks)
     except ScenarioError as e:
         raise click.ClickException(str(e))
     if not Path(model).exists():
@@ -56,9 +58,11 @@ def load_everything(model, scenario, params, robots=None, ticks=None):
             click.echo(render(d, res.sources), err=True)
         raise click.ClickException(f"{model} has errors; nothing run")
     try:
-        ctl = endocrine.compile_model(res.model, params=params)
+        ctl = endocrine.compile_model(res.model, params=params, checked=checked)
     except ValueError as e:
         raise click.ClickException(str(e))
+    ctl.input_files = [str(model)] + [f for f in res.model.files if f] + \
+        ([str(scenario)] if str(scenario).endswith(".toml") else [])
     try:
         sim = Simulation(ctl, sc, robots=robots, ticks=ticks)
     except (ScenarioMismatch, ValueError) as e:
@@ -67,7 +71,10 @@ def load_everything(model, scenario, params, robots=None, ticks=None):
 
 
 def final_metrics(sim, r) -> dict:
-    row = r.samples[-1] if len(r.samples) else np.zeros(len(E.METRICS))
+    if not len(r.samples):
+        raise click.ClickException(f"the run recorded no sample ({sim.n_ticks} ticks, one sample every "
+                                   f"{sim.scenario.sample_every})")
+    row = r.samples[-1]
     out = {m: float(row[k]) for k, m in enumerate(E.METRICS) if m != "tick"}
     out["stop_tick"] = r.stop_tick
     for k, s in enumerate(sim.ctl.layout.states):
@@ -86,7 +93,7 @@ def register(main: click.Group):
     @click.option("--scenario", "scenario", required=True, help="a scenario name (e.g. ch4/octagon) or a TOML file")
     @click.option("--robots", type=click.IntRange(1, 100_000), default=None, help="swarm size (default: the scenario's)")
     @click.option("--trials", type=click.IntRange(1, 100_000), default=1, show_default=True, help="replicates")
-    @click.option("--seed", type=int, default=0, show_default=True)
+    @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
     @click.option("--param", "params", multiple=True, metavar="NAME=VALUE", help="override a model parameter")
     @click.option("--params-file", type=click.Path(exists=True, dir_okay=False), default=None,
                   help="parameters from a TOML [params] table (what `endocrine tune` writes); --param wins")
@@ -96,9 +103,12 @@ def register(main: click.Group):
     @click.option("--trace", type=click.Path(), default=None, help="CSV of chosen robots' values every tick (replicate 0)")
     @click.option("--trace-robots", default="0", show_default=True, help="robots to trace, e.g. 0,1,2")
     @click.option("--render", type=click.Path(), default=None, help="picture (.png/.svg) or animation (.gif) of replicate 0")
+    @click.option("--unchecked", is_flag=True, help="do not stop when a value becomes NaN or infinite (faster)")
     def run(model, scenario, robots, trials, seed, params, params_file, ticks, workers, as_json, trace, trace_robots,
-            render):
-        """Run a model in a scenario of the simulator and print the metrics."""
+            render, unchecked):
+        """Run a model in a scenario of the simulator and print the metrics. A value becoming
+        NaN or infinite stops the run with the robot, tick, value and .endo line (exit 1)."""
+        from endocrine.outputs import atomic_output, check_output
         values = {}
         if params_file:
             from .tune import read_params_file
@@ -107,7 +117,17 @@ def register(main: click.Group):
             except ValueError as e:
                 raise click.ClickException(str(e))
         values.update(_params(params))
-        ctl, sim = load_everything(model, scenario, values, robots, ticks)
+        early = [model, scenario, params_file]
+        for opt, path in (("--trace", trace), ("--render", render)):
+            if path:
+                check_output(path, early, opt)
+        if trace and render and check_output(trace) .resolve() == check_output(render).resolve():
+            raise click.UsageError("--trace and --render name the same file")
+        ctl, sim = load_everything(model, scenario, values, robots, ticks, checked=not unchecked)
+        inputs = ctl.input_files + [params_file]
+        for opt, path in (("--trace", trace), ("--render", render)):
+            if path:
+                check_output(path, inputs, opt)
         try:
             tids = [int(x) for x in trace_robots.split(",") if x.strip()] if trace else []
         except ValueError:
@@ -125,13 +145,17 @@ def register(main: click.Group):
             results = _run_with_progress(sim, seed, trials, workers, tids, path_every)
         except RUNTIME_ERRORS as e:
             raise click.ClickException(f"the model failed while running: {e}")
+        except ValueError as e:      # the scenario cannot hold this swarm (start region, items)
+            raise click.ClickException(str(e))
         wall = time.perf_counter() - t0
         if trace:
-            write_trace(sim, results[0], tids, trace)
+            with atomic_output(trace, inputs, "--trace") as tmp:
+                write_trace(sim, results[0], tids, tmp)
             click.echo(f"wrote {trace}", err=True)
         if render:
             from .render import render_run
-            render_run(sim, results[0], render, seed)
+            with atomic_output(render, inputs, "--render") as tmp:
+                render_run(sim, results[0], tmp, seed)
             click.echo(f"wrote {render}", err=True)
         config = {"model": str(model), "model_name": ctl.model.name, "scenario": sim.scenario.name,
                   "robots": sim.n_robots, "ticks": sim.n_ticks, "trials": trials, "seed": seed,
@@ -162,7 +186,7 @@ def register(main: click.Group):
     @click.option("--population", type=click.IntRange(2, 10_000), default=30, show_default=True)
     @click.option("--generations", type=click.IntRange(0, 10_000), default=30, show_default=True)
     @click.option("--trials", type=click.IntRange(1, 1000), default=3, show_default=True, help="replicates per evaluation")
-    @click.option("--seed", type=int, default=0, show_default=True)
+    @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
     @click.option("--objective", default="energy_efficiency", show_default=True,
                   type=click.Choice([m for m in E.METRICS if m != "tick"]), help="the final metric to maximise")
     @click.option("--minimize", is_flag=True, help="minimise the objective instead")
@@ -190,6 +214,9 @@ def register(main: click.Group):
             bounds[name] = (lo_v, hi_v)
         if elite >= population:
             raise click.UsageError("--elite must be smaller than --population")
+        from endocrine.outputs import atomic_write, check_output
+        if output:
+            check_output(output, [model, scenario], "-o")
         ctl, sim = load_everything(model, scenario, {}, robots, ticks)
         try:
             ctl.param_vector_for({k: v[0] for k, v in bounds.items()})
@@ -202,11 +229,13 @@ def register(main: click.Group):
                                       minimize, workers, elite, total)
         except RUNTIME_ERRORS as e:
             raise click.ClickException(f"the model failed while running: {e}")
+        except ValueError as e:
+            raise click.ClickException(str(e))
         header = (f"endocrine tune {model} --scenario {sim.scenario.name}: {sim.n_robots} robots, "
                   f"population {population}, {generations} generations, {trials} trials, seed {seed}, "
                   f"objective {'-' if minimize else ''}{objective}")
         if output:
-            Path(output).write_text(params_file_text(res, header))
+            atomic_write(output, params_file_text(res, header), ctl.input_files, "-o")
             click.echo(f"wrote {output}", err=True)
         if as_json:
             click.echo(json.dumps({"best": res.best, "fitness": res.fitness, "history": res.history,
@@ -234,6 +263,8 @@ def register(main: click.Group):
         except ExperimentError as e:
             raise click.ClickException(str(e))
         out = Path(out or Path("out") / exp.name)
+        from endocrine.outputs import check_output
+        check_output(out, [file], "--out", folder=True)
         if sys.stderr.isatty():
             from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn,
                                        TimeRemainingColumn, TaskProgressColumn)
@@ -255,6 +286,8 @@ def register(main: click.Group):
             raise click.ClickException(str(e))
         except RUNTIME_ERRORS as e:
             raise click.ClickException(f"a model failed while running (finished replicates are kept): {e}")
+        except ValueError as e:
+            raise click.ClickException(str(e))
         finally:
             if prog:
                 prog.stop()
@@ -337,9 +370,14 @@ def register(main: click.Group):
     @click.option("--over-time", is_flag=True, help="the metric over time, mean and 95% band, instead")
     def plot(db, metric, output, over_time):
         """Plot a results database without rerunning anything."""
-        from .experiment import Store
+        from .experiment import ExperimentError, Store
         from .plots import box_plot, time_series
-        store = Store(Path(db))
+        from endocrine.outputs import atomic_output, check_output
+        check_output(output, [db], "-o")
+        try:
+            store = Store(Path(db), readonly=True)
+        except ExperimentError as e:
+            raise click.ClickException(str(e))
         rows = store.finals()
         if not rows:
             raise click.ClickException(f"{db} holds no results")
@@ -348,13 +386,14 @@ def register(main: click.Group):
             check_metric(rows, metric, db)
         except ExperimentError as e:
             raise click.ClickException(str(e))
-        if over_time:
-            time_series(store.series(), metric, output, Path(db).stem)
-        else:
-            groups = {}
-            for r in rows:
-                groups.setdefault((r["condition"], r["robots"]), []).append(r[metric])
-            box_plot(groups, metric, output, Path(db).stem)
+        with atomic_output(output, [db], "-o") as tmp:
+            if over_time:
+                time_series(store.series(), metric, tmp, Path(db).stem)
+            else:
+                groups = {}
+                for r in rows:
+                    groups.setdefault((r["condition"], r["robots"]), []).append(r[metric])
+                box_plot(groups, metric, tmp, Path(db).stem)
         click.echo(f"wrote {output}", err=True)
 
     @main.command("plot-trace")
@@ -363,8 +402,10 @@ def register(main: click.Group):
     def plot_trace(trace, output):
         """Draw a trace CSV written by `endocrine run --trace`: hormones over time, states shaded."""
         from .render import plot_trace_file
+        from endocrine.outputs import atomic_output
         try:
-            plot_trace_file(trace, output)
+            with atomic_output(output, [trace], "-o") as tmp:
+                plot_trace_file(trace, tmp)
         except ValueError as e:
             raise click.ClickException(str(e))
         click.echo(f"wrote {output}", err=True)

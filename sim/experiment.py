@@ -36,14 +36,16 @@ from __future__ import annotations
 
 import difflib
 import json
+import os
 import platform
 import sqlite3
 import time
 import tomllib
+import urllib.parse
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
-from typing import Optional, Union
+from typing import Annotated, Optional, Union
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
@@ -68,12 +70,15 @@ class Range(_S):
 SetValue = Union[float, int, str, bool]
 
 
+RobotCount = Annotated[int, Field(ge=1, le=100_000)]
+
+
 class Condition(_S):
     name: str
     model: str
     scenario: str
     params: dict[str, float] = {}
-    robots: list[int] = Field(default_factory=list)
+    robots: list[RobotCount] = Field(default_factory=list)
     ticks: Optional[int] = Field(None, ge=1)
     set: dict[str, SetValue] = Field(default_factory=dict, description="scenario keys to change, dotted: "
                                      "{ 'demand.target_items' = 50 }")
@@ -86,7 +91,7 @@ class Sweep(_S):
     param: str = Field(description="a model parameter, or 'set.KEY' for a scenario key")
     values: Union[list[float], Range]
     params: dict[str, float] = {}
-    robots: list[int] = Field(default_factory=list)
+    robots: list[RobotCount] = Field(default_factory=list)
     ticks: Optional[int] = Field(None, ge=1)
     set: dict[str, SetValue] = Field(default_factory=dict)
 
@@ -94,7 +99,7 @@ class Sweep(_S):
 class Experiment(_S):
     name: str
     replicates: int = Field(ge=1, le=100_000)
-    seed: int = 0
+    seed: int = Field(0, ge=0)
     conditions: list[Condition] = []
     sweeps: list[Sweep] = []
     record_samples: bool = True
@@ -235,8 +240,16 @@ def validate(exp: Experiment, base: Path) -> list[str]:
 def _simulation(model: str, scenario: str, robots, ticks, sets: tuple = ()):
     import endocrine
     from .runner import Simulation
-    ctl = endocrine.compile_model(model)
-    return Simulation(ctl, scenario_with(scenario, dict(sets)), robots=robots, ticks=ticks)
+    ctl = endocrine.compile_model(model, checked=True)     # a NaN is an error with its .endo line
+    return Simulation(ctl, short_run(scenario_with(scenario, dict(sets)), ticks), robots=robots, ticks=ticks)
+
+
+def short_run(sc, ticks):
+    """A scenario whose sample interval is no longer than the run, so that a run shorter than
+    one interval still records its final values."""
+    if ticks is not None and ticks < sc.sample_every:
+        return sc.model_copy(update={"sample_every": int(ticks)})
+    return sc
 
 
 def run_job(job: Job) -> dict:
@@ -266,12 +279,27 @@ CREATE TABLE IF NOT EXISTS samples (
 
 
 class Store:
-    def __init__(self, path: str | Path):
+    def __init__(self, path: str | Path, readonly: bool = False):
+        """The results database at ``path``; ``readonly`` (stats, plot) opens an existing one
+        without changing it, and refuses a file that is not a results database."""
         self.path = Path(path)
-        self.db = sqlite3.connect(self.path, isolation_level=None)
-        self.db.execute("PRAGMA journal_mode=WAL")
-        self.db.execute("PRAGMA synchronous=FULL")
-        self.db.executescript(SCHEMA)
+        try:
+            if readonly:
+                if not self.path.is_file():
+                    raise ExperimentError(f"{path}: no such results database")
+                uri = "file:" + urllib.parse.quote(str(self.path.resolve())) + "?mode=ro"
+                self.db = sqlite3.connect(uri, uri=True, isolation_level=None)
+                tables = {r[0] for r in self.db.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+                if not {"meta", "replicates", "samples"} <= tables:
+                    raise ExperimentError(f"{path} is an SQLite database but not an experiment's results "
+                                          "(written by endocrine experiment)")
+                return
+            self.db = sqlite3.connect(self.path, isolation_level=None)
+            self.db.execute("PRAGMA journal_mode=WAL")
+            self.db.execute("PRAGMA synchronous=FULL")
+            self.db.executescript(SCHEMA)
+        except sqlite3.DatabaseError as e:
+            raise ExperimentError(f"{path} is not a results database ({e})") from None
 
     def set_meta(self, exp: Experiment, base: Path):
         import numba
@@ -354,7 +382,44 @@ def run_study(exp: Experiment, base: Path, out: Path, workers: int = 1, schedule
     problems = validate(exp, base)
     if problems:
         raise ExperimentError("the experiment cannot run:\n  " + "\n  ".join(problems))
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise ExperimentError(f"cannot create the results folder '{out}': {e.strerror or e}") from None
+    lock = _claim(out / (db_name + ".lock"))
+    try:
+        return _run_locked(exp, base, out, workers, scheduler, progress, db_name)
+    finally:
+        lock.close()
+
+
+def _claim(path: Path):
+    """An exclusive lock on the results folder for this process (released when it ends, even
+    by kill -9): a second run on the same --out refuses instead of writing the same replicates."""
+    try:
+        fh = open(path, "a+")
+    except OSError as e:
+        raise ExperimentError(f"cannot write in '{path.parent}': {e.strerror or e}") from None
+    try:
+        import fcntl
+    except ImportError:      # not on POSIX: no lock; the database's primary key still refuses duplicates
+        return fh
+    try:
+        fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        fh.seek(0)
+        who = fh.read().strip() or "another process"
+        fh.close()
+        raise ExperimentError(f"another experiment run ({who}) is writing to {path.parent}; wait for it to "
+                              "finish (then run again to resume), or use another --out") from None
+    fh.seek(0)
+    fh.truncate()
+    fh.write(f"process {os.getpid()}")
+    fh.flush()
+    return fh
+
+
+def _run_locked(exp, base, out, workers, scheduler, progress, db_name) -> dict:
     store = Store(out / db_name)
     store.set_meta(exp, base)
     jobs = jobs_of(exp, base)
@@ -389,7 +454,7 @@ def summarise(db: Path, metric: str = "energy_efficiency") -> list[dict]:
     """Per condition and swarm size: the median of a metric; every pair of conditions at one
     swarm size compared by rank-sum and A-test."""
     from endocrine.stats import compare
-    store = Store(db)
+    store = Store(db, readonly=True)
     rows = store.finals()
     if not rows:
         return []
@@ -413,7 +478,7 @@ def consistency(db: Path, metric: str = "energy_efficiency") -> list[dict]:
     the relative deviation of the mean stays below 0.05) and the A-test consistency analysis
     (subsamples of 5, 50, 75 and 100 replicates)."""
     from endocrine.stats import a_test_consistency, cumulative_mean_consistency
-    rows = Store(db).finals()
+    rows = Store(db, readonly=True).finals()
     check_metric(rows, metric, db)
     groups: dict = {}
     for r in rows:
