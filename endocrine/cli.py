@@ -58,7 +58,23 @@ def _need_model(path: str, search=()):
     return res
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+class _Group(click.Group):
+    """The command group; a file-system error no command foresaw (a path longer than the
+    system allows, a folder that vanished) is a one-line message naming the path, not a
+    traceback."""
+
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except OSError as e:
+            name = str(e.filename) if e.filename is not None else ""
+            shown = name if len(name) <= 80 else name[:77] + "..."
+            raise click.ClickException(f"{shown + ': ' if shown else ''}{e.strerror or e}") from None
+        except UnicodeDecodeError as e:
+            raise click.ClickException(f"a file given is not UTF-8 text ({e.reason} at byte {e.start})") from None
+
+
+@click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="endocrine")
 def main():
     """endocrine: write virtual-hormone swarm controllers in .endo files, check them,

@@ -60,6 +60,17 @@ def check_text(text: str, name: str = "<string>", base_dir: str | Path = ".", se
     return _finish(name, loader, merged)
 
 
+def check_bytes(data: bytes, name: str = "<bytes>", base_dir: str | Path = ".", search_path=()) -> CheckResult:
+    """Check the bytes of a model file as :func:`check_file` reads them (size, NUL bytes,
+    UTF-8 first); imports are relative to ``base_dir``."""
+    from .source import decode_source
+    loader = Loader(search_path)
+    src, d = decode_source(data, name)
+    loader.diags += d
+    merged = loader._load_source(src, Path(base_dir), (), None) if src else None
+    return _finish(name, loader, merged)
+
+
 def _finish(name: str, loader: Loader, merged) -> CheckResult:
     diags = list(loader.diags)
     if merged is None:

@@ -49,6 +49,8 @@ def load_everything(model, scenario, params, robots=None, ticks=None, checked=Tr
         sc = short_run(load(scenario), ticks)
     except ScenarioError as e:
         raise click.ClickException(str(e))
+    except UnicodeDecodeError:
+        raise click.ClickException(f"scenario {scenario}: not UTF-8 text") from None
     if not Path(model).exists():
         raise click.UsageError(f"no such model file: {model}")
     res = endocrine.check_file(model)
