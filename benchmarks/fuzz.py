@@ -394,7 +394,9 @@ def cli_argv(w: Path):
 
 # ---- driving Hypothesis ------------------------------------------------------------------
 def run(n_inputs: int, seed: int, out: Path, progress_every: int = 2000, share: dict | None = None,
-        max_seconds: float | None = None) -> dict:
+        max_seconds: float | None = None, light_cli: bool = False) -> dict:
+    """The campaign; ``light_cli`` leaves out the command lines that compile and simulate
+    (run, verify, tune), for the sample in the test suite."""
     tmp = Path(tempfile.mkdtemp(prefix="endocrine-fuzz-"))
     os.environ.setdefault("ENDOCRINE_CACHE_DIR", str(tmp / "cache"))
     camp = Campaign(tmp)
@@ -418,9 +420,12 @@ def run(n_inputs: int, seed: int, out: Path, progress_every: int = 2000, share: 
     cfg = dict(deadline=None, database=None, phases=[Phase.generate],
                suppress_health_check=list(HealthCheck))
 
+    def left(kind):       # a chunk never runs past the kind's share
+        return max(1, min(chunk, target[kind] - camp.counts[kind]))
+
     def grammar_chunk(k):
         @hseed(seed * 1_000_003 + k)
-        @settings(max_examples=chunk, **cfg)
+        @settings(max_examples=left("grammar"), **cfg)
         @given(grammar_model)
         def body(data):
             camp.model("grammar", data, ROOT / "models" / "ch6")
@@ -429,7 +434,7 @@ def run(n_inputs: int, seed: int, out: Path, progress_every: int = 2000, share: 
 
     def mutant_chunk(k):
         @hseed(seed * 1_000_033 + k)
-        @settings(max_examples=chunk, **cfg)
+        @settings(max_examples=left("mutant"), **cfg)
         @given(mutant)
         def body(m):
             idx, ops = m
@@ -439,10 +444,12 @@ def run(n_inputs: int, seed: int, out: Path, progress_every: int = 2000, share: 
         body()
 
     argv = cli_argv(world["dir"])
+    if light_cli:
+        argv = argv.filter(lambda a: a[0] not in ("run", "verify", "tune") and "numba" not in a)
 
     def cli_chunk(k):
         @hseed(seed * 1_000_037 + k)
-        @settings(max_examples=min(chunk, 200), **cfg)
+        @settings(max_examples=min(left("cli"), 200), **cfg)
         @given(argv)
         def body(a):
             camp.cli(a, world["inputs"])

@@ -52,9 +52,32 @@ def kernel_cache():
         os.environ["ENDOCRINE_CACHE_DIR"] = old
 
 
+# Models whose per-model tests (a kernel or C compile each) run in the default suite: one per
+# chapter's kind of model (single system, messages and families, composition), plus the
+# fixtures that exercise messages, families, helpers and memories. Every model runs with -m slow.
+CORE_MODELS = {"sleep", "hibas", "system2", "pref_speed", "messages_and_families", "helpers_and_memory"}
+
+
+def every_model(paths):
+    """``paths`` as parameters: the core ones in the default suite, the others marked slow."""
+    return [pytest.param(p, id=p.stem, marks=() if p.stem in CORE_MODELS else pytest.mark.slow) for p in paths]
+
+
 @pytest.fixture
 def update_golden(request):
     return request.config.getoption("--update-golden")
+
+
+def stable_model(text: str, name: str = "m.endo") -> Path:
+    """A model file at a path that stays the same between test sessions (in the session's
+    kernel cache): the IR holds the file name, so the persistent cache then serves its kernel."""
+    import hashlib
+    folder = Path(os.environ["ENDOCRINE_CACHE_DIR"]) / "test-models" / hashlib.sha256(text.encode()).hexdigest()[:16]
+    folder.mkdir(parents=True, exist_ok=True)
+    p = folder / name
+    if not p.exists() or p.read_text() != text:
+        p.write_text(text)
+    return p
 
 
 def check_golden(path: Path, text: str, update: bool) -> None:

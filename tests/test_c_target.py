@@ -8,7 +8,7 @@ import endocrine
 from endocrine.codegen_c import generate_c
 from endocrine.target_c import CFLAGS, c_compiler, resource_report
 from endocrine.verify import verify
-from conftest import MODELS, ROOT, check_golden, run_cli
+from conftest import MODELS, ROOT, check_golden, every_model, run_cli
 
 CC = c_compiler()
 needs_cc = pytest.mark.skipif(CC is None, reason="no C compiler on this machine (set CC or install gcc)")
@@ -32,7 +32,7 @@ def compile_c(tmp_path, files: dict[str, str], main: str, extra=()):
 
 
 @needs_cc
-@pytest.mark.parametrize("path", MODELS + FIXTURES, ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", every_model(MODELS + FIXTURES))
 def test_header_compiles_with_werror(path, tmp_path):
     m = endocrine.load_model(path)
     p = generate_c(m)[0]
@@ -52,7 +52,7 @@ int main(void) {{
 
 
 @needs_cc
-@pytest.mark.parametrize("path", MODELS + FIXTURES, ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", every_model(MODELS + FIXTURES))
 def test_c_matches_reference(path):
     rep = verify(endocrine.load_model(path), "c", robots=10, ticks=200, seed=4)
     assert rep.ok, rep.table()

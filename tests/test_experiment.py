@@ -47,10 +47,19 @@ def content(db):
     return reps, samples
 
 
-def test_runs_resumes_and_never_duplicates(tmp_path):
-    p = write(tmp_path)
-    res = run_experiment(p, tmp_path / "out")
+@pytest.fixture(scope="module")
+def small(tmp_path_factory):
+    """The small experiment (2 replicates, 300 ticks) run once for the tests that read it."""
+    tmp = tmp_path_factory.mktemp("small")
+    p = write(tmp)
+    res = run_experiment(p, tmp / "out")
+    return p, tmp / "out", res
+
+
+def test_runs_resumes_and_never_duplicates(small):
+    p, out, res = small
     assert (res["jobs"], res["ran"]) == (6, 6)             # 3 conditions x 1 size x 2 replicates
+    tmp_path = out.parent
     again = run_experiment(p, tmp_path / "out")
     assert (again["ran"], again["skipped"]) == (0, 6)
     reps, samples = content(tmp_path / "out" / "results.sqlite")
@@ -61,11 +70,9 @@ def test_runs_resumes_and_never_duplicates(tmp_path):
     assert "endocrine" in meta and json.loads(meta["experiment"])["name"] == "small"
 
 
-def test_same_numbers_as_endocrine_run(tmp_path):
-    p = write(tmp_path, reps=2)
-    run_experiment(p, tmp_path / "out")
-    rows = Store(tmp_path / "out" / "results.sqlite").finals()
-    code, out, _ = run_cli("run", "models/ch4/sleep.endo", "--scenario", "ch4/octagon", "--robots", "4", "--ticks", "300",
+def test_same_numbers_as_endocrine_run(small):
+    rows = Store(small[1] / "results.sqlite").finals()
+    code, out, _ = run_cli("run", ROOT / "models/ch4/sleep.endo", "--scenario", "ch4/octagon", "--robots", "4", "--ticks", "300",
                            "--seed", "3", "--trials", "2", "--json")
     runs = json.loads(out)["replicates"]
     mine = [r for r in rows if r["condition"] == "hormone"]
@@ -73,6 +80,7 @@ def test_same_numbers_as_endocrine_run(tmp_path):
         assert r["energy"] == ref["final"]["energy"] and r["items_delivered"] == ref["final"]["items_delivered"]
 
 
+@pytest.mark.slow
 def test_resume_after_kill(tmp_path):
     p = write(tmp_path, reps=6, ticks=2000)
     out = tmp_path / "out"
@@ -107,14 +115,14 @@ def test_resume_after_kill(tmp_path):
     assert content(tmp_path / "clean" / "results.sqlite") == (reps, samples)
 
 
-def test_dask_local_cluster_equals_local_run(tmp_path):
+@pytest.mark.slow
+def test_dask_local_cluster_equals_local_run(tmp_path, small):
     distributed = pytest.importorskip("distributed")
-    p = write(tmp_path, reps=2)
-    run_experiment(p, tmp_path / "local")
+    p, local, _ = small
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:
         res = run_experiment(p, tmp_path / "dask", scheduler=cluster.scheduler_address)
     assert res["ran"] == 6
-    assert content(tmp_path / "local" / "results.sqlite") == content(tmp_path / "dask" / "results.sqlite")
+    assert content(local / "results.sqlite") == content(tmp_path / "dask" / "results.sqlite")
 
 
 def test_validation_names_the_problem(tmp_path):
@@ -132,11 +140,10 @@ def test_validation_names_the_problem(tmp_path):
     assert code == 1 and "did you mean 'gamma_A'" in err
 
 
-def test_stats_command(tmp_path):
-    p = write(tmp_path, reps=3)
-    run_experiment(p, tmp_path / "out")
-    code, out, _ = run_cli("stats", tmp_path / "out" / "results.sqlite", "--metric", "energy", "--json")
+def test_stats_command(small):
+    db = small[1] / "results.sqlite"
+    code, out, _ = run_cli("stats", db, "--metric", "energy", "--json")
     rows = json.loads(out)
-    assert code == 0 and len(rows) == 3 and {r["n_a"] for r in rows} == {3}
-    code, _, err = run_cli("stats", tmp_path / "out" / "results.sqlite", "--metric", "enrgy")
+    assert code == 0 and len(rows) == 3 and {r["n_a"] for r in rows} == {2}
+    code, _, err = run_cli("stats", db, "--metric", "enrgy")
     assert code == 1 and "did you mean 'energy'" in err

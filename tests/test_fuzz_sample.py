@@ -13,8 +13,8 @@ def _fuzz():
 
 
 def test_fuzz_sample(tmp_path):
-    res = _fuzz().run(300, seed=2026, out=tmp_path / "fuzz.json", progress_every=10 ** 9,
-                      share={"grammar": 0.45, "mutant": 0.45, "cli": 0.10})
-    assert res["inputs"] >= 300 and min(res["by_kind"].values()) > 0
+    res = _fuzz().run(200, seed=2026, out=tmp_path / "fuzz.json", progress_every=10 ** 9,
+                      share={"grammar": 0.45, "mutant": 0.45, "cli": 0.10}, light_cli=True)
+    assert res["inputs"] >= 200 and min(res["by_kind"].values()) > 0
     assert res["failures"] == 0, res["examples"][:3]
     assert res["outcomes"].get("checked", 0) > 0 and res["outcomes"].get("refused with diagnostics", 0) > 0

@@ -9,7 +9,7 @@ import pytest
 
 from endocrine import check_file, check_text, ir
 from endocrine.parse import MAX_DEPTH
-from conftest import ROOT, run_cli
+from conftest import ROOT, run_cli, stable_model
 
 SLEEP = ROOT / "models" / "ch4" / "sleep.endo"
 HDR = "model m host foraging\ninput avoiding: bool\ninput speed_now: float in 1..60\n"
@@ -330,8 +330,7 @@ NAN_MODEL = ('model nan host foraging\nmemory k: float = 5 { every: k - 1 }\n'
 
 
 def test_nan_while_running_is_an_error_with_its_location(tmp_path):
-    p = tmp_path / "nan.endo"
-    p.write_text(NAN_MODEL)
+    p = stable_model(NAN_MODEL, "nan.endo")
     assert check_file(p).ok
     code, _, err = run_cli("run", p, "--scenario", "ch4/octagon", "--ticks", "50", "--robots", "3")
     assert code == 1 and "nan.endo:3" in err and "NaN" in err and "tick" in err and "robot" in err, err

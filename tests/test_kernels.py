@@ -10,7 +10,7 @@ from endocrine.codegen import generate
 from endocrine.runtime import Controller
 from endocrine.targets import numba_module
 from endocrine.verify import verify
-from conftest import MODELS, ROOT, check_golden, run_cli
+from conftest import MODELS, ROOT, check_golden, every_model, run_cli
 
 FIXTURE_MODELS = sorted((ROOT / "tests/fixtures/check/valid").glob("*.endo"))
 SLEEP = ROOT / "models/ch4/sleep.endo"
@@ -24,13 +24,14 @@ def sleep_inputs(n, **over):
     return base
 
 
-@pytest.mark.parametrize("path", MODELS + FIXTURE_MODELS, ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", every_model(MODELS + FIXTURE_MODELS))
 def test_numba_matches_reference(path):
     rep = verify(load_model(path), "numba", robots=12, ticks=250, seed=1)
     assert rep.ok, rep.table()
     assert rep.states_visited or not load_model(path).states
 
 
+@pytest.mark.slow
 def test_verify_cli_on_every_model():
     for path in MODELS:
         code, out, err = run_cli("verify", path, "--robots", "8", "--ticks", "100")

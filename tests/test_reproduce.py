@@ -9,9 +9,18 @@ from conftest import run_cli
 
 
 
-def test_reproduce_ch4_quick(tmp_path):
-    code, out, err = run_cli("reproduce", "ch4", "--quick", "--out", tmp_path)
+@pytest.fixture(scope="module")
+def ch4_quick(tmp_path_factory):
+    """`endocrine reproduce ch4 --quick`, run once for this module's tests."""
+    out = tmp_path_factory.mktemp("reproduce")
+    code, _, err = run_cli("reproduce", "ch4", "--quick", "--out", out)
     assert code == 0, err
+    return out
+
+
+@pytest.mark.slow
+def test_reproduce_ch4_quick(ch4_quick):
+    tmp_path = ch4_quick
     res = json.loads((tmp_path / "ch4" / "results.json").read_text())
     jsonschema.validate(res, RESULTS_SCHEMA)
     assert res["quick"] is True and res["chapter"] == "ch4"
@@ -34,9 +43,9 @@ def test_reproduce_ch4_quick(tmp_path):
     assert code == 0 and again["comparisons"] == res["comparisons"] and again["robot_ticks"] == 0
 
 
-def test_plot_and_stats_of_an_existing_database(tmp_path):
-    run_cli("reproduce", "ch4", "--quick", "--out", tmp_path)
-    db = tmp_path / "ch4" / "octagon.sqlite"
+@pytest.mark.slow
+def test_plot_and_stats_of_an_existing_database(tmp_path, ch4_quick):
+    db = ch4_quick / "ch4" / "octagon.sqlite"
     code, _, err = run_cli("plot", db, "--metric", "energy_efficiency", "-o", tmp_path / "box.png")
     assert code == 0 and (tmp_path / "box.png").read_bytes()[:4] == b"\x89PNG"
     code, _, err = run_cli("plot", db, "--metric", "items_delivered", "--over-time", "-o", tmp_path / "t.svg")

@@ -1,6 +1,7 @@
 """The simulator: geometry, collisions, energy, metrics, events, determinism, bad input."""
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -9,7 +10,7 @@ import endocrine
 from sim import engine as E
 from sim.runner import Simulation
 from sim.scenario import Scenario, ScenarioError, load, scaled
-from conftest import ROOT, run_cli
+from conftest import ROOT, run_cli, stable_model
 
 IDLE = """model idle "stand still" host foraging
 states { rest: idle }
@@ -23,9 +24,7 @@ initial search
 
 
 def controller(text, tmp_path, name="m.endo"):
-    p = tmp_path / name
-    p.write_text(text)
-    return endocrine.compile_model(p)
+    return endocrine.compile_model(stable_model(text, name))
 
 
 def box_scenario(**over) -> Scenario:
@@ -80,6 +79,7 @@ def test_rab_blocked_by_walls(tmp_path):
 
 
 # ---- collisions --------------------------------------------------------------------------
+@pytest.mark.slow
 def test_bodies_never_overlap(tmp_path):
     # proximity 2 cm: avoidance nearly off, so bodies bump all the time and only the
     # collision rule keeps them apart
@@ -100,6 +100,7 @@ def test_bodies_never_overlap(tmp_path):
 
 
 # ---- energy ------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_energy_of_standing_still(tmp_path):
     ctl = controller(IDLE, tmp_path)
     sim = Simulation(ctl, box_scenario(ticks=400, robots={"count": 5, "start": [0.1, 0.1, 2.9, 2.9]}))
@@ -111,6 +112,7 @@ def test_energy_of_standing_still(tmp_path):
     assert r.energy == pytest.approx(5 * 400 * 0.1 * 2 * 0.05)      # P(0) = 0.05 W per wheel
 
 
+@pytest.mark.slow
 def test_energy_of_driving(tmp_path):
     """A lone robot in a big empty arena drives straight: 8 units per second (table)."""
     sc = box_scenario(ticks=100, boundary={"rect": [0, 0, 40, 40]}, robots={"count": 1, "start": [19, 19, 21, 21]},
@@ -133,6 +135,7 @@ def test_mapped_points_fifteen_cm_rule(tmp_path):
     assert R2.counters[E.CT_NMAP] == 3
 
 
+@pytest.mark.slow
 def test_energy_efficiency_definition(tmp_path):
     ctl = controller(IDLE, tmp_path)
     sc = box_scenario(ticks=100, sample_every=100, items={"count": 10, "place": [[0.2, 1.0, 2.8, 2.8]]},
@@ -161,6 +164,7 @@ def test_wall_removal_and_floor_swap_at_their_tick():
     assert (R.area_floor == before[::-1]).all()
 
 
+@pytest.mark.slow
 def test_robots_added_and_removed(tmp_path):
     sc = box_scenario(ticks=300, robots={"count": 10, "start": [0.1, 0.1, 2.9, 2.9]},
                       events=[{"at": 100, "remove_robots": 4}, {"at": 200, "add_robots": 2}])
@@ -171,6 +175,7 @@ def test_robots_added_and_removed(tmp_path):
 
 
 # ---- determinism -------------------------------------------------------------------------
+@pytest.mark.slow
 def test_same_seed_same_json_whatever_the_workers():
     args = ["run", "models/ch5/hibas.endo", "--scenario", "ch5/two_area", "--ticks", "600", "--seed", "7", "--json"]
     a = run_cli(*args, "--trials", "3", "--workers", "1")
@@ -186,7 +191,7 @@ def test_same_seed_same_json_whatever_the_workers():
 # ---- the command line and bad input --------------------------------------------------------
 def test_run_table_and_trace(tmp_path):
     trace = tmp_path / "t.csv"
-    code, out, err = run_cli("run", "models/ch4/sleep.endo", "--scenario", "octagon", "--ticks", "300",
+    code, out, err = run_cli("run", ROOT / "models/ch4/sleep.endo", "--scenario", "octagon", "--ticks", "300",
                              "--trace", trace, "--trace-robots", "0,1", "--render", tmp_path / "a.png")
     assert code == 0, err
     assert "items_delivered" in out and "sleep_arbitration in octagon" in out
@@ -196,7 +201,7 @@ def test_run_table_and_trace(tmp_path):
     assert (tmp_path / "a.png").read_bytes()[:4] == b"\x89PNG"
     code, _, err = run_cli("plot-trace", trace, "-o", tmp_path / "t.png")
     assert code == 0 and (tmp_path / "t.png").stat().st_size > 10_000
-    code, _, err = run_cli("run", "models/ch4/sleep.endo", "--scenario", "octagon", "--ticks", "200",
+    code, _, err = run_cli("run", ROOT / "models/ch4/sleep.endo", "--scenario", "octagon", "--ticks", "200",
                            "--render", tmp_path / "a.gif")
     assert code == 0 and (tmp_path / "a.gif").read_bytes()[:6] == b"GIF89a"
 
@@ -254,6 +259,7 @@ SMOKE = {"ch3": "tests/fixtures/check/valid/wall_mapper.endo", "ch4": "models/ch
          "ch6/two_terrain_wear": "models/ch6/amalgamation.endo"}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(__import__("sim.scenario", fromlist=["available"]).available()))
 def test_every_scenario_runs(name):
     model = SMOKE.get(name) or SMOKE[name.split("/")[0]]
@@ -266,9 +272,9 @@ def test_every_scenario_runs(name):
 def test_division_by_zero_while_running_is_a_message(tmp_path):
     """The checker cannot bound a memory that grows without limit; at run time the division
     by zero ends in a message naming the .endo location, not a traceback."""
-    p = tmp_path / "div.endo"
-    p.write_text('model div host foraging\nmemory k: float = 5 { every: k - 1 }\n'
-                 'let inv = 1 / k\noutput speed = clamp(inv, 0, 50)\nstates { s: random_walk }\ninitial s\n')
+    text = ('model div host foraging\nmemory k: float = 5 { every: k - 1 }\n'
+            'let inv = 1 / k\noutput speed = clamp(inv, 0, 50)\nstates { s: random_walk }\ninitial s\n')
+    p = stable_model(text, "div.endo")
     assert endocrine.check_file(p).ok
     code, _, err = run_cli("run", p, "--scenario", "ch4/octagon", "--ticks", "50")
     assert code == 1 and "div.endo:3:15: division by zero" in err and "Traceback" not in err

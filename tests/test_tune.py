@@ -10,6 +10,7 @@ ARGS = ["tune", "models/ch6/static_speed.endo", "--scenario", "ch6/square", "--p
 
 
 
+@pytest.mark.slow
 def test_tune_is_elitist_deterministic_and_writes_params(tmp_path):
     out = tmp_path / "best.toml"
     code, text, err = run_cli(*ARGS, "--seed", "3", "--json", "-o", out)
