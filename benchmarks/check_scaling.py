@@ -1,0 +1,72 @@
+"""How `check` scales with the size of a model: seconds per model of 1,000 to 10,000 lines, for
+shapes that once were quadratic (many parameters, parameters and derived values defined in
+reverse order, many hormones), and where the time goes (parse, lower, the rest).
+
+    python benchmarks/check_scaling.py [--sizes 1000,3000,10000]
+
+Each figure is the best of 3 runs in one process (the parser is built before timing).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+HDR = "model big host foraging\ninput avoiding: bool\ninput demand: float\n"
+
+
+def shapes(n: int) -> dict[str, str]:
+    return {
+        "params": HDR + "".join(f"param p{i} = 0.5\n" for i in range(n)),
+        "params, reverse chain": HDR + "".join(f"param p{i} = p{i + 1} + 1\n" for i in range(n)) + f"param p{n} = 1\n",
+        "lets, reverse chain": HDR + "".join(f"let l{i} = l{i + 1} + 1\n" for i in range(n)) +
+        f"let l{n} = demand\noutput speed = clamp(l0, 0, 50)\n",
+        "hormones and lets": HDR + "".join(f"hormone h{i} in 0..250 {{ decay 0.99 stimulus 0.5 * avoiding }}\n"
+                                           f"let x{i} = h{i} > 3\n" for i in range(n // 2)),
+    }
+
+
+def best(f, k=3):
+    out = []
+    for _ in range(k):
+        t0 = time.perf_counter()
+        f()
+        out.append(time.perf_counter() - t0)
+    return min(out)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--sizes", default="1000,3000,10000")
+    ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "check-scaling-result.json")
+    a = ap.parse_args(argv)
+    from endocrine.frontend import check_text
+    from endocrine.lower import lower
+    from endocrine.parse import parse, parser
+    from endocrine.source import Source
+    parser()
+    rows = []
+    for n in [int(x) for x in a.sizes.split(",")]:
+        for name, text in shapes(n).items():
+            res = check_text(text)
+            assert not res.errors, res.errors[:3]
+            lines = text.count("\n")
+            total = best(lambda: check_text(text))
+            t_parse = best(lambda: parse(Source("x", text)))
+            tree, _ = parse(Source("x", text))
+            t_lower = best(lambda: lower(tree, "x"))
+            rows.append({"shape": name, "lines": lines, "check_s": round(total, 3), "parse_s": round(t_parse, 3),
+                         "lower_s": round(t_lower, 3), "us_per_line": round(total / lines * 1e6, 1)})
+            print(f"{name:<22} {lines:>6} lines  check {total:6.2f} s  (parse {t_parse:5.2f}, lower {t_lower:5.2f})"
+                  f"  {total / lines * 1e6:6.0f} us/line", flush=True)
+    a.out.write_text(json.dumps({"python": platform.python_version(), "rows": rows}, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()
