@@ -76,8 +76,12 @@ def check_output(path, inputs: Iterable = (), option: str | None = None, folder:
 def atomic_output(path, inputs: Iterable = (), option: str | None = None) -> Iterator[Path]:
     """A temporary path next to ``path`` (same suffix, so writers that go by the extension
     work) to write to; renamed onto ``path`` when the block ends without an exception,
-    removed otherwise."""
+    removed otherwise. A device or pipe (``/dev/null``, ``/dev/stdout``) is written directly."""
     p = check_output(path, inputs, option)
+    if p.exists() and not p.is_file():
+        # a device, pipe or socket (/dev/null, /dev/stdout): written in place, never replaced
+        yield p
+        return
     parent = p.parent if str(p.parent) else Path(".")
     fd, tmp = tempfile.mkstemp(prefix=f".{p.name[:80]}.", suffix=".tmp" + p.suffix, dir=parent)
     os.close(fd)

@@ -348,3 +348,24 @@ def test_verify_reports_nan():
     res = check_text(NAN_MODEL)
     rep = verify(res.model, "reference", robots=2, ticks=10)
     assert not rep.ok and "not a number" in rep.table() and "tick 6" in rep.table()
+
+
+# ---- the suite itself ------------------------------------------------------------------------
+def test_a_missing_golden_file_fails_and_is_not_written(tmp_path, monkeypatch):
+    import conftest
+    monkeypatch.setattr(conftest, "ROOT", tmp_path)
+    missing = tmp_path / "golden" / "x.txt"
+    with pytest.raises(pytest.fail.Exception, match="missing"):
+        conftest.check_golden(missing, "text", update=False)
+    assert not missing.exists()
+
+
+def test_one_kernel_cache_for_the_session(kernel_cache):
+    assert os.environ["ENDOCRINE_CACHE_DIR"] == str(kernel_cache) and kernel_cache.is_dir()
+
+
+def test_output_to_a_device_is_written_not_replaced():
+    code, _, err = run_cli("schema", "-o", "/dev/null")
+    assert code == 0, err
+    import stat
+    assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
