@@ -363,6 +363,32 @@ def param_ranges(c: CheckContext) -> list[Diagnostic]:
     return out
 
 
+@rule
+def param_defaults_finite(c: CheckContext) -> list[Diagnostic]:
+    """A parameter's default is a finite number (every later stage needs its value).
+
+        param big = 2 ** 2 ** 2 ** 2 ** 2 ** 5   # E512: overflows
+        param z = 1 / 0                           # E512 (and E503)
+    """
+    out = []
+    pv = c.analysis.params
+    for p in c.model.params:
+        if p.default.type == "error":
+            continue
+        v = pv.get(p.name)
+        if v is not None and math.isfinite(v):
+            continue
+        refs = [x.name for x in ir.walk(p.default) if isinstance(x, ir.Ref) and x.target == "param"]
+        if v is None and any(pv.get(r) is None or not math.isfinite(pv[r]) for r in refs):
+            continue    # a parameter it reads has no value: reported there (or E510, a cycle)
+        what = "is not a number" if v is not None and math.isnan(v) else \
+            "is infinite" if v is not None else "has no value (it overflows, divides by zero or leaves a " \
+            "function's domain)"
+        out.append(D("E512", f"the default of parameter '{p.name}' {what}", p.default.span,
+                     hint="give it a finite number"))
+    return out
+
+
 # ---- warnings ----------------------------------------------------------------------------
 @rule
 def unreachable_states(c: CheckContext) -> list[Diagnostic]:

@@ -98,6 +98,7 @@ CATALOG: dict[str, str] = {
     "E509": "value outside the parameter's range",
     "E510": "parameter defined in terms of itself",
     "E511": "argument always outside the function's domain",
+    "E512": "parameter without a finite value",
     # W6xx: warnings
     "W601": "unreachable state",
     "W602": "state with no way out",

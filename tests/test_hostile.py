@@ -369,3 +369,11 @@ def test_output_to_a_device_is_written_not_replaced():
     assert code == 0, err
     import stat
     assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
+
+
+def test_parameter_default_that_overflows():
+    """Found by the fuzz campaign: such a default passed check and broke the C generator."""
+    res = check_text("model m host foraging\nparam big = " + "2 ** (" * 12 + "5" + ")" * 12 +
+                     "\nparam inf = 1e308 * 10\nparam ok = big + 1\n")
+    assert [d.code for d in res.errors] == ["E512", "E512"]
+    assert "'big'" in res.errors[0].message and "'inf'" in res.errors[1].message
