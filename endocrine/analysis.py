@@ -255,9 +255,10 @@ class IntervalEval:
 
     def __call__(self, e) -> Interval:
         try:
-            return self._iv(e)
-        except RecursionError:
+            r = self._iv(e)
+        except (RecursionError, ArithmeticError, ValueError):
             return TOP
+        return TOP if math.isnan(r[0]) or math.isnan(r[1]) else r
 
     def _iv(self, e) -> Interval:
         if isinstance(e, ir.Num):
@@ -319,7 +320,7 @@ class IntervalEval:
             if e.op == "*":
                 return _mul(a, b)
             if e.op == "/":
-                if b[0] <= 0 <= b[1]:
+                if not (b[0] > 0 or b[1] < 0):      # contains 0, or is not a number (inf - inf)
                     return TOP
                 return _mul(a, (1 / b[1], 1 / b[0]))
             return TOP

@@ -389,6 +389,29 @@ def param_defaults_finite(c: CheckContext) -> list[Diagnostic]:
     return out
 
 
+@rule
+def index_memory_starts(c: CheckContext) -> list[Diagnostic]:
+    """A memory holding a member of a family starts at a member that exists.
+
+        family area = { a, b }
+        memory target: area = 5      # E203: family 'area' has 2 members
+    """
+    out = []
+    for mem in c.model.memories:
+        if not mem.type.startswith("index:"):
+            continue
+        fam = mem.type[6:]
+        v = const_value(mem.init, c.analysis.params)
+        if v is None:
+            continue
+        size = c.analysis.intervals.family_size(fam)
+        if not (math.isfinite(v) and 0 <= v < size and float(v).is_integer()):
+            n = f"{size:g} members" if math.isfinite(size) else "members 0, 1, ..."
+            out.append(D("E203", f"memory '{mem.name}' starts at member {v:g} of family '{fam}', which has {n}",
+                         mem.init.span, hint="start at 0, the first member, or name a member"))
+    return out
+
+
 # ---- warnings ----------------------------------------------------------------------------
 @rule
 def unreachable_states(c: CheckContext) -> list[Diagnostic]:

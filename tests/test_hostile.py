@@ -377,3 +377,18 @@ def test_parameter_default_that_overflows():
                      "\nparam inf = 1e308 * 10\nparam ok = big + 1\n")
     assert [d.code for d in res.errors] == ["E512", "E512"]
     assert "'big'" in res.errors[0].message and "'inf'" in res.errors[1].message
+
+
+def test_interval_of_a_division_by_an_undefined_range():
+    """Found by the fuzz campaign: inf - inf in a divisor's range made check raise."""
+    res = check_text("model m host foraging\ninput demand: float\n"
+                     "let d = (demand * 1e308 * 10) - (demand * 1e308 * 10)\n"
+                     "hormone h in 0..250 { decay 0.9 stimulus 1 / max(d, 1) }\noutput speed = h\n")
+    assert "E999" not in codes(res)
+
+
+def test_index_memory_starting_past_its_family():
+    """Found by the fuzz campaign: a huge first member passed check and overflowed at init."""
+    res = check_text("model m host foraging\nfamily area = { a, b }\n"
+                     "memory t: area = 99999999999999999999999\nmemory u: area = 1\n")
+    assert [d.code for d in res.errors] == ["E203"] and "2 members" in res.errors[0].message
