@@ -123,7 +123,7 @@ def register(main: click.Group):
         for opt, path in (("--trace", trace), ("--render", render)):
             if path:
                 check_output(path, early, opt)
-        if trace and render and check_output(trace) .resolve() == check_output(render).resolve():
+        if trace and render and check_output(trace).resolve() == check_output(render).resolve():
             raise click.UsageError("--trace and --render name the same file")
         ctl, sim = load_everything(model, scenario, values, robots, ticks, checked=not unchecked)
         inputs = ctl.input_files + [params_file]
