@@ -25,9 +25,19 @@ def _expand(files: tuple[str, ...]) -> list[Path]:
     return out
 
 
-def _check_one(path: Path):
+def _check_one(path: Path, search=()):
     from .frontend import check_file
-    return check_file(path, str(path))
+    return check_file(path, str(path), search)
+
+
+PATH_OPTION = click.option("--path", "search", multiple=True, type=click.Path(file_okay=False),
+                           metavar="DIR", help="a folder to look up imports in, after the importing file's "
+                                               "own (repeatable; also $ENDO_PATH)")
+
+
+def _inputs(file, res) -> list:
+    """Every file a command read: the model and each module it imports."""
+    return [file] + [f for f in (res.model.files if res.model else []) if f]
 
 
 def _print_diags(res, color: bool, stream=None):
@@ -35,12 +45,12 @@ def _print_diags(res, color: bool, stream=None):
         click.echo(render(d, res.sources, color=color), file=stream or sys.stderr)
 
 
-def _need_model(path: str):
+def _need_model(path: str, search=()):
     """Check a file; print its diagnostics and exit 1 if it has errors."""
     p = Path(path)
     if not p.exists():
         raise click.UsageError(f"no such file: {path}")
-    res = _check_one(p)
+    res = _check_one(p, search)
     if not res.ok:
         _print_diags(res, sys.stderr.isatty())
         n = len(res.errors)
@@ -49,7 +59,23 @@ def _need_model(path: str):
     return res
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+class _Group(click.Group):
+    """The command group; a file-system error no command foresaw (a path longer than the
+    system allows, a folder that vanished) is a one-line message naming the path, not a
+    traceback."""
+
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except OSError as e:
+            name = str(e.filename) if e.filename is not None else ""
+            shown = name if len(name) <= 80 else name[:77] + "..."
+            raise click.ClickException(f"{shown + ': ' if shown else ''}{e.strerror or e}") from None
+        except UnicodeDecodeError as e:
+            raise click.ClickException(f"a file given is not UTF-8 text ({e.reason} at byte {e.start})") from None
+
+
+@click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="endocrine")
 def main():
     """endocrine: write virtual-hormone swarm controllers in .endo files, check them,
@@ -62,7 +88,8 @@ def main():
               help="text for people, json for editors and other tools")
 @click.option("--explain", is_flag=True, help="print the static analysis of every hormone as a table")
 @click.option("--color/--no-color", default=None, help="colour the diagnostics (default: when a terminal)")
-def check(files, fmt, explain, color):
+@PATH_OPTION
+def check(files, fmt, explain, color, search):
     """Check .endo models (and folders of them): syntax, names, types, host profile, meaning.
 
     Exit status: 0 when there are no errors (warnings are printed), 1 when there are errors,
@@ -76,7 +103,7 @@ def check(files, fmt, explain, color):
     for p in paths:
         if not p.exists():
             raise click.UsageError(f"no such file: {p}")
-        res = _check_one(p)
+        res = _check_one(p, search)
         results.append(res)
         any_err |= not res.ok
         if fmt == "text":
@@ -108,7 +135,8 @@ def check(files, fmt, explain, color):
               help="default: from the extension of -o, else dot")
 @click.option("-o", "--output", type=click.Path(), default=None, help="where to write (default: stdout for dot/json)")
 @click.option("--params", is_flag=True, help="also draw the parameters")
-def graph(file, fmt, output, params):
+@PATH_OPTION
+def graph(file, fmt, output, params, search):
     """Draw the hormone network: inputs, derived values, hormones, memories, states, outputs.
 
     Stimulus edges are green, inhibitor edges red with a bar, previous-tick edges dashed.
@@ -119,7 +147,10 @@ def graph(file, fmt, output, params):
             raise click.UsageError(f"cannot tell the format from '{output}'; give --format dot|json|svg|png")
     if fmt in ("svg", "png") and not output:
         raise click.UsageError(f"--format {fmt} needs -o FILE")
-    res = _need_model(file)
+    from .outputs import atomic_output, atomic_write, check_output
+    if output:
+        check_output(output, [file], "-o")
+    res = _need_model(file, search)
     from .drawing import draw, to_dot
     from .graph import to_json
     if fmt == "dot":
@@ -127,11 +158,12 @@ def graph(file, fmt, output, params):
     elif fmt == "json":
         text = json.dumps(to_json(res.graph), indent=2)
     else:
-        draw(res.graph, output, fmt, params, title=f"{res.model.name}: {res.model.doc or ''}".strip(": "))
+        with atomic_output(output, _inputs(file, res), "-o") as tmp:
+            draw(res.graph, tmp, fmt, params, title=f"{res.model.name}: {res.model.doc or ''}".strip(": "))
         click.echo(f"wrote {output}", err=True)
         return
     if output:
-        Path(output).write_text(text, encoding="utf-8")
+        atomic_write(output, text, _inputs(file, res), "-o")
         click.echo(f"wrote {output}", err=True)
     else:
         click.echo(text, nl=False)
@@ -151,9 +183,14 @@ def graph(file, fmt, output, params):
                                              "operations per tick")
 @click.option("--family", "families", multiple=True, metavar="NAME=K",
               help="--report: size of a family the host defines (default 3)")
-def compile(file, target, output, checked, report, families):
+@PATH_OPTION
+def compile(file, target, output, checked, report, families, search):
     """Compile a model to a target."""
-    res = _need_model(file)
+    from .outputs import OutputError, atomic_write, check_output
+    if output:
+        check_output(output, [file], "-o", folder=target == "argos" or (
+            target != "ir" and registry.get(target).output == "dir"))
+    res = _need_model(file, search)
     if report:
         from .target_c import format_report, resource_report
         try:
@@ -186,10 +223,13 @@ def compile(file, target, output, checked, report, families):
             out = Path(output)
             if out.exists() and not out.is_dir():
                 raise click.UsageError(f"--target {target} writes into a directory; '{output}' is a file")
-            out.mkdir(parents=True, exist_ok=True)
+            try:
+                out.mkdir(parents=True, exist_ok=True)
+            except OSError as e:
+                raise OutputError(f"-o: cannot create the folder '{output}': {e.strerror or e}") from None
             output = out / f"{res.model.name}{t.suffix}"
     if output:
-        Path(output).write_text(text, encoding="utf-8")
+        atomic_write(output, text, _inputs(file, res), "-o")
         click.echo(f"wrote {output}", err=True)
     else:
         click.echo(text, nl=False)
@@ -211,13 +251,14 @@ def _family_sizes(families) -> dict:
               help="; ".join(f"{n}: {registry.get(n).description}" for n in registry.names()))
 @click.option("--robots", type=click.IntRange(1, 100_000), default=16, show_default=True)
 @click.option("--ticks", type=click.IntRange(1, 10_000_000), default=300, show_default=True)
-@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
 @click.option("--family", "families", multiple=True, metavar="NAME=K",
               help="size of a family the host defines (default 3)")
-def verify(file, target, robots, ticks, seed, families):
+@PATH_OPTION
+def verify(file, target, robots, ticks, seed, families, search):
     """Drive a target and the reference interpreter with the same random admissible inputs and
     print the largest difference per hormone, memory and output. Exit 1 above 1e-12."""
-    res = _need_model(file)
+    res = _need_model(file, search)
     sizes = _family_sizes(families)
     from .verify import verify as run_verify
     from .target_c import NoCompiler
@@ -245,7 +286,8 @@ def schema(output):
     from .ir import json_schema
     text = json.dumps(json_schema(), indent=2)
     if output:
-        Path(output).write_text(text + "\n", encoding="utf-8")
+        from .outputs import atomic_write
+        atomic_write(output, text + "\n", (), "-o")
     else:
         click.echo(text)
 

@@ -324,7 +324,7 @@ class Analysed:
 
 def analyse_document(path: str, text: str, overlay: dict[str, str]) -> Analysed:
     from .frontend import CheckResult, _finish
-    loader = Loader({**overlay, path: text})
+    loader = Loader(overlay={**overlay, path: text})
     try:
         merged = loader.load_path(Path(path), path)
         res = _finish(path, loader, merged)
@@ -383,7 +383,7 @@ class Workspace:
         return self._index
 
     def _build_index(self) -> Index:
-        loader = Loader(dict(self.docs))
+        loader = Loader(overlay=dict(self.docs))
         files = list(self.docs)
         for r in self.roots:
             files += [str(p) for p in _model_files(Path(r))]

@@ -10,16 +10,12 @@ from endocrine.codegen import generate
 from endocrine.runtime import Controller
 from endocrine.targets import numba_module
 from endocrine.verify import verify
-from conftest import MODELS, ROOT, run_cli
+from conftest import MODELS, ROOT, check_golden, every_model, run_cli
 
 FIXTURE_MODELS = sorted((ROOT / "tests/fixtures/check/valid").glob("*.endo"))
 SLEEP = ROOT / "models/ch4/sleep.endo"
 HIBAS = ROOT / "models/ch5/hibas.endo"
 
-
-@pytest.fixture(autouse=True)
-def private_cache(tmp_path_factory, monkeypatch):
-    monkeypatch.setenv("ENDOCRINE_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "kernel-cache"))
 
 
 def sleep_inputs(n, **over):
@@ -28,13 +24,14 @@ def sleep_inputs(n, **over):
     return base
 
 
-@pytest.mark.parametrize("path", MODELS + FIXTURE_MODELS, ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", every_model(MODELS + FIXTURE_MODELS))
 def test_numba_matches_reference(path):
     rep = verify(load_model(path), "numba", robots=12, ticks=250, seed=1)
     assert rep.ok, rep.table()
     assert rep.states_visited or not load_model(path).states
 
 
+@pytest.mark.slow
 def test_verify_cli_on_every_model():
     for path in MODELS:
         code, out, err = run_cli("verify", path, "--robots", "8", "--ticks", "100")
@@ -243,9 +240,7 @@ GOLDEN = {"sleep": SLEEP, "composed": ROOT / "tests/fixtures/check/valid/modules
 def test_golden_generated_source(name, update_golden):
     src, _ = generate(load_model(GOLDEN[name].relative_to(ROOT)))
     path = ROOT / "tests/golden" / f"{name}_kernel.py.txt"
-    if update_golden or not path.exists():
-        path.write_text(src)
-    assert src == path.read_text(), "generated source changed; rerun with --update-golden if intended"
+    check_golden(path, src, update_golden)
 
 
 def test_step_unchecked_equals_step_and_fast_checks_still_name_the_input():
