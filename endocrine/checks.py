@@ -379,7 +379,7 @@ def param_defaults_finite(c: CheckContext) -> list[Diagnostic]:
         if v is not None and math.isfinite(v):
             continue
         refs = [x.name for x in ir.walk(p.default) if isinstance(x, ir.Ref) and x.target == "param"]
-        if v is None and any(pv.get(r) is None or not math.isfinite(pv[r]) for r in refs):
+        if any(pv.get(r) is None or not math.isfinite(pv[r]) for r in refs):
             continue    # a parameter it reads has no value: reported there (or E510, a cycle)
         what = "is not a number" if v is not None and math.isnan(v) else \
             "is infinite" if v is not None else "has no value (it overflows, divides by zero or leaves a " \

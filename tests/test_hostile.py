@@ -322,7 +322,7 @@ def test_run_shorter_than_one_sample_interval():
 
 def test_swarm_too_big_for_the_start_region():
     code, _, err = run_cli("run", SLEEP, "--scenario", "ch4/octagon", "--robots", "100000", "--ticks", "10")
-    assert code == 1 and "start region" in err and "Traceback" not in err
+    assert code == 1 and "fits" in err and "not 100000" in err and "Traceback" not in err
 
 
 NAN_MODEL = ('model nan host foraging\nmemory k: float = 5 { every: k - 1 }\n'
