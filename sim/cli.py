@@ -132,6 +132,10 @@ def register(main: click.Group):
         path_every = 0
         if render:
             path_every = 10 if Path(render).suffix.lower() != ".gif" else max(10, sim.n_ticks // 200)
+        from .runner import engine_is_compiled
+        if not engine_is_compiled():
+            click.echo("compiling the simulator engine (once per installed version; about two minutes on "
+                       "a 2-core machine)...", err=True)
         t0 = time.perf_counter()
         try:
             results = _run_with_progress(sim, seed, trials, workers, tids, path_every)

@@ -31,6 +31,14 @@ def runner_module(ctl: Controller):
     return ctl.kernel
 
 
+def engine_is_compiled() -> bool:
+    """Whether this engine version's compiled code is in the cache (else the first run compiles
+    it, once: about two minutes on a 2-core machine)."""
+    from .engine._cache import engine_cache_dir
+    d = engine_cache_dir()
+    return d.is_dir() and any(d.glob("loop._run-*.nbi"))
+
+
 def replicate_seed(seed: int, k: int) -> int:
     """The replicate's own stream: numpy SeedSequence(seed, spawn_key=(k,))."""
     return int(np.random.SeedSequence(seed, spawn_key=(k,)).generate_state(1, dtype=np.uint64)[0])
