@@ -25,11 +25,22 @@ def target_colour(pct: float) -> str:
     return "#c62828"
 
 
+def natural_key(name: str) -> tuple:
+    """Sort condition names with their numbers as numbers ("speed=20" before "speed=100").
+
+    >>> sorted(["speed=100", "speed=20", "engineered=10", "speed=3"], key=natural_key)
+    ['engineered=10', 'speed=3', 'speed=20', 'speed=100']
+    """
+    import re
+    return tuple((0, float(p), "") if re.fullmatch(r"\d+(?:\.\d+)?", p) else (1, 0.0, p)
+                 for p in re.split(r"(\d+(?:\.\d+)?)", str(name)) if p)
+
+
 def box_plot(groups: dict, metric: str, path, title: str = "", targets: dict | None = None):
     """groups: {(condition, robots): [values]}; one box per condition, grouped by swarm size.
     targets: {(condition, robots): median % of the item target} colours the boxes."""
     plt = _plt()
-    conds = list(dict.fromkeys(c for c, _ in groups))
+    conds = sorted(dict.fromkeys(c for c, _ in groups), key=natural_key)
     sizes = sorted({n for _, n in groups}, key=lambda x: (x is None, x))
     fig, ax = plt.subplots(figsize=(max(5, 1.2 * len(conds) * len(sizes) + 2), 4.5))
     pos, data, labels, colours = [], [], [], []
