@@ -270,7 +270,8 @@ def run_chapter(ch: str, out: Path, quick: bool, reps: int | None, workers: int,
         report += ["## Flags", "", "Comparisons whose samples cannot be trusted as they stand (identical samples, zero "
                    "variance, a missing partner at the same swarm size, runs that jammed):", ""]
         report += [f"- {f}" for f in flags] + [""]
-    report += sections
+    from .engine.metrics import metrics_markdown
+    report += sections + ["## Metrics", "", metrics_markdown(), ""]
     (out / "report.md").write_text("\n".join(report) + "\n")
     return result
 

@@ -187,3 +187,9 @@ initial go
     sim = placed(Simulation(ctl, sc), lambda R: (R.x.__setitem__(0, 9.8), R.th.__setitem__(0, 0.0)))
     r = sim.run_replicate(0, 0)
     assert r.jam["blocked_pct"] > 90
+
+
+def test_metric_definitions_are_in_the_docs():
+    from sim.engine.metrics import METRIC_INFO, METRICS, metrics_markdown
+    assert set(METRIC_INFO) == set(METRICS)
+    assert metrics_markdown() in (ROOT / "docs/experiments.md").read_text()

@@ -12,6 +12,33 @@ from .core import CT_ACTIVE, CT_DELIVERED, CT_NMAP, MAP_CELL, O_TARGET_AREA, reg
 METRICS = ("tick", "items_delivered", "energy", "energy_efficiency", "food_per_energy", "target_pct",
            "mapped_points", "correct_pct")
 
+#: every sampled metric: (formula, unit, higher is better, source); rendered into
+#: docs/experiments.md and each reproduction report by :func:`metrics_markdown`
+METRIC_INFO = {
+    "tick": ("the tick of the sample", "ticks of 0.1 s", None, "-"),
+    "items_delivered": ("I_c: items deposited at the nest so far", "items", True, "spec sections 2-4"),
+    "energy": ("E_C: energy consumed by the swarm so far (the scenario's table per second, or Eq. 6.1 per wheel)",
+               "energy units (table) or J (Eq. 6.1)", False, "spec section 2; Eq. 6.1"),
+    "energy_efficiency": ("(E_F - E_C) / E_A with E_F = items delivered x item value, E_A = all items x item value; "
+                          "negative while the swarm has spent more than it has gathered", "-", True, "Eq. 4.6"),
+    "food_per_energy": ("items delivered / E_C", "items per energy unit", True, "Chapter 6, FPE"),
+    "target_pct": ("100 x items delivered / the item target (the scenario's demand.target_items; else all items)",
+                   "%", True, "Chapter 6"),
+    "mapped_points": ("wall points recorded while wall following, none within 15 cm of another", "points", True,
+                      "Chapter 3"),
+    "correct_pct": ("100 x active robots working in, or heading to, an area whose floor their wheel type is the "
+                    "fastest type on / active robots", "%", True, "Chapter 5 (spec section 3, revised Decision)"),
+}
+
+
+def metrics_markdown() -> str:
+    """The table of metric definitions, as markdown."""
+    rows = ["| metric | definition | unit | better | source |", "|---|---|---|---|---|"]
+    for name, (formula, unit, higher, source) in METRIC_INFO.items():
+        better = "-" if higher is None else ("higher" if higher else "lower")
+        rows.append(f"| `{name}` | {formula} | {unit} | {better} | {source} |")
+    return "\n".join(rows)
+
 
 @njit(cache=True, nogil=True, error_model='numpy')
 def record_point(W, S, R, px, py):
