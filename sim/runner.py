@@ -187,7 +187,8 @@ class Simulation:
         nests = [r for r in sc.regions if r.kind == "nest"]
         nest_rect = nests[0].rect if nests else (0.0, 0.0, 0.0, 0.0)
         self.boundary = pts
-        self.nest_open = self._open_sides(nest_rect) if nests else (False, False, False, False)
+        inner = [w for w, g in zip(walls, groups) if g != -2]
+        self.nest_open = self._open_sides(nest_rect, inner) if nests else (False, False, False, False)
         regs = sc.regions
         r, s, en, av = sc.robots, sc.sensors, sc.energy, sc.avoidance
         vmax_tick = 0.01 * 0.1 * max([r.speed * float(ff.max())] + [60.0])
@@ -245,29 +246,13 @@ class Simulation:
         self.extra_robots = sum(e.add_robots or 0 for e in sc.events)
         self.start_rect, self.start_sites = self._start_region(self.n_robots)
 
-    def _open_sides(self, rect):
+    def _open_sides(self, rect, inner_walls):
         """Which sides of the nest (bottom, right, top, left) open onto the arena: a point just
         outside the side's middle lies inside the arena and is not behind a wall."""
         x0, y0, x1, y1 = rect
         probes = (((x0 + x1) / 2, y0 - 0.05), (x1 + 0.05, (y0 + y1) / 2), ((x0 + x1) / 2, y1 + 0.05),
                   (x0 - 0.05, (y0 + y1) / 2))
-        return tuple(bool(_in_polygon(px, py, self.boundary)) and self._free_of_walls_xy(px, py, 0.04)
-                     for px, py in probes)
-
-    def _free_of_walls_xy(self, x, y, r) -> bool:
-        for (x1, y1, x2, y2) in self._wall_list():
-            d, _, _ = E.seg_point(x1, y1, x2, y2, x, y)
-            if d < r:
-                return False
-        return True
-
-    def _wall_list(self):
-        sc = self.scenario
-        out = []
-        for w in sc.walls:
-            ps = list(w.points) + ([w.points[0]] if w.closed else [])
-            out += [(a[0], a[1], b[0], b[1]) for a, b in zip(ps, ps[1:])]
-        return out
+        return tuple(self._free_of_walls(px, py, 0.03, inner_walls) for px, py in probes)
 
     def _start_region(self, n0):
         """The start rectangle and its free lattice sites. When the scenario's rectangle holds fewer
