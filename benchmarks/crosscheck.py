@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 
 import endocrine
-from sim.runner import Simulation, final_metrics
-from sim.scenario import Scenario, load
+from endocrine.sim.runner import Simulation, final_metrics
+from endocrine.sim.scenario import Scenario, load
 
 
 def with_keys(name: str, **sensors) -> Scenario:

@@ -26,8 +26,8 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def one_size(n: int, model: str, scenario: str) -> dict:
     import endocrine
-    from sim.runner import Simulation
-    from sim.scenario import load, scaled
+    from endocrine.sim.runner import Simulation
+    from endocrine.sim.scenario import load, scaled
     sc = scaled(load(scenario), n)
     ctl = endocrine.compile_model(model)
     ticks = max(20, int(2e6 / n))
@@ -58,8 +58,8 @@ def end_to_end(env: dict) -> dict:
     timed(run, env)
     wall = min(timed(run, env) for _ in range(3))
     imports = min(timed([sys.executable, "-c", "import endocrine.cli"], env) for _ in range(3))
-    code = ("import time; t0 = time.perf_counter(); import endocrine; from sim.runner import Simulation; "
-            "from sim.scenario import load; t1 = time.perf_counter(); res = endocrine.check_file('models/ch4/sleep.endo'); "
+    code = ("import time; t0 = time.perf_counter(); import endocrine; from endocrine.sim.runner import Simulation; "
+            "from endocrine.sim.scenario import load; t1 = time.perf_counter(); res = endocrine.check_file('models/ch4/sleep.endo'); "
             "t2 = time.perf_counter(); ctl = endocrine.compile_model(res.model); t3 = time.perf_counter(); "
             "sim = Simulation(ctl, load('ch4/octagon'), robots=20); r = sim.run_replicate(0, 0); t4 = time.perf_counter(); "
             "print(t1 - t0, t2 - t1, t3 - t2, r.loop_seconds, t4 - t3 - r.loop_seconds)")

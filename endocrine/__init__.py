@@ -7,6 +7,27 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
+import sys as _sys
+from pathlib import Path as _Path
+
+# The simulator is the repository's sim/ folder, installed as endocrine.sim (the wheel maps it
+# there; no top-level `sim` package is installed). In a source checkout or an editable install
+# endocrine.sim is found in that folder:
+_SOURCE_SIM = _Path(__file__).resolve().parent.parent / "sim"
+if not (_Path(__file__).resolve().parent / "sim").is_dir() and (_SOURCE_SIM / "__init__.py").is_file():
+    import importlib.abc as _abc
+    import importlib.util as _util
+
+    class _SourceSim(_abc.MetaPathFinder):
+        def find_spec(self, name, path=None, target=None):
+            if name == "endocrine.sim":
+                return _util.spec_from_file_location(name, _SOURCE_SIM / "__init__.py",
+                                                     submodule_search_locations=[str(_SOURCE_SIM)])
+            return None
+
+    if not any(type(f).__name__ == "_SourceSim" for f in _sys.meta_path):
+        _sys.meta_path.insert(0, _SourceSim())
+
 from .frontend import CheckResult, check_file, check_text, load_model  # noqa: E402
 from .runtime import Controller, KernelError, Messages, State  # noqa: E402
 from .targets import compile_model  # noqa: E402

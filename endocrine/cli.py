@@ -392,8 +392,8 @@ def view(model, scenario, robots, seed, params, ticks, port, no_browser):
     """
     try:
         import aiohttp  # noqa: F401
-        from sim.runner import ScenarioMismatch, Simulation
-        from sim.scenario import ScenarioError, load, scaled
+        from endocrine.sim.runner import ScenarioMismatch, Simulation
+        from endocrine.sim.scenario import ScenarioError, load, scaled
     except ImportError as e:
         click.echo(f"the viewer needs aiohttp and the simulator: pip install \"endocrine[view]\" ({e})", err=True)
         sys.exit(EXIT_USAGE)
@@ -446,7 +446,7 @@ def view(model, scenario, robots, seed, params, ticks, port, no_browser):
 
 def _register_simulator():
     try:
-        from sim.cli import register
+        from endocrine.sim.cli import register
     except ImportError:   # the simulator is optional for the compiler
         return
     register(main)

@@ -30,8 +30,8 @@ class Stepper:
     """One replicate, advanced a tick at a time from Python."""
 
     def __init__(self, sim, seed: int = 0, k: int = 0):
-        from sim import engine as E
-        from sim.runner import runner_module
+        from endocrine.sim import engine as E
+        from endocrine.sim.runner import runner_module
         self.E, self.sim = E, sim
         ctl = sim.ctl
         L = ctl.layout

@@ -6,7 +6,7 @@ meaning, and with the host profiles (``host NAME`` in a model) that offer it. Ev
 is derived from this module:
 
 * the profile TOML files the checker reads (``endocrine/profiles/*.toml``) are written by
-  ``python -m sim.host --write`` and a test fails when they differ from what this module says;
+  ``python -m endocrine.sim.host --write`` and a test fails when they differ from what this module says;
 * the engine's input rows, output slots and behaviour ids (:data:`HOST_INPUTS`,
   :data:`HOST_OUTPUTS`, :data:`BEHAVIOURS`) are these names, in this order;
 * the simulator checks a model through the same profile ``endocrine check`` uses.
@@ -153,7 +153,7 @@ def _num(x: float) -> str:
 def profile_toml(name: str) -> str:
     """The profile file the checker reads, generated from this declaration."""
     p = _profile(name)
-    out = [f"# {p.comment}", "# Generated from sim/host.py by `python -m sim.host --write`: edit that file, not this one.",
+    out = [f"# {p.comment}", "# Generated from sim/host.py by `python -m endocrine.sim.host --write`: edit that file, not this one.",
            f"doc = {_q(p.doc)}"]
     if p.extends:
         out.append(f"extends = {_q(p.extends)}")
@@ -193,7 +193,7 @@ def write_profiles(directory: Path | None = None) -> list[Path]:
     return written
 
 
-if __name__ == "__main__":      # python -m sim.host --write | --check
+if __name__ == "__main__":      # python -m endocrine.sim.host --write | --check
     if "--write" in sys.argv:
         for path in write_profiles():
             print("wrote", path)

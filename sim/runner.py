@@ -25,7 +25,7 @@ class ScenarioMismatch(ValueError):
 
 def runner_module(ctl: Controller):
     """Compile (or load from the cache) the model's kernel for the simulator; the tick loop
-    itself is compiled once for every model (:mod:`sim.engine.loop`)."""
+    itself is compiled once for every model (:mod:`endocrine.sim.engine.loop`)."""
     if ctl.target != "numba":
         raise ValueError("the simulator runs compiled (numba) controllers; got target " + repr(ctl.target))
     return ctl.kernel
@@ -107,7 +107,7 @@ class Simulation:
     # -- can this scenario serve the model? --
     def check_compatible(self):
         """The model is checked through the host profile ``endocrine check`` uses (declared once in
-        :mod:`sim.host`), then against what this scenario has (areas, an item target, messages)."""
+        :mod:`endocrine.sim.host`), then against what this scenario has (areas, an item target, messages)."""
         sc, L, m = self.scenario, self.ctl.layout, self.ctl.model
         from .host import offers, profile_names
         if m.host not in profile_names():

@@ -9,7 +9,7 @@ import time
 
 import pytest
 
-from sim.experiment import ExperimentError, Store, load, run_experiment, validate
+from endocrine.sim.experiment import ExperimentError, Store, load, run_experiment, validate
 from conftest import ROOT, run_cli
 
 EXP = """

@@ -294,7 +294,7 @@ def test_experiment_out_onto_a_file_is_refused(tmp_path):
 
 
 def test_second_experiment_on_one_out_refuses(tmp_path):
-    from sim.experiment import ExperimentError, _claim
+    from endocrine.sim.experiment import ExperimentError, _claim
     out = tmp_path / "out"
     out.mkdir()
     held = _claim(out / "results.sqlite.lock")            # as if another run were going on

@@ -4,7 +4,7 @@ import json
 import jsonschema
 import pytest
 
-from sim.reproduce import RESULTS_SCHEMA
+from endocrine.sim.reproduce import RESULTS_SCHEMA
 from conftest import run_cli
 
 
@@ -66,7 +66,7 @@ def test_comparisons_never_cross_swarm_sizes_and_degenerate_ones_are_flagged(tmp
     """A comparison is only between the same swarm size; a missing partner is reported as
     missing; identical samples raise a flag and make `reproduce` exit 3."""
     import numpy as np
-    from sim.reproduce import Study, analyse, result_flags
+    from endocrine.sim.reproduce import Study, analyse, result_flags
 
     class FakeStore:
         def __init__(self, rows):

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 import endocrine
-from sim import engine as E
-from sim.runner import Simulation
-from sim.scenario import Scenario, ScenarioError, load, scaled
+from endocrine.sim import engine as E
+from endocrine.sim.runner import Simulation
+from endocrine.sim.scenario import Scenario, ScenarioError, load, scaled
 from conftest import ROOT, run_cli, stable_model
 
 IDLE = """model idle "stand still" host foraging
@@ -243,7 +243,7 @@ def test_unknown_param_gets_a_suggestion():
 
 
 def test_every_shipped_scenario_loads():
-    from sim.scenario import available
+    from endocrine.sim.scenario import available
     names = available()
     assert len(names) >= 5
     for name in names:
@@ -265,7 +265,7 @@ SMOKE = {"ch3": "tests/fixtures/check/valid/wall_mapper.endo", "ch4": "models/ch
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", sorted(__import__("sim.scenario", fromlist=["available"]).available()))
+@pytest.mark.parametrize("name", sorted(__import__("endocrine.sim.scenario", fromlist=["available"]).available()))
 def test_every_scenario_runs(name):
     model = SMOKE.get(name) or SMOKE[name.split("/")[0]]
     ctl = endocrine.compile_model(ROOT / model)

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 import endocrine
-from sim import engine as E
-from sim import host
-from sim.runner import Simulation
-from sim.scenario import Scenario, load
+from endocrine.sim import engine as E
+from endocrine.sim import host
+from endocrine.sim.runner import Simulation
+from endocrine.sim.scenario import Scenario, load
 from conftest import ROOT
 
 
@@ -41,7 +41,7 @@ def scene(**over) -> Scenario:
 # ---- one host declaration ----------------------------------------------------------------
 @pytest.mark.parametrize("name", host.profile_names())
 def test_profiles_are_generated_from_the_host_declaration(name):
-    """The profile the checker reads is the text sim/host.py generates (`python -m sim.host --write`)."""
+    """The profile the checker reads is the text sim/host.py generates (`python -m endocrine.sim.host --write`)."""
     from endocrine.profiles import PROFILE_DIR, load_profile
     assert (PROFILE_DIR / f"{name}.toml").read_text() == host.profile_toml(name)
     prof = load_profile(name)
@@ -190,6 +190,6 @@ initial go
 
 
 def test_metric_definitions_are_in_the_docs():
-    from sim.engine.metrics import METRIC_INFO, METRICS, metrics_markdown
+    from endocrine.sim.engine.metrics import METRIC_INFO, METRICS, metrics_markdown
     assert set(METRIC_INFO) == set(METRICS)
     assert metrics_markdown() in (ROOT / "docs/experiments.md").read_text()

@@ -28,8 +28,8 @@ def test_stepper_matches_run_replicate(ctl):
     """Tick by tick, the viewer's replicate is the simulator's: positions and states equal
     the paths `run_replicate` records with the same seed."""
     from endocrine.viewer import Stepper
-    from sim.runner import Simulation
-    from sim.scenario import load
+    from endocrine.sim.runner import Simulation
+    from endocrine.sim.scenario import load
     sc = load("ch4/octagon")
     r = Simulation(ctl, sc, ticks=200).run_replicate(0, 5, path_every=1)
     s = Stepper(Simulation(ctl, sc, ticks=200), seed=5)
@@ -83,7 +83,7 @@ def test_websocket_protocol():
                     assert world["type"] == "world" and world["states"] == ["search", "approach", "carry",
                                                                              "retreat", "rest"]
                     first = json.loads((await ws.receive()).data)
-                    from sim.scenario import load
+                    from endocrine.sim.scenario import load
                     assert first["tick"] == 0 and len(first["x"]) == world["robots"] == load("ch4/octagon").robots.count
                     await ws.send_json({"cmd": "select", "robot": 4})
                     sel = json.loads((await ws.receive()).data)

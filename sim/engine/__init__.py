@@ -11,7 +11,7 @@
 * :mod:`~sim.engine.events`: timed events;
 * :mod:`~sim.engine.loop`: the tick loop, compiled once for every model.
 
-What the engine offers a model (inputs, outputs, behaviours) is declared in :mod:`sim.host`.
+What the engine offers a model (inputs, outputs, behaviours) is declared in :mod:`endocrine.sim.host`.
 """
 from . import _cache  # noqa: F401  (first: where the engine's compiled code is cached)
 from ..host import BEHAVIOURS, HOST_INPUTS, HOST_OUTPUTS  # noqa: F401

@@ -12,7 +12,7 @@ vector is not "weak and straight ahead" the robot heads away from it; going some
 an item, an area) it adds the unit vector towards the goal to that (phototaxis plus
 diffusion). Adding a behaviour: a function here, a line in the registry
 (:func:`sim.engine.loop.act` dispatches on the behaviour id, the index in
-:data:`sim.host.BEHAVIOURS`), and its declaration in :mod:`sim.host`.
+:data:`endocrine.sim.host.BEHAVIOURS`), and its declaration in :mod:`endocrine.sim.host`.
 """
 from __future__ import annotations
 

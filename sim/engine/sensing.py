@@ -1,5 +1,5 @@
 """Sensing: grids, proximity (the avoidance vector and contact), the item camera, the host
-inputs of :mod:`sim.host`, and range-and-bearing messages.
+inputs of :mod:`endocrine.sim.host`, and range-and-bearing messages.
 
 Proximity follows the foot-bot (spec section 4b): every wall and robot within ``avoid_range``
 and within ``avoid_cone`` of the heading adds a reading to a *diffusion vector*, pointing at
