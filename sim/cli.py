@@ -340,29 +340,41 @@ def register(main: click.Group):
     @click.option("--scheduler", default=None, metavar="tcp://HOST:PORT", help="run on a Dask distributed cluster")
     @click.option("--allow-degenerate", is_flag=True, help="exit 0 even when a comparison is degenerate (identical "
                                                            "samples, a missing partner); they stay flagged")
-    def reproduce(chapter, out, quick, replicates, workers, scheduler, allow_degenerate):
+    @click.option("--thesis-wear", is_flag=True, help="Chapter 6's wear sweep reaches its loss after the thesis' "
+                                                      "1.75 km (default: 175 m, what a robot covers in a run)")
+    def reproduce(chapter, out, quick, replicates, workers, scheduler, allow_degenerate, thesis_wear):
         """Run the thesis' protocols for a chapter (or all) and write report.md and results.json
         into OUT/<chapter>/. Resumable: running it again runs only what is missing."""
         from .reproduce import run_chapter
-        from .experiment import ExperimentError
+        from .experiment import ExperimentError, process_pool
         chapters = ["ch3", "ch4", "ch5", "ch6"] if chapter == "all" else [chapter]
         t0 = time.perf_counter()
         total_rt = 0
         degenerate = 0
-        for ch in chapters:
-            try:
-                res = run_chapter(ch, Path(out), quick, replicates, workers, scheduler)
-            except ExperimentError as e:
-                raise click.ClickException(str(e))
-            except RUNTIME_ERRORS as e:
-                raise click.ClickException(f"a model failed while running (finished replicates are kept): {e}")
-            total_rt += res["robot_ticks"]
-            n_better = sum(1 for c in res["comparisons"] if c["better"] not in ("neither",))
-            click.echo(f"{ch}: {len(res['comparisons'])} comparisons ({n_better} significant) -> "
-                       f"{Path(out) / ch / 'report.md'}")
-            degenerate += res.get("degenerate", 0)
-            if res.get("flags"):
-                click.echo(f"{ch}: {len(res['flags'])} flags (see the report's Flags section)", err=True)
+
+        def progress(what):
+            click.echo(f"[{time.perf_counter() - t0:6.0f} s] {what}", err=True)
+
+        pool = process_pool(workers) if workers > 1 and not scheduler else None
+        try:
+            for ch in chapters:
+                try:
+                    res = run_chapter(ch, Path(out), quick, replicates, workers, scheduler, progress,
+                                      wear="thesis" if thesis_wear else "run", pool=pool)
+                except ExperimentError as e:
+                    raise click.ClickException(str(e))
+                except RUNTIME_ERRORS as e:
+                    raise click.ClickException(f"a model failed while running (finished replicates are kept): {e}")
+                total_rt += res["robot_ticks"]
+                n_better = sum(1 for c in res["comparisons"] if c["better"] not in ("neither",))
+                click.echo(f"{ch}: {len(res['comparisons'])} comparisons ({n_better} significant), "
+                           f"{res['wall_seconds']:.0f} s -> {Path(out) / ch / 'report.md'}")
+                degenerate += res.get("degenerate", 0)
+                if res.get("flags"):
+                    click.echo(f"{ch}: {len(res['flags'])} flags (see the report's Flags section)", err=True)
+        finally:
+            if pool is not None:
+                pool.shutdown()
         wall = time.perf_counter() - t0
         click.echo(f"{wall:.0f} s in all, {total_rt:.3g} robot-ticks")
         if degenerate and not allow_degenerate:

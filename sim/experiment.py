@@ -96,6 +96,20 @@ class Sweep(_S):
     set: dict[str, SetValue] = Field(default_factory=dict)
 
 
+class Stopping(_S):
+    """Stop a condition's replicates early once its mean is known well enough: replicates run in
+    blocks (``min_replicates``, then ``block`` more at a time, up to the experiment's
+    ``replicates``), and a condition (at one swarm size) stops after a block when Robinson's
+    cumulative-mean test on ``metric`` says its first n replicates are consistent: the 95%
+    confidence interval's half-width is below ``threshold`` x |mean| (the thesis' consistency
+    analysis, spec section 5). Which replicates run depends only on their results, never on the
+    executor, so the numbers are the same for any number of workers."""
+    metric: str
+    min_replicates: int = Field(20, ge=3)
+    block: int = Field(10, ge=1)
+    threshold: float = Field(0.05, gt=0, lt=1)
+
+
 class Experiment(_S):
     name: str
     replicates: int = Field(ge=1, le=100_000)
@@ -103,6 +117,7 @@ class Experiment(_S):
     conditions: list[Condition] = []
     sweeps: list[Sweep] = []
     record_samples: bool = True
+    stop_when_consistent: Optional[Stopping] = None
 
     @model_validator(mode="after")
     def _names(self):
@@ -206,6 +221,11 @@ def validate(exp: Experiment, base: Path) -> list[str]:
     from .scenario import ScenarioError
     problems = []
     seen = {}
+    if exp.stop_when_consistent and exp.stop_when_consistent.metric not in E.METRICS[1:]:
+        m = exp.stop_when_consistent.metric
+        close = difflib.get_close_matches(m, E.METRICS[1:], n=1)
+        problems.append(f"stop_when_consistent: no metric '{m}'" + (f"; did you mean '{close[0]}'?" if close else
+                        f"; metrics: {', '.join(E.METRICS[1:])}"))
     entries = [(c.name, c.model, c.scenario, c.params, None, c.set) for c in exp.conditions] + \
               [(s.name, s.model, s.scenario, s.params, s.param if not s.param.startswith("set.") else None,
                 {**s.set, **({s.param[4:]: (s.values.values() if isinstance(s.values, Range) else s.values)[0]}
@@ -250,6 +270,11 @@ def short_run(sc, ticks):
     if ticks is not None and ticks < sc.sample_every:
         return sc.model_copy(update={"sample_every": int(ticks)})
     return sc
+
+
+def run_jobs(jobs: list[Job]) -> list[dict]:
+    """Several jobs (replicates of one condition) in one call: one task for an executor."""
+    return [run_job(j) for j in jobs]
 
 
 def run_job(job: Job) -> dict:
@@ -352,23 +377,49 @@ class Store:
         return [{"condition": c, "robots": n, "replicate": k, **json.loads(f)} for c, n, k, f in rows]
 
 
-def _results(todo: list[Job], workers: int, scheduler: str | None):
+def batches(todo: list[Job], workers: int, most: int = 16) -> list[list[Job]]:
+    """Consecutive jobs of one condition and swarm size, grouped into tasks of at most ``most``
+    replicates (and small enough that every worker gets several tasks)."""
+    size = max(1, min(most, len(todo) // max(1, 4 * workers)))
+    out: list[list[Job]] = []
+    for j in todo:
+        if out and len(out[-1]) < size and (out[-1][0].condition, out[-1][0].robots) == (j.condition, j.robots):
+            out[-1].append(j)
+        else:
+            out.append([j])
+    return out
+
+
+def process_pool(workers: int):
+    """A process pool for :func:`run_study`'s ``pool`` (spawned workers keep their compiled
+    simulations between studies)."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+    return ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"))
+
+
+def _results(todo: list[Job], workers: int, scheduler: str | None, pool=None):
     """Run jobs and yield their results as they finish: on a Dask cluster, in a local process
-    pool, or in this process. Which one never changes the numbers."""
+    pool (``pool``, or one made for this call), or in this process. Which one never changes the
+    numbers. Jobs travel in batches of replicates of one condition (:func:`batches`)."""
     if scheduler:
         from distributed import Client, as_completed
         with Client(scheduler) as client:
-            for fut in as_completed(client.map(run_job, todo, pure=False)):
-                yield fut.result()
-    elif workers <= 1:
+            for fut in as_completed(client.map(run_jobs, batches(todo, 8), pure=False)):
+                yield from fut.result()
+    elif workers <= 1 and pool is None:
         for j in todo:
             yield run_job(j)
     else:
-        import multiprocessing as mp
-        from concurrent.futures import ProcessPoolExecutor, as_completed as done_in_order
-        with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
-            for fut in done_in_order([pool.submit(run_job, j) for j in todo]):
-                yield fut.result()
+        from concurrent.futures import as_completed as done_in_order
+        own = pool is None
+        pool = process_pool(workers) if own else pool
+        try:
+            for fut in done_in_order([pool.submit(run_jobs, b) for b in batches(todo, workers)]):
+                yield from fut.result()
+        finally:
+            if own:
+                pool.shutdown()
 
 
 def run_experiment(path, out: Path, workers: int = 1, scheduler: str | None = None, progress=None) -> dict:
@@ -377,7 +428,7 @@ def run_experiment(path, out: Path, workers: int = 1, scheduler: str | None = No
 
 
 def run_study(exp: Experiment, base: Path, out: Path, workers: int = 1, scheduler: str | None = None,
-              progress=None, db_name: str = "results.sqlite") -> dict:
+              progress=None, db_name: str = "results.sqlite", pool=None) -> dict:
     """Run (or resume) an experiment given as an object; results in ``out/db_name``."""
     problems = validate(exp, base)
     if problems:
@@ -388,7 +439,7 @@ def run_study(exp: Experiment, base: Path, out: Path, workers: int = 1, schedule
         raise ExperimentError(f"cannot create the results folder '{out}': {e.strerror or e}") from None
     lock = _claim(out / (db_name + ".lock"))
     try:
-        return _run_locked(exp, base, out, workers, scheduler, progress, db_name)
+        return _run_locked(exp, base, out, workers, scheduler, progress, db_name, pool)
     finally:
         lock.close()
 
@@ -419,25 +470,72 @@ def _claim(path: Path):
     return fh
 
 
-def _run_locked(exp, base, out, workers, scheduler, progress, db_name) -> dict:
+def _run_locked(exp, base, out, workers, scheduler, progress, db_name, pool=None) -> dict:
     store = Store(out / db_name)
     store.set_meta(exp, base)
     jobs = jobs_of(exp, base)
     done = store.done()
-    todo = [j for j in jobs if j.key not in done]
-    by_key = {j.key: j for j in todo}
     t0 = time.perf_counter()
-    robot_ticks = 0
-    if progress:
-        progress(len(jobs) - len(todo), len(jobs))
-    for res in _results(todo, workers, scheduler):
-        store.write(by_key[res["key"]], res, exp.record_samples)
-        robot_ticks += res["robot_ticks"]
-        if progress:
-            progress(1, None)
+    robot_ticks, ran = 0, 0
+    rule = exp.stop_when_consistent
+    units: dict = {}
+    for j in jobs:
+        units.setdefault((j.condition, j.robots), []).append(j)
+    # rounds: everything at once, or (stopping early) the first min_replicates of every unit,
+    # then a block more of the units whose mean is not yet consistent
+    counts = [exp.replicates] if rule is None else \
+        sorted({min(exp.replicates, rule.min_replicates + k * rule.block)
+                for k in range(max(1, -(-(exp.replicates - rule.min_replicates) // rule.block) + 1))})
+    active = set(units)
+    planned = {u: 0 for u in units}
+    by_key = {j.key: j for j in jobs}
+    for count in counts:
+        todo = [j for u in units if u in active for j in units[u][:count] if j.key not in done]
+        for u in active:
+            planned[u] = min(count, len(units[u]))
+        if progress:           # (completed, total): the total grows as rounds are added
+            progress(sum(planned.values()) - len(todo), sum(planned.values()))
+        for res in _results(todo, workers, scheduler, pool):
+            j = by_key[res["key"]]
+            store.write(j, res, exp.record_samples)
+            done.add(j.key)
+            robot_ticks += res["robot_ticks"]
+            ran += 1
+            if progress:
+                progress(1, None)
+        if rule is None:
+            break
+        finals = {}
+        for r in store.finals():
+            finals.setdefault((r["condition"], r["robots"]), {})[r["replicate"]] = r.get(rule.metric)
+        for u in sorted(active, key=str):
+            vals = [finals.get(u, {}).get(k) for k in range(planned[u])]
+            if planned[u] >= len(units[u]) or consistent([v for v in vals if v is not None], rule.threshold):
+                active.discard(u)
+        if not active:
+            break
     wall = time.perf_counter() - t0
-    return {"jobs": len(jobs), "ran": len(todo), "skipped": len(jobs) - len(todo), "seconds": wall,
-            "robot_ticks": robot_ticks, "database": str(out / db_name)}
+    result = {"jobs": sum(planned.values()), "planned": len(jobs), "ran": ran, "skipped": sum(planned.values()) - ran,
+              "seconds": wall, "robot_ticks": robot_ticks, "database": str(out / db_name)}
+    if rule is not None:
+        result["replicates"] = {f"{c}@{n}": planned[(c, n)] for (c, n) in units}
+    return result
+
+
+def consistent(values, threshold: float = 0.05) -> bool:
+    """Robinson's test at the last replicate: the 95% confidence interval of the mean is
+    narrower than ``threshold`` x |mean| (a mean of 0 with no spread counts as consistent).
+
+    >>> consistent([10.0, 10.1, 9.9, 10.0])
+    True
+    >>> consistent([1.0, 9.0, 3.0, 20.0])
+    False
+    """
+    from endocrine.stats import cumulative_mean_consistency
+    if len(values) < 3:
+        return False
+    rows, _ = cumulative_mean_consistency(values, threshold=threshold)
+    return rows[-1][4] < threshold
 
 
 def check_metric(rows: list[dict], metric: str, db) -> None:

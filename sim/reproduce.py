@@ -36,7 +36,7 @@ RESULTS_SCHEMA = {
                            "p": {"type": ["number", "null"]}, "A": {"type": "number"},
                            "magnitude": {"enum": ["negligible", "small", "medium", "large"]},
                            "n_a": {"type": "integer"}, "n_b": {"type": "integer"}, "robots": {"type": ["integer", "null"]},
-                           "better": {"type": "string"},
+                           "better": {"type": "string"}, "sweep": {"type": "boolean"},
                            "flags": {"type": "array", "items": {"type": "string"}}}}},
         "flags": {"type": "array", "items": {"type": "string"}},
     },
@@ -84,6 +84,26 @@ class Study:
     series: list[str] = field(default_factory=list)       # metrics over time
     sweep: tuple | None = None                             # (sweep name, param, baseline value, metric)
     targets: bool = False                                  # colour boxes by % of the item target
+    #: built when its turn comes, from what earlier studies of the chapter found (the chapter's
+    #: folder -> (the experiment, a decision to report)); ``exp`` is None until then
+    later: object = None
+    scalability: bool = False                              # a numeric table per swarm size
+
+
+#: sweeps stop a point's replicates once its mean is consistent (Robinson's test, spec section 5):
+#: at least 20 replicates, then 10 at a time up to the protocol's count
+SWEEP_STOPPING = {"min_replicates": 20, "block": 10, "threshold": 0.05}
+
+
+def best_of_sweep(db: Path, name: str, metric: str) -> float:
+    """The swept value with the highest median of ``metric`` (the smallest such value on a tie)."""
+    groups: dict = {}
+    for r in Store(db, readonly=True).finals():
+        if r["condition"].startswith(name + "="):
+            groups.setdefault(float(r["condition"].split("=", 1)[1]), []).append(r[metric])
+    if not groups:
+        raise ValueError(f"{db}: no results of the {name} sweep")
+    return max(sorted(groups), key=lambda v: float(np.median(groups[v])))
 
 
 def M(path: str) -> str:
@@ -99,69 +119,115 @@ def chapter3(quick: bool, reps: int | None) -> tuple[list[Study], list[str]]:
     envs = [("obstacles", 8000), ("corridor", 8000), ("maze", 16000), ("office", 16000)]
     if quick:
         envs = envs[:1]
+    stop = None if (quick or reps) else {"metric": "mapped_points", **SWEEP_STOPPING}
     studies = []
     for env, T in envs:
         t = _ticks(quick, T)
-        conds = [Condition(name="system1", model=M("ch3/system1.endo"), scenario=f"ch3/{env}", ticks=t),
-                 Condition(name="system2", model=M("ch3/system2.endo"), scenario=f"ch3/{env}", ticks=t),
-                 Condition(name="random", model=M("ch3/random_baseline.endo"), scenario=f"ch3/{env}", ticks=t)]
-        studies.append(Study(f"{env}", f"Mapping in {env}", Experiment(name=f"ch3_{env}", replicates=R, seed=3, conditions=conds),
-                             compare=[("system1", "random", "mapped_points", True), ("system2", "system1", "mapped_points", True)],
-                             boxes=["mapped_points"], series=["mapped_points"]))
         th = [0, 150, 300] if quick else Range.model_validate({"from": 0, "to": 500, "step": 10})
         studies.append(Study(f"{env}_th_b", f"Th_b sweep in {env} (System 1)",
-                             Experiment(name=f"ch3_{env}_thb", replicates=R, seed=3, sweeps=[
+                             Experiment(name=f"ch3_{env}_thb", replicates=R, seed=3, stop_when_consistent=stop, sweeps=[
                                  Sweep(name="Th_b", model=M("ch3/system1.endo"), scenario=f"ch3/{env}", param="Th_b",
                                        values=th, ticks=t)]), sweep=("Th_b", "Th_b", 150, "mapped_points")))
+
+        def compared(folder: Path, env=env, t=t):
+            # System 1 at the optimum Th_b the sweep found in this environment (spec section 1)
+            best = best_of_sweep(folder / f"{env}_th_b.sqlite", "Th_b", "mapped_points")
+            conds = [Condition(name="system1", model=M("ch3/system1.endo"), scenario=f"ch3/{env}", ticks=t,
+                               params={"Th_b": best}),
+                     Condition(name="system2", model=M("ch3/system2.endo"), scenario=f"ch3/{env}", ticks=t),
+                     Condition(name="random", model=M("ch3/random_baseline.endo"), scenario=f"ch3/{env}", ticks=t)]
+            return (Experiment(name=f"ch3_{env}", replicates=R, seed=3, conditions=conds),
+                    f"{env}: System 1 runs at the optimum Th_b = {best:g} of its sweep (highest median mapped points).")
+        studies.append(Study(f"{env}", f"Mapping in {env} (System 1 at its optimum Th_b)", None, later=compared,
+                             compare=[("system1", "random", "mapped_points", True), ("system2", "system1", "mapped_points", True)],
+                             boxes=["mapped_points"], series=["mapped_points"]))
         dv = [0, 300, 600] if quick else Range.model_validate({"from": 0, "to": 600, "step": 10})
         studies.append(Study(f"{env}_d", f"D sweep in {env} (Eq. 3.1, fixed D)",
-                             Experiment(name=f"ch3_{env}_d", replicates=R, seed=3, sweeps=[
+                             Experiment(name=f"ch3_{env}_d", replicates=R, seed=3, stop_when_consistent=stop, sweeps=[
                                  Sweep(name="D", model=M("ch3/fixed_d.endo"), scenario=f"ch3/{env}", param="D", values=dv,
                                        ticks=t)]), sweep=("D", "D", 300, "mapped_points")))
     sizes = [5, 15] if quick else list(range(5, 56, 5))
     studies.append(Study("scalability", "System 2 scalability (obstacles, mapped points at tick 8000)",
                          Experiment(name="ch3_scal", replicates=R, seed=3, conditions=[
                              Condition(name="system2", model=M("ch3/system2.endo"), scenario="ch3/obstacles",
-                                       robots=sizes, ticks=_ticks(quick, 8000))]), boxes=["mapped_points"]))
-    return studies, ["The Th_b and D sweeps run in every environment (the spec does not say which).",
-                     "System 1 is compared with the random baseline at its default Th_b = 150."]
+                                       robots=sizes, ticks=_ticks(quick, 8000))]), boxes=["mapped_points"],
+                         scalability=True))
+    decisions = ["The Th_b and D sweeps run in every environment (the spec does not say which).",
+                 "System 1 is compared with the random baseline, and System 2 with System 1, at the optimum Th_b "
+                 "its sweep found in that environment (the value with the highest median mapped points)."]
+    if stop:
+        decisions.append("Sweep points stop their replicates once the mean of mapped points is consistent "
+                         "(Robinson's cumulative mean, 95% interval within 5% of the mean: at least 20 replicates, "
+                         "then 10 more at a time, at most 100); the comparisons run all 100.")
+    return studies, decisions
+
+
+#: the Chapter 4 GA (spec section 2): full size, and the tiny one of --quick
+GA_FULL = {"population": 30, "generations": 30, "trials": 3, "patience": 5}
+GA_QUICK = {"population": 4, "generations": 1, "trials": 1, "patience": None}
 
 
 def chapter4(quick: bool, reps: int | None, out: Path, workers: int, tune_budget=None) -> tuple[list[Study], list[str]]:
-    from .runner import Simulation
-    from .scenario import load
-    from .tune import tune
-    import endocrine
     sizes = [5, 10] if quick else [5, 10, 15, 20]
+    ga = GA_QUICK if quick else GA_FULL
+    stop = None if (quick or reps) else {"metric": "energy_efficiency", **SWEEP_STOPPING}
     studies = []
     for arena, R_full, T in (("octagon", 25, 15000), ("octagon_dynamic", 185, 30000)):
         R = reps or (3 if quick else R_full)
         t = _ticks(quick, T)
-        conds = [Condition(name="hormone", model=M("ch4/sleep.endo"), scenario=f"ch4/{arena}", robots=sizes, ticks=t)]
-        # the timer baseline, GA-tuned for each swarm size in this arena
-        ctl = endocrine.compile_model(M("ch4/timer.endo"))
-        for n in sizes:
-            f = out / f"tuned_timer_{arena}_{n}.json"
-            if f.exists():
-                best = json.loads(f.read_text())
-            else:
-                pop, gen, trials = (4, 1, 1) if quick else (30, 30, 3)
-                sim = Simulation(ctl, load(f"ch4/{arena}"), robots=n, ticks=t)
-                res = tune(sim, {"Th_A": (0.0, 3000.0), "Th_S": (0.0, 3000.0)}, pop, gen, trials, seed=n,
-                           objective="energy_efficiency", workers=workers)
-                best = res.best
-                f.write_text(json.dumps(best))
-            conds.append(Condition(name="timer", model=M("ch4/timer.endo"), scenario=f"ch4/{arena}",
-                                   params=best, robots=[n], ticks=t))
-        # one condition name per tuned size is not allowed; keep them apart by name
-        conds = [conds[0]] + [c.model_copy(update={"name": f"timer_n{c.robots[0]}"}) for c in conds[1:]]
-        studies.append(Study(arena, f"Experiment {'4.1' if arena == 'octagon' else '4.2'}: hormone vs tuned timer",
-                             Experiment(name=f"ch4_{arena}", replicates=R, seed=4, conditions=conds),
-                             compare=[("hormone", f"timer_n{n}", "energy_efficiency", True, n) for n in sizes],
+
+        def build(folder: Path, arena=arena, R=R, t=t):
+            conds = [Condition(name="hormone", model=M("ch4/sleep.endo"), scenario=f"ch4/{arena}", robots=sizes, ticks=t)]
+            found = []
+            for n in sizes:
+                best, gens = tuned_timer(folder, arena, n, t, ga, workers)
+                found.append(f"{n} robots: Th_A = {best['Th_A']:.0f}, Th_S = {best['Th_S']:.0f} ({gens} generation"
+                             f"{'s' if gens != 1 else ''})")
+                conds.append(Condition(name=f"timer_n{n}", model=M("ch4/timer.endo"), scenario=f"ch4/{arena}",
+                                       params=best, robots=[n], ticks=t))
+            exp = Experiment(name=f"ch4_{arena}", replicates=R, seed=4, conditions=conds,
+                             stop_when_consistent=stop if arena == "octagon_dynamic" else None)
+            return exp, f"{arena}: the GA tuned the timer to " + "; ".join(found) + "."
+        studies.append(Study(arena, f"Experiment {'4.1' if arena == 'octagon' else '4.2'}: hormone vs tuned timer", None,
+                             later=build, compare=[("hormone", f"timer_n{n}", "energy_efficiency", True, n) for n in sizes],
                              boxes=["energy_efficiency"], series=["items_delivered"]))
-    return studies, ["The timer baseline is GA-tuned (population 30, 30 generations, 3 trials, energy efficiency) "
-                     "for each swarm size and arena, with Th_A and Th_S in 0..3000 ticks.",
-                     "Hormone and timer are compared at each swarm size with the rank-sum test on energy efficiency."]
+    stopping = (f", stopping early when the best fitness has not improved by 0.1% for {ga['patience']} generations"
+                if ga["patience"] else "")
+    decisions = [f"The timer baseline is GA-tuned (population {ga['population']}, at most {ga['generations']} "
+                 f"generation{'s' if ga['generations'] != 1 else ''}, {ga['trials']} trial{'s' if ga['trials'] != 1 else ''} "
+                 f"with common random numbers, energy efficiency{stopping}) for each swarm size and arena, with Th_A "
+                 "and Th_S searched over the whole run (0 to its length in ticks).",
+                 "Hormone and timer are compared at each swarm size with the rank-sum test on energy efficiency."]
+    if stop:
+        decisions.append("Experiment 4.2 stops a condition's replicates once its mean energy efficiency is consistent "
+                         "(Robinson's cumulative mean, as the thesis used to choose its 185: at least 20, then 10 more "
+                         "at a time, at most 185); Experiment 4.1 runs its 25.")
+    return studies, decisions
+
+
+def tuned_timer(folder: Path, arena: str, n: int, ticks: int, ga: dict, workers: int) -> tuple[dict, int]:
+    """The GA-tuned timer thresholds for one arena and swarm size, kept in FOLDER (and tuned
+    again when the GA's settings or the run length change)."""
+    import endocrine
+    from .runner import Simulation
+    from .scenario import load
+    from .tune import tune
+    f = folder / f"tuned_timer_{arena}_{n}.json"
+    settings = {**ga, "bounds": {"Th_A": [0.0, float(ticks)], "Th_S": [0.0, float(ticks)]}, "ticks": ticks,
+                "objective": "energy_efficiency", "seed": n}
+    if f.exists():
+        saved = json.loads(f.read_text())
+        if saved.get("settings") == settings:
+            return saved["best"], saved["generations"]
+    ctl = endocrine.compile_model(M("ch4/timer.endo"))
+    sim = Simulation(ctl, load(f"ch4/{arena}"), robots=n, ticks=ticks)
+    res = tune(sim, {k: tuple(v) for k, v in settings["bounds"].items()}, ga["population"], ga["generations"],
+               ga["trials"], seed=n, objective="energy_efficiency", workers=workers, patience=ga["patience"])
+    from endocrine.outputs import atomic_write
+    atomic_write(f, json.dumps({"settings": settings, "best": res.best, "fitness": res.fitness,
+                              "generations": res.generations, "evaluations": res.evaluations,
+                              "history": res.history}, indent=2))
+    return res.best, res.generations
 
 
 def chapter5(quick: bool, reps: int | None) -> tuple[list[Study], list[str]]:
@@ -181,12 +247,19 @@ def chapter5(quick: bool, reps: int | None) -> tuple[list[Study], list[str]]:
         studies.append(Study(f"scalability_{scen}", f"HIBAS scalability in {scen} (categorisation at 500 s)",
                              Experiment(name=f"ch5_scal_{scen}", replicates=R, seed=5, conditions=[
                                  Condition(name="hibas", model=M("ch5/hibas.endo"), scenario=f"ch5/{scen}", robots=sizes,
-                                           ticks=_ticks(quick, 5000))]), boxes=["correct_pct"]))
+                                           ticks=_ticks(quick, 5000))]), boxes=["correct_pct"], scalability=True))
     return studies, ["Scalability uses 10 to 50 robots in steps of 10, 100 replicates (the spec gives no sizes).",
-                     "Categorisation is compared at the end of the run (1000 s)."]
+                     "Categorisation is compared at the end of the run (1000 s).",
+                     "Items are not replaced: each area holds its 50 items until they are collected (spec section 3)."]
 
 
-def chapter6(quick: bool, reps: int | None) -> tuple[list[Study], list[str]]:
+#: the distance over which the wear sweep's expected loss is reached (spec section 4, revised
+#: Decision): what one robot covers at 35 cm/s in a 500 s run, 175 m; the thesis' 1.75 km with
+#: ``reproduce --thesis-wear``
+WEAR_DISTANCE_CM = {"run": 35.0 * 500 * 1.0, "thesis": 175000.0}
+
+
+def chapter6(quick: bool, reps: int | None, wear: str = "run") -> tuple[list[Study], list[str]]:
     studies = []
     targets = [50, 100] if quick else list(range(10, 151, 10))
     R = reps or (3 if quick else 36)
@@ -221,21 +294,30 @@ def chapter6(quick: bool, reps: int | None) -> tuple[list[Study], list[str]]:
     studies.append(Study("scalability", "Amalgamation scalability (two terrains, target 100)",
                          Experiment(name="ch6_scal", replicates=R, seed=6, conditions=[
                              Condition(name="amalgamation", model=M("ch6/amalgamation.endo"), scenario="ch6/two_terrain",
-                                       robots=sizes, ticks=t)]), boxes=["food_per_energy"]))
+                                       robots=sizes, ticks=t)]), boxes=["food_per_energy"], scalability=True))
     losses = [0.0, 0.5] if quick else [0.0, 0.1, 0.25, 0.5, 0.75, 1.0]
-    zetas = [0.0 if l == 0 else 175000.0 / l for l in losses]
-    studies.append(Study("wear", "Wear (Eq. 6.10): speed loss after 1.75 km, amalgamation, target 120",
+    dist = WEAR_DISTANCE_CM[wear]
+    zetas = [0.0 if l == 0 else dist / l for l in losses]
+    studies.append(Study("wear", f"Wear (Eq. 6.10): speed loss after {dist / 100:g} m, amalgamation, target 120",
                          Experiment(name="ch6_wear", replicates=R, seed=6, sweeps=[
                              Sweep(name="zeta", model=M("ch6/amalgamation.endo"), scenario="ch6/two_terrain_wear",
                                    param="set.robots.wear_zeta", values=zetas, ticks=t)]),
                          sweep=("zeta", "robots.wear_zeta", 0.0, "food_per_energy")))
     return studies, ["Chapter 6 sweeps the item target 10..150 through the scenario's demand.target_items.",
                      "The host gives one swarm-wide demand; the thesis used one demand value per area.",
-                     "Wear: zeta = 175000 cm / loss for an expected loss of 0, 10, 25, 50, 75, 100% after 1.75 km."]
+                     f"Wear: zeta = {dist:g} cm / loss for an expected loss of "
+                     f"{', '.join(f'{100 * l:g}' for l in losses)}% after {dist / 100:g} m" +
+                     (" (the distance one robot covers at 35 cm/s in a 500 s run; --thesis-wear for the thesis' 1.75 km)."
+                      if wear == "run" else " (the thesis' reading).")]
 
 
-def run_chapter(ch: str, out: Path, quick: bool, reps: int | None, workers: int, scheduler=None, progress=None) -> dict:
+def run_chapter(ch: str, out: Path, quick: bool, reps: int | None, workers: int, scheduler=None, progress=None,
+                wear: str = "run", pool=None) -> dict:
+    """Run (or resume) one chapter's studies and write its report.md and results.json.
+    ``pool``: a process pool shared by every study (see :func:`endocrine.sim.experiment.process_pool`)."""
+    import time
     from endocrine import __version__
+    t_start = time.perf_counter()
     out = out / ch
     out.mkdir(parents=True, exist_ok=True)
     if ch == "ch3":
@@ -245,35 +327,76 @@ def run_chapter(ch: str, out: Path, quick: bool, reps: int | None, workers: int,
     elif ch == "ch5":
         studies, decisions = chapter5(quick, reps)
     elif ch == "ch6":
-        studies, decisions = chapter6(quick, reps)
+        studies, decisions = chapter6(quick, reps, wear)
     else:
         raise ValueError(f"unknown chapter '{ch}'")
     comparisons, sections, robot_ticks, seconds = [], [], 0, 0.0
+    study_flags: list[str] = []
     figdir = out / "figures"
     figdir.mkdir(exist_ok=True)
+    replicates_run = {}
     for st in studies:
-        res = run_study(st.exp, Path("."), out, workers, scheduler, progress, db_name=f"{st.name}.sqlite")
+        if st.later is not None:
+            st.exp, decision = st.later(out)
+            decisions.append(decision)
+        if progress:
+            progress(f"{ch}: {st.name}")
+        res = run_study(st.exp, Path("."), out, workers, scheduler, None, db_name=f"{st.name}.sqlite", pool=pool)
         robot_ticks += res["robot_ticks"]
         seconds += res["seconds"]
-        sections.append(analyse(st, Store(out / f"{st.name}.sqlite"), figdir, comparisons))
+        if "replicates" in res:
+            replicates_run[st.name] = res["replicates"]
+        sections.append(analyse(st, Store(out / f"{st.name}.sqlite"), figdir, comparisons, study_flags))
     flags = sorted({f"{c['study']}: {c['a']} vs {c['b']} ({c['metric']}, {c['robots']} robots): {f}"
-                    for c in comparisons for f in c.get("flags", [])})
+                    for c in comparisons for f in c.get("flags", [])}) + study_flags
+    wall = time.perf_counter() - t_start
     result = {"chapter": ch, "quick": quick, "version": __version__, "decisions": decisions,
-              "comparisons": comparisons, "robot_ticks": robot_ticks, "seconds": seconds, "flags": flags,
+              "comparisons": comparisons, "robot_ticks": robot_ticks, "seconds": seconds, "wall_seconds": wall,
+              "workers": workers, "flags": flags, "replicates_run": replicates_run,
               "degenerate": sum(1 for c in comparisons if any(f in DEGENERATE for f in c.get("flags", [])))}
     (out / "results.json").write_text(json.dumps(result, indent=2, default=_json))
     report = [f"# Reproduction of {ch}" + (" (quick)" if quick else ""), "",
               f"Generated by endocrine {__version__} (`endocrine reproduce {ch}{' --quick' if quick else ''}`). "
-              f"{robot_ticks:.3g} robot-ticks in {seconds:.0f} s of simulation.", "",
+              f"{robot_ticks:.3g} robot-ticks simulated in {wall:.0f} s of wall time with {workers} "
+              f"worker{'s' if workers != 1 else ''} (this run; a resumed run counts only what it ran).", "",
+              "## Summary", "", summary_table(comparisons), "",
               "Decisions taken where the spec is silent:", ""] + [f"- {d}" for d in decisions] + [""]
     if flags:
         report += ["## Flags", "", "Comparisons whose samples cannot be trusted as they stand (identical samples, zero "
-                   "variance, a missing partner at the same swarm size, runs that jammed):", ""]
+                   "variance, a missing partner at the same swarm size, runs that jammed), and studies whose sweep "
+                   "or metric never moved:", ""]
         report += [f"- {f}" for f in flags] + [""]
     from .engine.metrics import metrics_markdown
     report += sections + ["## Metrics", "", metrics_markdown(), ""]
     (out / "report.md").write_text("\n".join(report) + "\n")
     return result
+
+
+def verdict(c: dict) -> str:
+    """A comparison in words: which side is better, by how much, or that it cannot say."""
+    if c.get("better") == "missing":
+        return "no partner"
+    if c["p"] is None and c["A"] == 0.5 and c.get("median_b") is not None and c["median_a"] == c["median_b"]:
+        return "identical"
+    if c.get("better") in (None, "neither"):
+        return f"not significant ({c['magnitude']} A)" if c["p"] is not None else f"A = {c['A']:.2f} ({c['magnitude']})"
+    return f"{c['better']} better ({c['magnitude']})"
+
+
+def summary_table(comparisons: list[dict]) -> str:
+    """The chapter at a glance: every pairwise comparison (sweeps have their own sections), both
+    medians, p, A, the verdict and any flags."""
+    rows = ["| study | robots | comparison | metric | median a | median b | p | A | verdict | flags |",
+            "|---|---:|---|---|---:|---:|---:|---:|---|---|"]
+    for c in comparisons:
+        if c.get("sweep"):
+            continue
+        p = "-" if c["p"] is None else f"{c['p']:.3g}"
+        mb = "-" if c["median_b"] is None else f"{c['median_b']:.4g}"
+        rows.append(f"| {c['study']} | {c['robots'] if c['robots'] is not None else '-'} | {c['a']} vs {c['b']} "
+                    f"| {c['metric']} | {c['median_a']:.4g} | {mb} | {p} | {c['A']:.3f} | {verdict(c)} "
+                    f"| {'; '.join(c.get('flags', [])) or '-'} |")
+    return "\n".join(rows) if len(rows) > 2 else "(no pairwise comparisons)"
 
 
 def _json(x):
@@ -282,8 +405,9 @@ def _json(x):
     raise TypeError(type(x))
 
 
-def analyse(st: Study, store: Store, figdir: Path, comparisons: list) -> str:
+def analyse(st: Study, store: Store, figdir: Path, comparisons: list, study_flags: list | None = None) -> str:
     rows = store.finals()
+    study_flags = [] if study_flags is None else study_flags
     lines = [f"## {st.title}", ""]
     groups: dict = {}
     for r in rows:
@@ -333,6 +457,24 @@ def analyse(st: Study, store: Store, figdir: Path, comparisons: list) -> str:
             enough = cumulative_mean_consistency(vals)[1] if len(vals) > 2 else None
             lines.append(f"| {c} | {n} | {len(vals)} | {enough or 'not reached'} |")
         lines.append("")
+    if st.scalability and groups:
+        metric = st.boxes[0]
+        lines += [f"{metric} per swarm size:", "", "| condition | robots | n | median | lower quartile | upper quartile |",
+                  "|---|---:|---:|---:|---:|---:|"]
+        for (c, n) in sorted(groups, key=lambda k: (k[0], k[1] is None, k[1])):
+            vals = np.asarray([r[metric] for r in groups[(c, n)]], float)
+            q1, med, q3 = np.percentile(vals, [25, 50, 75])
+            lines.append(f"| {c} | {n} | {len(vals)} | {med:.4g} | {q1:.4g} | {q3:.4g} |")
+        lines.append("")
+    # a metric that never leaves its start value (every replicate of every condition)
+    if st.series or st.boxes:
+        ser = store.series()
+        for metric in dict.fromkeys(st.series + st.boxes):
+            if metric in ("tick",) or not ser:
+                continue
+            values = [s.get(metric) for reps in ser.values() for rep in reps for s in rep if metric in s]
+            if values and len(set(values)) == 1:
+                study_flags.append(f"{st.name}: {metric} never leaves {values[0]:g} in any replicate")
     from .plots import a_test_curve, box_plot, time_series
     for metric in st.boxes:
         g = {k: [r[metric] for r in v] for k, v in groups.items()}
@@ -352,6 +494,8 @@ def analyse(st: Study, store: Store, figdir: Path, comparisons: list) -> str:
         for (c, n), v in groups.items():
             if c.startswith(name + "="):
                 by[float(c.split("=", 1)[1])] = [r[metric] for r in v]
+        if base in by and len(by) > 1 and all(sorted(by[v]) == sorted(by[base]) for v in by):
+            study_flags.append(f"{st.name}: every {param} of the sweep gives the same samples as {param} = {base:g}")
         if base in by:
             vals = sorted(by)
             As = [a_test(by[v], by[base]) for v in vals]
@@ -366,5 +510,5 @@ def analyse(st: Study, store: Store, figdir: Path, comparisons: list) -> str:
                                     "median_a": float(np.median(by[v])), "median_b": float(np.median(by[base])), "p": None,
                                     "A": a_test(by[v], by[base]), "magnitude": magnitude(a_test(by[v], by[base])),
                                     "n_a": len(by[v]), "n_b": len(by[base]), "robots": None,
-                                    "better": "neither"})
+                                    "better": "neither", "sweep": True})
     return "\n".join(lines)

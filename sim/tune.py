@@ -10,7 +10,10 @@ fitness a metric of the simulation (energy efficiency for Chapter 4). Built on D
 * Elitism: the best ``elite`` individuals pass unchanged to the next generation.
 * Fitness: the mean of the objective over ``trials`` replicates with the same seeds for
   every individual (common random numbers), so that individuals are compared on the same
-  environments and the run is deterministic for a seed.
+  environments and the run is deterministic for a seed. An individual met before (an elite,
+  an unchanged copy) is not simulated again.
+* Early stopping (``patience``): the GA stops when the best fitness has not improved by more
+  than ``tolerance`` (relative) for ``patience`` generations; ``None`` runs every generation.
 """
 from __future__ import annotations
 
@@ -32,10 +35,16 @@ class TuneResult:
     history: list[dict] = field(default_factory=list)
     evaluations: int = 0
 
+    @property
+    def generations(self) -> int:
+        """Generations run after the first population (fewer than asked when it stopped early)."""
+        return len(self.history) - 1
+
 
 def tune(sim: Simulation, bounds: dict[str, tuple[float, float]], population: int = 30, generations: int = 30,
          trials: int = 3, seed: int = 0, objective: str = "energy_efficiency", minimize: bool = False,
-         workers: int = 1, elite: int = 1, progress=None) -> TuneResult:
+         workers: int = 1, elite: int = 1, progress=None, patience: int | None = None,
+         tolerance: float = 1e-3) -> TuneResult:
     from deap import base, tools
 
     if objective not in E.METRICS or objective == "tick":
@@ -127,6 +136,10 @@ def tune(sim: Simulation, bounds: dict[str, tuple[float, float]], population: in
             evaluate_all(offspring)
             pop = elites + offspring
             record(gen)
+            if patience and gen >= patience:
+                then, now = history[-1 - patience]["best"], history[-1]["best"]
+                if abs(now - then) <= tolerance * max(abs(then), 1e-12):
+                    break
         best = max(pop, key=lambda i: i.fitness.values[0])
         return TuneResult(best=decode(best), fitness=best.fitness.values[0] * sign, history=history,
                           evaluations=len(cache) * trials)

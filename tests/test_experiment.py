@@ -147,3 +147,55 @@ def test_stats_command(small):
     assert code == 0 and len(rows) == 3 and {r["n_a"] for r in rows} == {2}
     code, _, err = run_cli("stats", db, "--metric", "enrgy")
     assert code == 1 and "did you mean 'energy'" in err
+
+
+STOPPING = """
+name = "stopping"
+replicates = 12
+seed = 3
+[stop_when_consistent]
+metric = "{metric}"
+min_replicates = 4
+block = 4
+threshold = {threshold}
+[[conditions]]
+name = "hormone"
+model = "{root}/models/ch4/sleep.endo"
+scenario = "ch4/octagon"
+robots = [4]
+ticks = 400
+"""
+
+
+def test_stopping_when_consistent_runs_fewer_replicates_and_is_deterministic(tmp_path):
+    """With a loose threshold (20% of the mean) energy is consistent early; with 5% the item
+    count of these short runs is not and runs to the maximum; workers never change which
+    replicates ran."""
+    from endocrine.sim.experiment import consistent
+    runs = {}
+    thresholds = {"energy": 0.2, "items_delivered": 0.05}
+    for metric in ("energy", "items_delivered"):
+        for workers in (1, 2):
+            p = tmp_path / f"{metric}{workers}.toml"
+            p.write_text(STOPPING.format(metric=metric, root=ROOT, threshold=thresholds[metric]))
+            res = run_experiment(p, tmp_path / f"out_{metric}_{workers}", workers=workers)
+            rows = Store(tmp_path / f"out_{metric}_{workers}" / "results.sqlite", readonly=True).finals()
+            runs[(metric, workers)] = (res["replicates"], [(r["replicate"], r[metric]) for r in rows])
+        assert runs[(metric, 1)] == runs[(metric, 2)]
+    (reps_e, rows_e), (reps_i, rows_i) = runs[("energy", 1)], runs[("items_delivered", 1)]
+    # what ran is exactly what the rule says: stop at the first block whose values are consistent
+    for reps, rows, thr in ((reps_e, rows_e, 0.2), (reps_i, rows_i, 0.05)):
+        n = reps["hormone@4"]
+        vals = [v for _, v in sorted(rows)]
+        assert len(vals) == n and n in (4, 8, 12)
+        assert consistent(vals[:n], thr) or n == 12
+        for m in range(4, n, 4):
+            assert not consistent(vals[:m], thr)
+    assert reps_e["hormone@4"] < 12 and reps_i["hormone@4"] == 12
+
+
+def test_stopping_metric_is_validated(tmp_path):
+    p = tmp_path / "bad.toml"
+    p.write_text(STOPPING.format(metric="energy_eficiency", root=ROOT, threshold=0.05))
+    exp, base = load(p)
+    assert any("did you mean 'energy_efficiency'" in m for m in validate(exp, base))

@@ -1,5 +1,6 @@
 """`endocrine reproduce --quick`: the report, the figures and results.json against its schema."""
 import json
+import sqlite3
 
 import jsonschema
 import pytest
@@ -30,9 +31,14 @@ def test_reproduce_ch4_quick(ch4_quick):
     for c in res["comparisons"]:
         assert c["metric"] == "energy_efficiency" and c["n_a"] == c["n_b"] == 3
     tuned = json.loads((tmp_path / "ch4" / "tuned_timer_octagon_5.json").read_text())
-    assert set(tuned) == {"Th_A", "Th_S"}
+    assert set(tuned["best"]) == {"Th_A", "Th_S"}
+    # the GA searches the whole run (spec section 2), and the report quotes the GA that ran
+    assert tuned["settings"]["bounds"] == {"Th_A": [0.0, 1500.0], "Th_S": [0.0, 1500.0]}
     report = (tmp_path / "ch4" / "report.md").read_text()
     assert "# Reproduction of ch4 (quick)" in report and "| robots | a | b |" in report
+    assert "population 4, at most 1 generation, 1 trial" in report and "population 30" not in report
+    summary = report.split("## Summary", 1)[1].split("Decisions", 1)[0]
+    assert summary.count("| octagon | 5 | hormone vs timer_n5 |") == 1 and "| verdict |" in summary
     assert "Consistency of energy_efficiency" in report
     for line in report.splitlines():
         if line.startswith("!["):
@@ -89,3 +95,42 @@ def test_comparisons_never_cross_swarm_sizes_and_degenerate_ones_are_flagged(tmp
     assert result_flags([1, 2, 3], [4, 5, 7], [{"carrying_end_pct": 40.0}], []) == \
         ["jam in a: median 40% of robots carrying at the end"]
     assert np.isfinite(by[(5, "timer_n5")]["median_b"])
+
+
+@pytest.mark.slow
+def test_reproduce_ch3_quick_compares_system1_at_its_sweep_optimum(tmp_path):
+    code, _, err = run_cli("reproduce", "ch3", "--quick", "--out", tmp_path)
+    assert code in (0, 3), err
+    from endocrine.sim.reproduce import best_of_sweep
+    best = best_of_sweep(tmp_path / "ch3" / "obstacles_th_b.sqlite", "Th_b", "mapped_points")
+    con = sqlite3.connect(tmp_path / "ch3" / "obstacles.sqlite")
+    params = {json.loads(p)["Th_b"] for (p,) in con.execute("SELECT params FROM replicates WHERE condition='system1'")}
+    assert params == {best}
+    report = (tmp_path / "ch3" / "report.md").read_text()
+    assert f"optimum Th_b = {best:g}" in report
+    # the scalability study has its numeric table
+    assert "| condition | robots | n | median | lower quartile | upper quartile |" in report
+
+
+def test_best_of_sweep_and_sweep_alarms(tmp_path):
+    """best_of_sweep takes the highest median (the smaller value on a tie); a sweep whose every
+    point gives its baseline's samples, and a metric that never moves, are flagged."""
+    from endocrine.sim.reproduce import Study, analyse
+
+    class FakeStore:
+        def __init__(self, rows, series):
+            self.rows, self.ser = rows, series
+
+        def finals(self):
+            return self.rows
+
+        def series(self):
+            return self.ser
+    rows = [{"condition": f"D={v}", "robots": 10, "replicate": k, "mapped_points": 5.0} for v in (0, 300, 600)
+            for k in range(3)]
+    series = {(f"D={v}", 10): [[{"tick": 100, "mapped_points": 5.0}]] for v in (0, 300, 600)}
+    st = Study(name="d", title="t", exp=None, boxes=["mapped_points"], sweep=("D", "D", 300, "mapped_points"))
+    flags: list = []
+    analyse(st, FakeStore(rows, series), tmp_path, [], flags)
+    assert "d: every D of the sweep gives the same samples as D = 300" in flags
+    assert "d: mapped_points never leaves 5 in any replicate" in flags

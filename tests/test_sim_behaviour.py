@@ -193,3 +193,30 @@ def test_metric_definitions_are_in_the_docs():
     from endocrine.sim.engine.metrics import METRIC_INFO, METRICS, metrics_markdown
     assert set(METRIC_INFO) == set(METRICS)
     assert metrics_markdown() in (ROOT / "docs/experiments.md").read_text()
+
+
+def test_metric_formulas_on_a_hand_computed_run(tmp_path):
+    """One robot, put in the nest carrying one of two items: it deposits at once and then stands
+    still for the whole run, so every metric can be computed by hand (docs/experiments.md)."""
+    ctl = compiled(NEST_MODEL, tmp_path)
+    sc = scene(boundary={"rect": [0, 0, 4, 6]}, regions=[{"name": "nest", "kind": "nest", "rect": [0, 4.0, 4, 6]}],
+               items={"count": 2, "place": [[1.9, 1.0, 2.1, 1.2]]}, robots={"count": 1, "start": [0.2, 0.2, 3.8, 3.0]},
+               ticks=600, sample_every=100)
+
+    def where(R):
+        R.x[0], R.y[0], R.th[0] = 2.0, 5.0, math.pi / 2        # deep in the nest: nothing to settle
+        R.carry[0] = 0
+        R.item_state[0] = 1
+    sim = placed(Simulation(ctl, sc), where)
+    r = sim.run_replicate(0, 0)
+    final = dict(zip(E.METRICS, r.samples[-1]))
+    S = sim.S
+    e_c = 600 * S.e_still * S.dt                 # standing still every tick (not carrying after the deposit)
+    e_a = 2 * sc.items.value
+    assert final["items_delivered"] == 1
+    assert final["energy"] == pytest.approx(e_c)
+    assert final["energy_efficiency"] == pytest.approx((1 * sc.items.value - e_c) / e_a)   # Eq. 4.6
+    assert final["food_per_energy"] == pytest.approx(1 / e_c)
+    assert final["target_pct"] == pytest.approx(100 * 1 / 2)     # no demand: the target is every item
+    assert final["mapped_points"] == 0 and final["correct_pct"] == 0   # no walls followed, no areas
+    assert r.samples[0][0] == 100 and final["tick"] == 600

@@ -44,3 +44,23 @@ def test_params_file_errors(tmp_path):
     p.write_text("[params]\nstatic = 'fast'\n")
     code, _, err = run_cli("run", "models/ch6/static_speed.endo", "--scenario", "ch6/square", "--params-file", p)
     assert code == 1 and "params.static must be a number" in err
+
+
+def test_tune_stops_early_when_the_best_stops_improving():
+    """patience: the GA ends once its best has not improved for that many generations; without
+    it every generation runs, and the history up to the stop is the same."""
+    import endocrine
+    from endocrine.sim.runner import Simulation
+    from endocrine.sim.scenario import load
+    from endocrine.sim.tune import tune
+    sim = Simulation(endocrine.compile_model("models/ch6/static_speed.endo"), load("ch6/square"), robots=4, ticks=200)
+    full = tune(sim, {"static": (5.0, 50.0)}, population=4, generations=8, trials=1, seed=1,
+                objective="items_delivered")
+    early = tune(sim, {"static": (5.0, 50.0)}, population=4, generations=8, trials=1, seed=1,
+                 objective="items_delivered", patience=2)
+    best = [h["best"] for h in full.history]
+    assert full.generations == 8
+    # the first generation g >= 2 whose best equals the best two generations before
+    stop = next((g for g in range(2, 9) if best[g] == best[g - 2]), 8)
+    assert early.generations == stop
+    assert early.history == full.history[:stop + 1]
