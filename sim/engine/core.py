@@ -150,9 +150,14 @@ def wrap(a):
 @njit(cache=True, nogil=True, error_model='numpy')
 def region_at(W, x, y, kind):
     """Index of the first region of a kind (0 nest, 1 area) containing the point, or -1."""
-    rr = W.reg_rect
+    return region_in(W.reg_rect, W.reg_kind, x, y, kind)
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def region_in(rr, rk, x, y, kind):
+    """:func:`region_at` on the world's region arrays (for loops that took them out of W once)."""
     for k in range(rr.shape[0]):
-        if W.reg_kind[k] == kind and rr[k, 0] <= x <= rr[k, 2] and rr[k, 1] <= y <= rr[k, 3]:
+        if rk[k] == kind and rr[k, 0] <= x <= rr[k, 2] and rr[k, 1] <= y <= rr[k, 3]:
             return k
     return -1
 

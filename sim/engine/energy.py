@@ -9,15 +9,21 @@ def charge(S, R, i, v, w, cmd):
     """Add one tick's energy for forward speed v (m/tick) and turn w (rad/tick): the table of
     Chapter 4 (forward, turning, stationary, +carrying, per second) or Eq. 6.1's polynomial per
     wheel; wear (Eq. 6.10) for the commanded speed ``cmd`` (cm/s) while driving."""
+    charge_in(S, R.energy, R.carry, R.wear, i, v, w, cmd)
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def charge_in(S, energy, carry, wear, i, v, w, cmd):
+    """:func:`charge` on the robots' arrays (see :func:`physics.free_in`)."""
     dt = S.dt
     if S.energy_poly:
         s = v / (0.01 * dt) if v > 0 else (abs(w) / dt * S.axle / 2 * 100.0 if w != 0 else 0.0)
         p = S.p0 + s * (S.p1 + s * (S.p2 + s * (S.p3 + s * S.p4)))
-        R.energy[i] += 2.0 * p * dt
+        energy[i] += 2.0 * p * dt
     else:
         e = S.e_fwd if v > 0 else (S.e_turn if w != 0 else S.e_still)
-        if R.carry[i] >= 0:
+        if carry[i] >= 0:
             e += S.e_carry
-        R.energy[i] += e * dt
+        energy[i] += e * dt
     if S.zeta > 0 and v > 0:
-        R.wear[i] = max(0.0, R.wear[i] - cmd * dt / S.zeta)
+        wear[i] = max(0.0, wear[i] - cmd * dt / S.zeta)

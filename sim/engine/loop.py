@@ -18,11 +18,11 @@ from numba import njit, typeof, types
 from .behaviours import (ACT_NONE, ACT_PICK_UP, ACT_RECORD, DIRECT, HEADING, approach_item, avoid, go_home,
                          go_to_area, hormone_steer, idle, random_walk, wall_follow)
 from .core import (B_APPROACH, B_AVOID, B_GO_HOME, B_GO_TO_AREA, B_IDLE, B_RANDOM_WALK, B_STEER, B_WALL_FOLLOW,
-                   O_SPEED, dist_to_nest, in_nest, region_at, wrap)
-from .energy import charge
+                   O_SPEED, dist_to_nest, in_nest, region_in, wrap)
+from .energy import charge_in
 from .events import apply_events
 from .metrics import finished, record, record_point
-from .physics import deposit, free_spot, pick_up, wheels_from_heading
+from .physics import deposit, free_in, pick_up, wheels
 from .sensing import gather_inputs, sense
 
 
@@ -60,6 +60,19 @@ def act(W, S, R, tick, O, omap, state, bmap):
     r_wear = R.wear
     r_x = R.x
     r_y = R.y
+    r_energy = R.energy
+    r_turn_mech = R.turn_mech
+    r_wall_on = R.wall_on
+    r_rcell_start = R.rcell_start
+    r_rcell_items = R.rcell_items
+    w_walls = W.walls
+    w_wall_box = W.wall_box
+    w_reg_rect = W.reg_rect
+    w_reg_kind = W.reg_kind
+    w_reg_area = W.reg_area
+    w_floor_factor = W.floor_factor
+    bx0, by0 = W.bbox[0], W.bbox[1]
+    radius, fcell, fnx, fny = S.radius, S.fcell, S.fnx, S.fny
     for i in range(n):
         if not r_active[i]:
             continue
@@ -75,9 +88,9 @@ def act(W, S, R, tick, O, omap, state, bmap):
             cmd = O[omap[O_SPEED], i]
         factor = 1.0
         if S.nareas > 0:
-            area_reg = region_at(W, r_x[i], r_y[i], 1)
+            area_reg = region_in(w_reg_rect, w_reg_kind, r_x[i], r_y[i], 1)
             if area_reg >= 0:
-                factor = W.floor_factor[r_typ[i], r_area_floor[W.reg_area[area_reg]]]
+                factor = w_floor_factor[r_typ[i], r_area_floor[w_reg_area[area_reg]]]
         v_max = cmd * factor * r_wear[i] * 0.01 * dt          # m per tick
         # the behaviour registry: behaviour id (the index in sim.host.BEHAVIOURS) -> its function
         # (dispatched here, not in a function of its own: see the performance notes)
@@ -104,7 +117,7 @@ def act(W, S, R, tick, O, omap, state, bmap):
         elif action == ACT_RECORD:
             record_point(W, S, R, r_near_wall_x[i], r_near_wall_y[i])
         if mode == HEADING:
-            v, w = wheels_from_heading(S, R, i, a, b, v_max)
+            v, w = wheels(S, r_turn_mech, i, a, b, v_max)
         else:
             v, w = a, b
         # turn, then drive unless that overlaps a wall or a robot
@@ -122,7 +135,8 @@ def act(W, S, R, tick, O, omap, state, bmap):
                 step = v * math.cos(a_k)
                 nxp = r_x[i] + step * math.cos(th + side * a_k)
                 nyp = r_y[i] + step * math.sin(th + side * a_k)
-                if free_spot(W, S, R, i, nxp, nyp, 1):
+                if free_in(w_walls, r_wall_on, w_wall_box, r_x, r_y, r_active, r_rcell_start, r_rcell_items, radius,
+                           fcell, fnx, fny, bx0, by0, i, nxp, nyp, 1):
                     r_x[i], r_y[i] = nxp, nyp
                     moved = True
                     v = step
@@ -132,7 +146,7 @@ def act(W, S, R, tick, O, omap, state, bmap):
         if r_carry[i] >= 0 and in_nest(S, r_x[i], r_y[i]):
             deposit(W, S, R, i, tick)
         r_speed_now[i] = (v / (0.01 * dt)) if moved else 0.0
-        charge(S, R, i, v, w, cmd)
+        charge_in(S, r_energy, r_carry, r_wear, i, v, w, cmd)
         # jam figures: wanted to drive and did not (a refused move or a turn in place)
         if wants:
             r_moving_ticks[i] += 1

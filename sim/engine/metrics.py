@@ -44,23 +44,24 @@ def metrics_markdown() -> str:
 def record_point(W, S, R, px, py):
     """Count a mapped point unless a counted one is within 15 cm (the Chapter 3 metric)."""
     nx, ny = S.mnx, S.mny
+    map_head, map_next, map_x, map_y, counters = R.map_head, R.map_next, R.map_x, R.map_y, R.counters
     cx = int((px - W.bbox[0]) / MAP_CELL)
     cy = int((py - W.bbox[1]) / MAP_CELL)
     for gy in range(max(cy - 1, 0), min(cy + 2, ny)):
         for gx in range(max(cx - 1, 0), min(cx + 2, nx)):
-            q = R.map_head[gy * nx + gx]
+            q = map_head[gy * nx + gx]
             while q >= 0:
-                if math.hypot(R.map_x[q] - px, R.map_y[q] - py) < MAP_CELL:
+                if math.hypot(map_x[q] - px, map_y[q] - py) < MAP_CELL:
                     return False
-                q = R.map_next[q]
-    k = R.counters[CT_NMAP]
-    if k >= R.map_x.shape[0] or not (0 <= cx < nx and 0 <= cy < ny):
+                q = map_next[q]
+    k = counters[CT_NMAP]
+    if k >= map_x.shape[0] or not (0 <= cx < nx and 0 <= cy < ny):
         return False
-    R.map_x[k], R.map_y[k] = px, py
+    map_x[k], map_y[k] = px, py
     c = cy * nx + cx
-    R.map_next[k] = R.map_head[c]
-    R.map_head[c] = k
-    R.counters[CT_NMAP] = k + 1
+    map_next[k] = map_head[c]
+    map_head[c] = k
+    counters[CT_NMAP] = k + 1
     return True
 
 

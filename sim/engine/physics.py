@@ -18,17 +18,23 @@ def wheels_from_heading(S, R, i, hx, hy, v_max):
     SetWheelSpeedsFromVector: no turn within ``no_turn``; a hard turn (in place) above
     ``hard_turn``; a soft turn (both wheels forward, one slower) above ``soft_turn`` when
     going straight, kept until within ``no_turn`` again."""
+    return wheels(S, R.turn_mech, i, hx, hy, v_max)
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def wheels(S, turn_mech, i, hx, hy, v_max):
+    """:func:`wheels_from_heading` with the robots' turn mechanisms as an array."""
     ang = math.atan2(hy, hx)
     a = abs(ang)
     base = min(math.hypot(hx, hy), v_max)
-    mech = R.turn_mech[i]
+    mech = turn_mech[i]
     if a <= S.no_turn:
         mech = NO_TURN
     elif a > S.hard_turn:
         mech = HARD_TURN
     elif mech == NO_TURN and a > S.soft_turn:
         mech = SOFT_TURN
-    R.turn_mech[i] = mech
+    turn_mech[i] = mech
     if mech == NO_TURN:
         s1, s2 = base, base
     elif mech == SOFT_TURN:
@@ -51,14 +57,15 @@ def wheels_from_heading(S, R, i, hx, hy, v_max):
 @njit(cache=True, nogil=True, error_model='numpy')
 def free_spot(W, S, R, i, x, y, grid_ok):
     """No wall and no active robot other than i closer than the body radius (``grid_ok`` < 0:
-    without the robot grid, checking every robot).
+    without the robot grid, checking every robot)."""
+    return free_in(W.walls, R.wall_on, W.wall_box, R.x, R.y, R.active, R.rcell_start, R.rcell_items, S.radius,
+                   S.fcell, S.fnx, S.fny, W.bbox[0], W.bbox[1], i, x, y, grid_ok)
 
-    Hot loops read arrays taken out of the world tuples once, before the loop: an attribute of a
-    tuple read inside a loop costs an atomic reference count per iteration."""
-    r = S.radius
-    walls, wall_on = W.walls, R.wall_on
-    xs, ys, active = R.x, R.y, R.active
-    wbox = W.wall_box
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def free_in(walls, wall_on, wbox, xs, ys, active, rstart, ritems, r, cell, nx, ny, x0, y0, i, x, y, grid_ok):
+    """:func:`free_spot` on arrays: a caller in a per-robot loop takes them out of the world
+    tuples once (an array read from a tuple costs an atomic reference-count pair per read)."""
     for k in range(walls.shape[0]):
         if wall_on[k] and wbox[k, 0] - r <= x <= wbox[k, 2] + r and wbox[k, 1] - r <= y <= wbox[k, 3] + r:
             d, _, _ = seg_point(walls[k, 0], walls[k, 1], walls[k, 2], walls[k, 3], x, y)
@@ -70,11 +77,8 @@ def free_spot(W, S, R, i, x, y, grid_ok):
             if j != i and active[j] and (xs[j] - x) ** 2 + (ys[j] - y) ** 2 < r2:
                 return False
         return True
-    rstart, ritems = R.rcell_start, R.rcell_items
-    cell = S.fcell
-    nx, ny = S.fnx, S.fny
-    cx = int((x - W.bbox[0]) / cell)
-    cy = int((y - W.bbox[1]) / cell)
+    cx = int((x - x0) / cell)
+    cy = int((y - y0) / cell)
     for gy in range(max(cy - 1, 0), min(cy + 2, ny)):
         for gx in range(max(cx - 1, 0), min(cx + 2, nx)):
             c = gy * nx + gx

@@ -14,7 +14,7 @@ from numba import njit
 
 from .core import (CT_ACTIVE, CT_DELIVERED, CT_DROPPED, CT_ITEMS_DIRTY, CT_ITEMS_VERSION, CT_NMSG, I_AT_NEST, I_AVOIDING,
                    I_COLLISION, I_DELIVERED, I_DEMAND, I_FLOOR, I_HOLDING, I_IN_AREA, I_ITEM_VISIBLE, I_OBSTACLE,
-                   I_PICKED_UP, I_SPEED_NOW, I_SWARM_SIZE, build_grid, in_nest, line_of_sight, region_at,
+                   I_PICKED_UP, I_SPEED_NOW, I_SWARM_SIZE, build_grid, in_nest, region_in,
                    seg_point, segments_cross, wrap)
 
 
@@ -72,6 +72,12 @@ def sense(W, S, R, tick, need_msgs):
     r_wall_on = R.wall_on
     r_x = R.x
     r_y = R.y
+    icell, inx, iny = S.icell, S.inx, S.iny
+    bx0, by0 = W.bbox[0], W.bbox[1]
+    w_reg_rect, w_reg_kind, w_reg_area = W.reg_rect, W.reg_kind, W.reg_area
+    counters = R.counters
+    n_active = float(counters[CT_ACTIVE])
+    nareas = S.nareas
     for i in range(n):
         if not active[i]:
             for q in range(HX.shape[0]):
@@ -103,8 +109,8 @@ def sense(W, S, R, tick, need_msgs):
                     vx += w * fx / L
                     vy += w * fy / L
         rd, rb = 1e9, 0.0
-        cx0 = int((xi - W.bbox[0]) / cell)
-        cy0 = int((yi - W.bbox[1]) / cell)
+        cx0 = int((xi - bx0) / cell)
+        cy0 = int((yi - by0) / cell)
         for gy in range(max(cy0 - 1, 0), min(cy0 + 2, ny)):
             for gx in range(max(cx0 - 1, 0), min(cx0 + 2, nx)):
                 c = gy * nx + gx
@@ -138,12 +144,14 @@ def sense(W, S, R, tick, need_msgs):
         elif cam > 0:
             # the nearest item in range; line of sight is tested for it alone, and only if
             # that fails are all candidates tested (same answer, far fewer tests)
-            best = nearest_item(W, S, R, xi, yi, cam, False)
-            if best >= 0 and not line_of_sight(W, R, xi, yi, r_item_x[best], r_item_y[best]):
-                best = nearest_item(W, S, R, xi, yi, cam, True)
+            best = nearest_item(r_icell_start, r_icell_items, r_item_x, r_item_y, r_item_state, walls, wall_on, wbox,
+                                icell, inx, iny, bx0, by0, xi, yi, cam, False)
+            if best >= 0 and not _clear_boxed(walls, wall_on, wbox, xi, yi, r_item_x[best], r_item_y[best]):
+                best = nearest_item(r_icell_start, r_icell_items, r_item_x, r_item_y, r_item_state, walls, wall_on, wbox,
+                                    icell, inx, iny, bx0, by0, xi, yi, cam, True)
         r_vis_item[i] = best
         r_cam_x[i], r_cam_y[i], r_cam_ver[i] = xi, yi, items_ver
-        area_reg = region_at(W, xi, yi, 1) if S.nareas > 0 else -1
+        area_reg = region_in(w_reg_rect, w_reg_kind, xi, yi, 1) if nareas > 0 else -1
         HX[I_AVOIDING, i] = 1.0 if r_avoid_flag[i] else 0.0
         HX[I_COLLISION, i] = 1.0 if touch else 0.0
         HX[I_ITEM_VISIBLE, i] = 1.0 if best >= 0 else 0.0
@@ -153,24 +161,21 @@ def sense(W, S, R, tick, need_msgs):
         HX[I_PICKED_UP, i] = 1.0 if r_picked_ev[i] else 0.0
         HX[I_DEMAND, i] = demand
         HX[I_SPEED_NOW, i] = r_speed_now[i]
-        HX[I_FLOOR, i] = float(W.reg_area[area_reg]) if area_reg >= 0 else 0.0
+        HX[I_FLOOR, i] = float(w_reg_area[area_reg]) if area_reg >= 0 else 0.0
         HX[I_IN_AREA, i] = 1.0 if area_reg >= 0 else 0.0
         HX[I_OBSTACLE, i] = 1.0 if wd < rng else 0.0
-        HX[I_SWARM_SIZE, i] = float(R.counters[CT_ACTIVE])
+        HX[I_SWARM_SIZE, i] = n_active
     if need_msgs:
         messages(W, S, R)
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
-def nearest_item(W, S, R, xi, yi, cam, need_los):
-    """The nearest free item within ``cam`` of (xi, yi) (with line of sight if asked), or -1."""
+def nearest_item(istart, iitems, ix, iy, istate, walls, wall_on, wbox, icell, inx, iny, x0, y0, xi, yi, cam, need_los):
+    """The nearest free item within ``cam`` of (xi, yi) (with line of sight if asked), or -1.
+    (Arrays come as arguments, not in the world tuples: see :func:`messages`.)"""
     best, best_d2 = -1, cam * cam
-    icell = S.icell
-    inx, iny = S.inx, S.iny
-    ix0 = int((xi - W.bbox[0]) / icell)
-    iy0 = int((yi - W.bbox[1]) / icell)
-    istart, iitems, ix, iy, istate = R.icell_start, R.icell_items, R.item_x, R.item_y, R.item_state
-    walls, wall_on = W.walls, R.wall_on
+    ix0 = int((xi - x0) / icell)
+    iy0 = int((yi - y0) / icell)
     # rings of cells outward from the robot's own; stop once a ring cannot hold anything nearer
     # than the best so far (or than the camera's range)
     for k in range(max(inx, iny)):
@@ -190,7 +195,7 @@ def nearest_item(W, S, R, xi, yi, cam, need_los):
                             continue
                         dx, dy = ix[it] - xi, iy[it] - yi
                         d2 = dx * dx + dy * dy
-                        if d2 < best_d2 and (not need_los or _clear(walls, wall_on, xi, yi, ix[it], iy[it])):
+                        if d2 < best_d2 and (not need_los or _clear_boxed(walls, wall_on, wbox, xi, yi, ix[it], iy[it])):
                             best, best_d2 = it, d2
                 gx += 1 if (edge or k == 0) else 2 * k
     return best
@@ -207,41 +212,68 @@ def _clear(walls, wall_on, x1, y1, x2, y2):
 @njit(cache=True, nogil=True, error_model='numpy')
 def messages(W, S, R):
     """Range-and-bearing: active robots within range with line of sight, as a CSR list; at
-    most ``max_msgs`` per robot per tick (the host's max_neighbours), the rest counted."""
+    most ``max_msgs`` per robot per tick (the host's max_neighbours), the rest counted.
+
+    Every array is taken out of the world tuples once, before the loops: an array read from a
+    tuple inside the pair loop costs an atomic reference-count increment and decrement per read,
+    which was half of a Chapter 3 tick (see the performance notes in sim/engine/__init__.py)."""
     n = R.x.shape[0]
     rab = S.rab
-    walls = W.walls
-    build_grid(W, R.x, R.y, R.active, S.ccell, S.cnx, S.cny, R.ccell_start, R.ccell_items)
+    walls, wall_on, wbox = W.walls, R.wall_on, W.wall_box
+    xs, ys, ths, active = R.x, R.y, R.th, R.active
+    cstart, citems = R.ccell_start, R.ccell_items
+    msg_off, msg_src, msg_dist, msg_bear = R.msg_off, R.msg_src, R.msg_dist, R.msg_bear
+    counters = R.counters
+    build_grid(W, xs, ys, active, S.ccell, S.cnx, S.cny, cstart, citems)
     cell = S.ccell
     nx, ny = S.cnx, S.cny
-    cap = R.msg_src.shape[0]
+    x0, y0 = W.bbox[0], W.bbox[1]
+    max_msgs = S.max_msgs
+    cap = msg_src.shape[0]
     k = 0
-    R.msg_off[0] = 0
+    dropped = 0
+    msg_off[0] = 0
     for i in range(n):
-        if R.active[i]:
-            xi, yi = R.x[i], R.y[i]
+        if active[i]:
+            xi, yi = xs[i], ys[i]
             got = 0
-            cx0 = int((xi - W.bbox[0]) / cell)
-            cy0 = int((yi - W.bbox[1]) / cell)
+            cx0 = int((xi - x0) / cell)
+            cy0 = int((yi - y0) / cell)
             for gy in range(max(cy0 - 1, 0), min(cy0 + 2, ny)):
                 for gx in range(max(cx0 - 1, 0), min(cx0 + 2, nx)):
                     c = gy * nx + gx
-                    for q in range(R.ccell_start[c], R.ccell_start[c + 1]):
-                        j = R.ccell_items[q]
+                    for q in range(cstart[c], cstart[c + 1]):
+                        j = citems[q]
                         if j == i:
                             continue
-                        d = math.hypot(R.x[j] - xi, R.y[j] - yi)
-                        if d <= rab and line_of_sight(W, R, xi, yi, R.x[j], R.y[j]):
-                            if got >= S.max_msgs or k >= cap:
-                                R.counters[CT_DROPPED] += 1
+                        xj, yj = xs[j], ys[j]
+                        d = math.hypot(xj - xi, yj - yi)
+                        if d <= rab and _clear_boxed(walls, wall_on, wbox, xi, yi, xj, yj):
+                            if got >= max_msgs or k >= cap:
+                                dropped += 1
                                 continue
-                            R.msg_src[k] = j
-                            R.msg_dist[k] = d * 100.0   # cm
-                            R.msg_bear[k] = wrap(math.atan2(R.y[j] - yi, R.x[j] - xi) - R.th[i])
+                            msg_src[k] = j
+                            msg_dist[k] = d * 100.0   # cm
+                            msg_bear[k] = wrap(math.atan2(yj - yi, xj - xi) - ths[i])
                             k += 1
                             got += 1
-        R.msg_off[i + 1] = k
-    R.counters[CT_NMSG] = k
+        msg_off[i + 1] = k
+    counters[CT_DROPPED] += dropped
+    counters[CT_NMSG] = k
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def _clear_boxed(walls, wall_on, wbox, x1, y1, x2, y2):
+    """Line of sight (:func:`core.line_of_sight`), skipping walls whose bounding box misses the
+    segment's (the same answer, fewer tests)."""
+    lo_x, hi_x = min(x1, x2), max(x1, x2)
+    lo_y, hi_y = min(y1, y2), max(y1, y2)
+    for k in range(walls.shape[0]):
+        if wbox[k, 2] < lo_x or wbox[k, 0] > hi_x or wbox[k, 3] < lo_y or wbox[k, 1] > hi_y:
+            continue
+        if wall_on[k] and segments_cross(x1, y1, x2, y2, walls[k, 0], walls[k, 1], walls[k, 2], walls[k, 3]):
+            return False
+    return True
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
