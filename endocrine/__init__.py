@@ -2,6 +2,9 @@
 
 Front end: :func:`check_file` / :func:`check_text` (diagnostics, IR, graph, analysis).
 Kernels: :func:`compile_model` gives a :class:`Controller` (Numba or the reference interpreter).
+Simulations and experiments (:mod:`endocrine.api`, loaded on first use, with pandas):
+:func:`run`, :func:`experiment`, :func:`reproduce`, :func:`load_results`; pictures:
+:func:`draw`. See docs/python-api.md.
 """
 from __future__ import annotations
 
@@ -32,5 +35,27 @@ from .frontend import CheckResult, check_file, check_text, load_model  # noqa: E
 from .runtime import Controller, KernelError, Messages, State  # noqa: E402
 from .targets import compile_model  # noqa: E402
 
+# The Python API of the simulator, loaded on first use: `import endocrine` stays light (no
+# pandas, no simulator engine) until one of these names is used.
+_LAZY = {name: ("api", name) for name in ("run", "experiment", "reproduce", "load_results", "prepare", "simulate",
+                                  "RunResult", "ExperimentResult", "ReproduceResult", "Results", "EndocrineError")}
+_LAZY["draw"] = ("drawing", "draw_model")
+_LAZY["ModelGraph"] = ("drawing", "ModelGraph")
+
+
+def __getattr__(name):
+    where = _LAZY.get(name)
+    if where is None:
+        raise AttributeError(f"module 'endocrine' has no attribute '{name}'")
+    import importlib
+    value = getattr(importlib.import_module(f"{__name__}.{where[0]}"), where[1])
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))
+
+
 __all__ = ["__version__", "CheckResult", "check_file", "check_text", "load_model", "compile_model",
-           "Controller", "KernelError", "Messages", "State"]
+           "Controller", "KernelError", "Messages", "State"] + sorted(_LAZY)

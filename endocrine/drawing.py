@@ -215,3 +215,88 @@ def draw(g: nx.DiGraph, path: str | Path, fmt: str, params: bool = False, title:
     fig.savefig(path, format=fmt, dpi=dpi if fmt == "png" else None, bbox_inches="tight",
                 metadata={"Date": None} if fmt == "svg" else None)
     plt.close(fig)
+
+
+class ModelGraph:
+    """A model's hormone network as a picture for notebooks and scripts (what ``endocrine
+    graph`` draws): shown inline in Jupyter (``_repr_svg_``), ``save(path)`` as SVG or PNG,
+    ``dot`` (Graphviz text), ``nodes`` and ``edges`` (plain data).
+
+    >>> g = draw_model("models/ch4/sleep.endo")
+    >>> g
+    <ModelGraph sleep_arbitration: 13 nodes, 24 edges; states search, approach, carry, retreat, rest>
+    >>> g.svg.lstrip().startswith("<?xml") and "</svg>" in g.svg
+    True
+    """
+
+    def __init__(self, graph: nx.DiGraph, name: str, title: str | None = None, params: bool = False):
+        self.graph, self.name, self.title, self.params = graph, name, title, params
+        self._svg = None
+
+    @property
+    def nodes(self) -> list[dict]:
+        return [{"id": n, **d} for n, d in _visible(self.graph, self.params).nodes(data=True)]
+
+    @property
+    def edges(self) -> list[dict]:
+        return [{"source": u, "target": v, **d} for u, v, d in _visible(self.graph, self.params).edges(data=True)]
+
+    @property
+    def state_names(self) -> list[str]:
+        return [d["name"] for d in self.nodes if d["kind"] == "state"]
+
+    @property
+    def dot(self) -> str:
+        return to_dot(self.graph, self.params)
+
+    @property
+    def svg(self) -> str:
+        if self._svg is None:
+            import io
+            buf = io.BytesIO()
+            draw(self.graph, buf, "svg", self.params, title=self.title)
+            self._svg = buf.getvalue().decode("utf-8")
+        return self._svg
+
+    def _repr_svg_(self) -> str:
+        return self.svg
+
+    def save(self, path, fmt: str | None = None) -> Path:
+        """Write the picture (``svg`` or ``png``, by default from the extension; ``dot``)
+        atomically. Returns the path."""
+        from .outputs import atomic_output
+        fmt = (fmt or Path(path).suffix.lstrip(".")).lower()
+        if fmt not in ("svg", "png", "dot"):
+            raise ValueError(f"cannot draw to '{path}': give a .svg, .png or .dot file (or fmt=)")
+        with atomic_output(path) as tmp:
+            if fmt == "dot":
+                tmp.write_text(self.dot, encoding="utf-8")
+            else:
+                draw(self.graph, tmp, fmt, self.params, title=self.title)
+        return Path(path)
+
+    def __repr__(self) -> str:
+        n, e = len(self.nodes), len(self.edges)
+        states = self.state_names
+        return f"<ModelGraph {self.name}: {n} nodes, {e} edges" + (f"; states {', '.join(states)}>" if states else ">")
+
+
+def draw_model(model, params: bool = False) -> ModelGraph:
+    """The :class:`ModelGraph` of a model: a .endo path, a :class:`~endocrine.CheckResult`, a
+    :class:`~endocrine.Controller` or an IR model (``endocrine.draw`` is this function).
+    ``params`` also draws the parameters."""
+    from . import ir
+    from .frontend import CheckResult, load_model
+    from .graph import build_graph
+    if isinstance(model, CheckResult):
+        if not model.ok:
+            raise ValueError(f"{model.path} has errors; fix them to draw it")
+        m = model.model
+    elif isinstance(model, ir.Model):
+        m = model
+    elif hasattr(model, "model") and isinstance(getattr(model, "model"), ir.Model):   # a Controller
+        m = model.model
+    else:
+        m = load_model(model)
+    title = f"{m.name}: {m.doc or ''}".strip(": ")
+    return ModelGraph(build_graph(m), m.name, title, params)

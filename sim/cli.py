@@ -41,42 +41,78 @@ def _params(pairs) -> dict:
 
 
 def load_everything(model, scenario, params, robots=None, ticks=None, checked=True):
-    """(controller, simulation), or a click error naming what is wrong. ``checked``: a value
-    becoming NaN or infinite stops the run with robot, tick, value and .endo line."""
-    import endocrine
-    from .experiment import short_run
-    from .runner import ScenarioMismatch, Simulation
-    from .scenario import ScenarioError, load
+    """(controller, simulation), or a click error naming what is wrong (:func:`endocrine.api.prepare`).
+    ``checked``: a value becoming NaN or infinite stops the run with robot, tick, value and .endo line."""
+    from endocrine.api import EndocrineError, prepare
     try:
-        sc = short_run(load(scenario), ticks)
-    except ScenarioError as e:
-        raise click.ClickException(str(e))
-    except UnicodeDecodeError:
-        raise click.ClickException(f"scenario {scenario}: not UTF-8 text") from None
-    if not Path(model).exists():
-        raise click.UsageError(f"no such model file: {model}")
-    res = endocrine.check_file(model)
-    if not res.ok:
-        from endocrine.diagnostics import render
-        for d in res.diagnostics:
-            click.echo(render(d, res.sources), err=True)
-        raise click.ClickException(f"{model} has errors; nothing run")
-    try:
-        ctl = endocrine.compile_model(res.model, params=params, checked=checked)
-    except ValueError as e:
-        raise click.ClickException(str(e))
-    ctl.input_files = [str(model)] + [f for f in res.model.files if f] + \
-        ([str(scenario)] if str(scenario).endswith(".toml") else [])
-    try:
-        sim = Simulation(ctl, sc, robots=robots, ticks=ticks)
-    except (ScenarioMismatch, ValueError) as e:
-        raise click.ClickException(str(e))
-    return ctl, sim
+        return prepare(model, scenario, params, robots, ticks, checked)
+    except EndocrineError as e:
+        raise _click_error(e) from None
+
+
+def _click_error(e):
+    """The click error for an :class:`endocrine.EndocrineError` (its diagnostics printed first)."""
+    if e.details:
+        click.echo(e.details, err=True)
+    return click.UsageError(str(e)) if e.usage else click.ClickException(str(e))
+
+
+def _verbosity(f):
+    """``--quiet`` / ``--verbose`` for a long command (they set :mod:`endocrine.progress`)."""
+    from endocrine import progress as P
+
+    def set_level(ctx, param, value):
+        # click processes the options given on the command line first, then the others: a
+        # flag not given resets the level only when neither was given (CliRunner reuses a process)
+        if not value:
+            if "endocrine.verbosity" not in ctx.meta:
+                P.set_level(P.NORMAL)
+            return
+        other = ctx.meta.get("endocrine.verbosity")
+        if other and other != param.name:
+            raise click.UsageError("--quiet and --verbose exclude each other")
+        ctx.meta["endocrine.verbosity"] = param.name
+        P.set_level(P.QUIET if param.name == "quiet" else P.VERBOSE)
+
+    f = click.option("--verbose", "-v", is_flag=True, expose_value=False, callback=set_level,
+                     help="more status lines on stderr (timings, every replicate)")(f)
+    f = click.option("--quiet", "-q", is_flag=True, expose_value=False, callback=set_level,
+                     help="no status or progress lines on stderr; results and errors only")(f)
+    return f
+
+
+def _say(message: str, verbose_only: bool = False) -> None:
+    from endocrine.progress import NORMAL, VERBOSE, status
+    status(message, at=VERBOSE if verbose_only else NORMAL)
+
+
+def _progress(label: str, unit: str = "replicates"):
+    """(callback (n, total), stop) for experiment/reproduce: a bar on a terminal, progress lines
+    otherwise (every 10% or 30 s), nothing with --quiet."""
+    from endocrine.progress import QUIET, LineProgress, level
+    if level() == QUIET:
+        return None, lambda: None
+    if not sys.stderr.isatty():
+        return LineProgress(label, unit=unit), lambda: None
+    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TaskProgressColumn, TextColumn,
+                               TimeElapsedColumn, TimeRemainingColumn)
+    prog = Progress(TextColumn(unit), BarColumn(), MofNCompleteColumn(), TaskProgressColumn(), TimeElapsedColumn(),
+                    TimeRemainingColumn())
+    prog.start()
+    task = prog.add_task(label, total=None)
+
+    def progress(n, total):
+        if total is not None:
+            prog.update(task, total=total, completed=n)
+        else:
+            prog.advance(task, n)
+    return progress, prog.stop
 
 
 def series(sim, r) -> dict:
-    cols = list(E.METRICS) + [f"occupancy:{s}" for s in sim.ctl.layout.states]
-    return {c: r.samples[:, k].tolist() for k, c in enumerate(cols)}
+    """One replicate's samples, {metric: [value per sample]} (``RunResult.series`` has them as a DataFrame)."""
+    from endocrine.api import RunResult
+    return RunResult(sim, [r], {}).series_dict(r)
 
 
 def register(main: click.Group):
@@ -96,10 +132,15 @@ def register(main: click.Group):
     @click.option("--trace-robots", default="0", show_default=True, help="robots to trace, e.g. 0,1,2")
     @click.option("--render", type=click.Path(), default=None, help="picture (.png/.svg) or animation (.gif) of replicate 0")
     @click.option("--unchecked", is_flag=True, help="do not stop when a value becomes NaN or infinite (faster)")
+    @click.option("--csv", "csv_out", type=click.Path(), default=None,
+                  help="write the final metrics, one row per replicate and one column per metric, as CSV")
+    @_verbosity
     def run(model, scenario, robots, trials, seed, params, params_file, ticks, workers, as_json, trace, trace_robots,
-            render, unchecked):
+            render, unchecked, csv_out):
         """Run a model in a scenario of the simulator and print the metrics. A value becoming
-        NaN or infinite stops the run with the robot, tick, value and .endo line (exit 1)."""
+        NaN or infinite stops the run with the robot, tick, value and .endo line (exit 1).
+        The Python API does the same: ``endocrine.run(model, scenario, ...)`` (docs/python-api.md)."""
+        from endocrine.api import EndocrineError, simulate
         from endocrine.outputs import atomic_output, check_output
         values = {}
         if params_file:
@@ -110,16 +151,17 @@ def register(main: click.Group):
                 raise click.ClickException(str(e))
         values.update(_params(params))
         early = [model, scenario, params_file]
-        for opt, path in (("--trace", trace), ("--render", render)):
-            if path:
-                check_output(path, early, opt)
-        if trace and render and check_output(trace).resolve() == check_output(render).resolve():
-            raise click.UsageError("--trace and --render name the same file")
+        outs = [(opt, path) for opt, path in (("--trace", trace), ("--render", render), ("--csv", csv_out)) if path]
+        for opt, path in outs:
+            check_output(path, early, opt)
+        for i, (opt_a, a) in enumerate(outs):
+            for opt_b, b in outs[i + 1:]:
+                if check_output(a).resolve() == check_output(b).resolve():
+                    raise click.UsageError(f"{opt_a} and {opt_b} name the same file")
         ctl, sim = load_everything(model, scenario, values, robots, ticks, checked=not unchecked)
         inputs = ctl.input_files + [params_file]
-        for opt, path in (("--trace", trace), ("--render", render)):
-            if path:
-                check_output(path, inputs, opt)
+        for opt, path in outs:
+            check_output(path, inputs, opt)
         try:
             tids = [int(x) for x in trace_robots.split(",") if x.strip()] if trace else []
         except ValueError:
@@ -132,33 +174,30 @@ def register(main: click.Group):
         path_every = 0
         if render:
             path_every = 10 if Path(render).suffix.lower() != ".gif" else max(10, sim.n_ticks // 200)
-        from .runner import engine_is_compiled
-        if not engine_is_compiled():
-            click.echo("compiling the simulator engine (once per installed version; about two minutes on "
-                       "a 2-core machine)...", err=True)
-        t0 = time.perf_counter()
         try:
-            results = _run_with_progress(sim, seed, trials, workers, tids, path_every)
+            result = _run_with_progress(simulate, sim, seed, trials, workers, tids, path_every, model)
         except RUNTIME_ERRORS as e:
             raise click.ClickException(f"the model failed while running: {e}")
-        except ValueError as e:      # the scenario cannot hold this swarm (start region, items)
-            raise click.ClickException(str(e))
-        wall = time.perf_counter() - t0
+        except EndocrineError as e:      # the scenario cannot hold this swarm (start region, items)
+            raise _click_error(e) from None
+        results = result.replicates
         if trace:
             with atomic_output(trace, inputs, "--trace") as tmp:
                 write_trace(sim, results[0], tids, tmp)
-            click.echo(f"wrote {trace}", err=True)
+            _say(f"wrote {trace}")
         if render:
             from .render import render_run
             with atomic_output(render, inputs, "--render") as tmp:
                 render_run(sim, results[0], tmp, seed)
-            click.echo(f"wrote {render}", err=True)
-        config = {"model": str(model), "model_name": ctl.model.name, "scenario": sim.scenario.name,
-                  "robots": sim.n_robots, "ticks": sim.n_ticks, "trials": trials, "seed": seed,
-                  "params": ctl.params, "sample_every": sim.scenario.sample_every}
-        reps = [{"replicate": r.replicate, "final": final_metrics(sim, r), "series": series(sim, r)} for r in results]
+            _say(f"wrote {render}")
+        if csv_out:
+            with atomic_output(csv_out, inputs, "--csv") as tmp:
+                result.final.to_csv(tmp, index=False)
+            _say(f"wrote {csv_out}")
+        doc = result.to_json()
+        reps = doc["replicates"]
         if as_json:
-            click.echo(json.dumps({"config": config, "replicates": reps}, sort_keys=True))
+            click.echo(json.dumps(doc, sort_keys=True))
             return
         keys = ["items_delivered", "energy", "energy_efficiency", "food_per_energy", "target_pct", "mapped_points",
                 "correct_pct", "stop_tick"]
@@ -174,7 +213,7 @@ def register(main: click.Group):
         for r in rows:
             click.echo("  ".join(c.rjust(w) for c, w in zip(r, widths)))
         _print_jam(sim, reps)
-        click.echo(f"({wall:.1f} s)", err=True)
+        _say(f"({result.seconds:.1f} s)")
 
     @main.command()
     @click.argument("model", type=click.Path())
@@ -193,6 +232,7 @@ def register(main: click.Group):
     @click.option("--elite", type=click.IntRange(0, 1000), default=1, show_default=True, help="individuals kept unchanged")
     @click.option("-o", "--output", type=click.Path(), default=None, help="write the best values for `run --params-file`")
     @click.option("--json", "as_json", is_flag=True, help="print the result and history as JSON")
+    @_verbosity
     def tune(model, scenario, ranges, population, generations, trials, seed, objective, minimize, robots, ticks,
              workers, elite, output, as_json):
         """Tune parameters with an elitist genetic algorithm (DEAP; roulette-wheel selection),
@@ -233,10 +273,11 @@ def register(main: click.Group):
                   f"objective {'-' if minimize else ''}{objective}")
         if output:
             atomic_write(output, params_file_text(res, header), ctl.input_files, "-o")
-            click.echo(f"wrote {output}", err=True)
+            _say(f"wrote {output}")
         if as_json:
+            from endocrine import __version__
             click.echo(json.dumps({"best": res.best, "fitness": res.fitness, "history": res.history,
-                                   "evaluations": res.evaluations, "config": header}))
+                                   "evaluations": res.evaluations, "config": header, "version": __version__}))
             return
         click.echo(header)
         click.echo(f"{'gen':>4} {'best':>12} {'mean':>12}  best parameters")
@@ -251,43 +292,30 @@ def register(main: click.Group):
                   help="results folder (default: out/<experiment name>)")
     @click.option("--workers", type=click.IntRange(1, 256), default=1, show_default=True, help="local processes")
     @click.option("--scheduler", default=None, metavar="tcp://HOST:PORT", help="run on a Dask distributed cluster")
+    @_verbosity
     def experiment(file, out, workers, scheduler):
         """Run an experiment file: conditions x swarm sizes x values x replicates, into SQLite.
-        Running the same command again resumes: only what is missing runs."""
-        from .experiment import ExperimentError, load, run_experiment
+        Running the same command again resumes: only what is missing runs. Progress: a bar on
+        a terminal, else a line every 10% or 30 s. Python: ``endocrine.experiment(file)``."""
+        from endocrine.api import EndocrineError, _experiment_of, experiment as run_experiment
         try:
-            exp, _ = load(file)
-        except ExperimentError as e:
-            raise click.ClickException(str(e))
+            exp, _, _ = _experiment_of(file)
+        except EndocrineError as e:
+            raise _click_error(e) from None
         out = Path(out or Path("out") / exp.name)
         from endocrine.outputs import check_output
         check_output(out, [file], "--out", folder=True)
-        if sys.stderr.isatty():
-            from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn,
-                                       TimeRemainingColumn, TaskProgressColumn)
-            prog = Progress(TextColumn("replicates"), BarColumn(), MofNCompleteColumn(), TaskProgressColumn(),
-                            TextColumn("{task.speed} /s" if False else ""), TimeElapsedColumn(), TimeRemainingColumn())
-            prog.start()
-            task = prog.add_task("exp", total=None)
-
-            def progress(n, total):
-                if total is not None:
-                    prog.update(task, total=total, completed=n)
-                else:
-                    prog.advance(task, n)
-        else:
-            prog, progress = None, None
+        progress, stop = _progress(exp.name)
         try:
-            res = run_experiment(file, out, workers, scheduler, progress)
-        except ExperimentError as e:
-            raise click.ClickException(str(e))
+            res = run_experiment(file, out, workers, scheduler, progress).summary
+        except EndocrineError as e:
+            raise _click_error(e) from None
         except RUNTIME_ERRORS as e:
             raise click.ClickException(f"a model failed while running (finished replicates are kept): {e}")
         except ValueError as e:
             raise click.ClickException(str(e))
         finally:
-            if prog:
-                prog.stop()
+            stop()
         rate = res["robot_ticks"] / res["seconds"] if res["seconds"] > 0 else 0
         click.echo(f"{exp.name}: {res['ran']} replicates run, {res['skipped']} already stored, "
                    f"{res['jobs']} in all; {res['seconds']:.1f} s, {rate:.3g} robot-ticks/s -> {res['database']}")
@@ -340,22 +368,25 @@ def register(main: click.Group):
     @click.option("--scheduler", default=None, metavar="tcp://HOST:PORT", help="run on a Dask distributed cluster")
     @click.option("--allow-degenerate", is_flag=True, help="exit 0 even when a comparison is degenerate (identical "
                                                            "samples, a missing partner); they stay flagged")
+    @_verbosity
     def reproduce(chapter, out, quick, replicates, workers, scheduler, allow_degenerate):
         """Run the thesis' protocols for a chapter (or all) and write report.md and results.json
         into OUT/<chapter>/. Resumable: running it again runs only what is missing."""
-        from .reproduce import run_chapter
-        from .experiment import ExperimentError
+        from endocrine.api import EndocrineError, reproduce as run_reproduce
         chapters = ["ch3", "ch4", "ch5", "ch6"] if chapter == "all" else [chapter]
         t0 = time.perf_counter()
         total_rt = 0
         degenerate = 0
         for ch in chapters:
+            progress, stop = _progress(ch)
             try:
-                res = run_chapter(ch, Path(out), quick, replicates, workers, scheduler)
-            except ExperimentError as e:
-                raise click.ClickException(str(e))
+                res = run_reproduce(ch, Path(out), quick, replicates, workers, scheduler, progress).results[ch]
+            except EndocrineError as e:
+                raise _click_error(e) from None
             except RUNTIME_ERRORS as e:
                 raise click.ClickException(f"a model failed while running (finished replicates are kept): {e}")
+            finally:
+                stop()
             total_rt += res["robot_ticks"]
             n_better = sum(1 for c in res["comparisons"] if c["better"] not in ("neither",))
             click.echo(f"{ch}: {len(res['comparisons'])} comparisons ({n_better} significant) -> "
@@ -403,6 +434,45 @@ def register(main: click.Group):
                 box_plot(groups, metric, tmp, Path(db).stem)
         click.echo(f"wrote {output}", err=True)
 
+    @main.command()
+    @click.argument("db", type=click.Path(exists=True, dir_okay=False))
+    @click.option("-o", "--output", type=click.Path(), required=True, help="the file to write (.csv or .parquet)")
+    @click.option("--format", "fmt", type=click.Choice(["csv", "parquet"]), default=None,
+                  help="default: from the extension of -o")
+    @click.option("--table", type=click.Choice(["final", "series"]), default="final", show_default=True,
+                  help="final: one row per replicate; series: one row per stored sample")
+    def export(db, output, fmt, table):
+        """Export a results database as a table with one column per metric: the final values
+        (one row per replicate, with condition, robots, replicate, seed and the parameters a
+        condition set) or the stored samples. Parquet needs pyarrow (pip install "endocrine[data]").
+        Python: ``endocrine.load_results(db).final``."""
+        from endocrine.api import EndocrineError, load_results
+        from endocrine.outputs import atomic_output, check_output
+        if fmt is None:
+            fmt = Path(output).suffix.lstrip(".").lower()
+            if fmt not in ("csv", "parquet"):
+                raise click.UsageError(f"cannot tell the format from '{output}'; give --format csv|parquet")
+        check_output(output, [db], "-o")
+        if fmt == "parquet":
+            try:
+                import pyarrow  # noqa: F401
+            except ImportError:
+                raise click.ClickException('--format parquet needs pyarrow: pip install "endocrine[data]" '
+                                           "(or pyarrow)") from None
+        try:
+            res = load_results(db)
+        except EndocrineError as e:
+            raise _click_error(e) from None
+        df = res.final if table == "final" else res.series
+        if df.empty:
+            raise click.ClickException(f"{db} holds no {'results' if table == 'final' else 'samples'}")
+        with atomic_output(output, [db], "-o") as tmp:
+            if fmt == "csv":
+                df.to_csv(tmp, index=False)
+            else:
+                df.to_parquet(tmp, index=False)
+        click.echo(f"wrote {output}: {len(df)} rows, {df.shape[1]} columns", err=True)
+
     @main.command("plot-trace")
     @click.argument("trace", type=click.Path(exists=True, dir_okay=False))
     @click.option("-o", "--output", type=click.Path(), required=True, help="PNG or SVG")
@@ -422,6 +492,7 @@ def register(main: click.Group):
     @click.option("--scenario", default="ch4/octagon", show_default=True)
     @click.option("--robots", "sizes", multiple=True, type=click.IntRange(1, 200_000), help="sizes (repeatable)")
     @click.option("--ticks", type=click.IntRange(10, 1_000_000), default=None, help="ticks per size (default: ~2e6 robot-ticks)")
+    @_verbosity
     def bench(model, scenario, sizes, ticks):
         """Robot-ticks per second per core for growing swarms at constant density, and the
         scaling exponent of the cost per tick from the smallest to the largest size.
@@ -462,7 +533,8 @@ def register(main: click.Group):
 
 def _tune_with_progress(run_tune, sim, bounds, population, generations, trials, seed, objective, minimize,
                         workers, elite, total):
-    if not sys.stderr.isatty():
+    from endocrine.progress import QUIET, level
+    if level() == QUIET or not sys.stderr.isatty():
         return run_tune(sim, bounds, population, generations, trials, seed, objective, minimize, workers, elite)
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
     with Progress(TextColumn("evaluations"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
@@ -499,14 +571,15 @@ def _fmt(v: float) -> str:
     return f"{v:.4g}"
 
 
-def _run_with_progress(sim, seed, trials, workers, tids, path_every):
-    if not sys.stderr.isatty() or trials * sim.n_robots * sim.n_ticks < 2e6:
-        return sim.run(seed, trials, workers, tids, path_every)
+def _run_with_progress(simulate, sim, seed, trials, workers, tids, path_every, model):
+    from endocrine.progress import QUIET, level
+    if level() == QUIET or not sys.stderr.isatty() or trials * sim.n_robots * sim.n_ticks < 2e6:
+        return simulate(sim, seed, trials, workers, tids, path_every, model=model)
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
     with Progress(TextColumn("replicates"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                   TimeRemainingColumn(), transient=True) as prog:
         task = prog.add_task("run", total=trials)
-        return sim.run(seed, trials, workers, tids, path_every, progress=lambda: prog.advance(task))
+        return simulate(sim, seed, trials, workers, tids, path_every, progress=lambda: prog.advance(task), model=model)
 
 
 def write_trace(sim, r, tids, path):

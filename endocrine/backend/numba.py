@@ -166,11 +166,21 @@ def numba_module(m: ir.Model, checked: bool = False):
         name = f"endocrine_kernel_{key}"      # sim.runner imports the kernel by this name
         mod = sys.modules.get(name)
         if mod is None:
+            if not _machine_code_cached(path):
+                from ..progress import status
+                status(f"compiling {m.name} (first run of this model: a few seconds)")
             spec = importlib.util.spec_from_file_location(name, path)
             mod = importlib.util.module_from_spec(spec)
             sys.modules[name] = mod
             spec.loader.exec_module(mod)
         return mod, source, spans, hit
+
+
+def _machine_code_cached(path) -> bool:
+    """Whether Numba's cache holds the compiled kernel of this module (``cache=True`` writes an
+    index ``<module>.step-<line>.py<ver>.nbi`` into ``__pycache__`` next to the source)."""
+    d = path.parent / "__pycache__"
+    return d.is_dir() and any(d.glob(f"{path.stem}.step-*.nbi"))
 
 
 def controller(m: ir.Model, params=None, checked: bool = False, families=None):

@@ -1,0 +1,608 @@
+"""The Python API: simulations, experiments and reproductions from Python (a notebook, a
+script), with results as pandas DataFrames. The ``endocrine`` commands ``run``,
+``experiment``, ``reproduce`` and ``export`` are thin layers over these functions.
+
+- :func:`run` runs a model in a scenario and returns a :class:`RunResult` (``.final``,
+  ``.series``, ``.trace``, ``.config``);
+- :func:`experiment` runs (or resumes) an experiment file or dict into SQLite and returns an
+  :class:`ExperimentResult`;
+- :func:`reproduce` runs a chapter's thesis protocols (:class:`ReproduceResult`);
+- :func:`load_results` reads a results database into DataFrames (:class:`Results`).
+
+Bad input raises :class:`EndocrineError` (a ``ValueError``) with a message naming the file,
+key or value; a model that fails while running raises :class:`endocrine.KernelError` (a value
+became NaN or infinite) or ``ZeroDivisionError`` with its .endo location.
+
+>>> import endocrine
+>>> try:
+...     endocrine.run("no/such/model.endo", "ch4/octagon")
+... except endocrine.EndocrineError as e:
+...     print(e)
+no such model file: no/such/model.endo
+>>> try:
+...     endocrine.experiment({"name": "x", "replicates": 0, "conditions": []})
+... except endocrine.EndocrineError as e:
+...     print(e)
+experiment: replicates: Input should be greater than or equal to 1
+"""
+from __future__ import annotations
+
+import html
+import json
+import math
+import time
+from collections.abc import Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Iterable
+
+from . import __version__
+from .progress import NORMAL, VERBOSE, status
+
+if TYPE_CHECKING:      # pragma: no cover
+    import pandas as pd
+
+__all__ = ["EndocrineError", "RunResult", "ExperimentResult", "ReproduceResult", "Results", "run", "prepare",
+           "simulate", "experiment", "reproduce", "load_results", "TICK_SECONDS"]
+
+#: the length of one simulator tick in seconds (the engine's dt)
+TICK_SECONDS = 0.1
+
+
+class EndocrineError(ValueError):
+    """Bad input (a missing file, a model with errors, a scenario that cannot serve a model, a
+    bad parameter): ``str(e)`` is the message; ``e.details`` the rendered diagnostics of a model
+    with errors (else ""); ``e.usage`` is True for a mistake in the call itself (exit 2 in the
+    CLI)."""
+
+    def __init__(self, message: str, details: str = "", usage: bool = False):
+        super().__init__(message)
+        self.details = details
+        self.usage = usage
+
+
+# ---- loading ------------------------------------------------------------------------------
+def _scenario(scenario, ticks):
+    from .sim.experiment import short_run
+    from .sim.scenario import Scenario, ScenarioError, load
+    if isinstance(scenario, Scenario):
+        sc = scenario
+    else:
+        try:
+            sc = load(str(scenario))
+        except ScenarioError as e:
+            raise EndocrineError(str(e)) from None
+        except UnicodeDecodeError:
+            raise EndocrineError(f"scenario {scenario}: not UTF-8 text") from None
+    return short_run(sc, ticks)
+
+
+def _controller(model, params, checked):
+    """(controller, files it was read from) for a path, an IR model or a compiled Controller."""
+    from . import ir
+    from .runtime import Controller
+    from .targets import compile_model
+    if isinstance(model, Controller):
+        ctl = model
+        if params:
+            # a new controller on the same kernel: the caller's keeps its parameters
+            new = Controller(ctl.model, ctl.kernel, ctl.target, dict(ctl.params), checked=ctl.checked,
+                             source=ctl.source, spans=ctl.spans)
+            try:
+                new.set_params(params)
+            except ValueError as e:
+                raise EndocrineError(str(e)) from None
+            ctl = new
+        return ctl, list(getattr(model, "input_files", []) or [])
+    if isinstance(model, ir.Model):
+        try:
+            return compile_model(model, params=params, checked=checked), [f for f in model.files if f]
+        except ValueError as e:
+            raise EndocrineError(str(e)) from None
+    if not isinstance(model, (str, Path)):
+        raise EndocrineError(f"model must be a path to a .endo file or a compiled Controller, got "
+                             f"{type(model).__name__}", usage=True)
+    if not Path(model).is_file():
+        raise EndocrineError(f"no such model file: {model}", usage=True)
+    from .frontend import check_file
+    res = check_file(model)
+    if not res.ok:
+        from .diagnostics import render
+        details = "\n".join(render(d, res.sources) for d in res.diagnostics)
+        raise EndocrineError(f"{model} has errors; nothing run", details=details)
+    try:
+        ctl = compile_model(res.model, params=params, checked=checked)
+    except ValueError as e:
+        raise EndocrineError(str(e)) from None
+    return ctl, [str(model)] + [f for f in res.model.files if f]
+
+
+def prepare(model, scenario, params: Mapping[str, float] | None = None, robots: int | None = None,
+            ticks: int | None = None, checked: bool = True):
+    """(controller, simulation) ready to run: the model checked and compiled (or a compiled
+    Controller taken as it is, with ``params`` applied to a copy), the scenario loaded (a name
+    such as ``"ch4/octagon"``, a TOML file or a Scenario), and the two checked against each
+    other. ``checked``: a value becoming NaN or infinite stops the run with robot, tick, value
+    and .endo line. The controller's ``input_files`` lists the files read."""
+    from .sim.runner import ScenarioMismatch, Simulation
+    for name, v in (("robots", robots), ("ticks", ticks)):
+        if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
+            raise EndocrineError(f"{name} must be a whole number >= 1, got {v!r}", usage=True)
+    sc = _scenario(scenario, ticks)
+    ctl, files = _controller(model, dict(params or {}), checked)
+    if ctl.target != "numba":
+        raise EndocrineError(f"the simulator runs compiled (numba) controllers; got target '{ctl.target}' "
+                             "(compile_model(..., target='numba'))", usage=True)
+    ctl.input_files = files + ([str(scenario)] if str(scenario).endswith(".toml") else [])
+    try:
+        sim = Simulation(ctl, sc, robots=robots, ticks=ticks)
+    except (ScenarioMismatch, ValueError) as e:
+        raise EndocrineError(str(e)) from None
+    return ctl, sim
+
+
+# ---- running ----------------------------------------------------------------------------------
+def run(model, scenario, robots: int | None = None, trials: int = 1, params: Mapping[str, float] | None = None,
+        seed: int = 0, ticks: int | None = None, workers: int = 1, trace=False, checked: bool = True) -> "RunResult":
+    """Run a model in a scenario of the simulator: ``trials`` replicates with ``seed`` (the
+    numbers of ``endocrine run --seed``; the same whatever ``workers``).
+
+    ``model``: a .endo path or a compiled :class:`~endocrine.Controller`; ``scenario``: a name
+    (``"ch4/octagon"``), a TOML file or a Scenario; ``robots``, ``ticks``: default the
+    scenario's; ``params``: parameter overrides; ``trace``: True keeps every robot's hormones,
+    state, inputs and outputs every tick of replicate 0 (``.trace``), or a list of robot numbers
+    to keep. Returns a :class:`RunResult`.
+    """
+    _check_count("trials", trials)
+    _check_count("workers", workers)
+    _check_count("seed", seed, low=0)
+    ctl, sim = prepare(model, scenario, params, robots, ticks, checked)
+    if trace is True:
+        tids = list(range(sim.n_robots))
+    elif trace is False or trace is None:
+        tids = []
+    else:
+        try:
+            tids = [int(t) for t in trace]
+        except (TypeError, ValueError):
+            raise EndocrineError(f"trace must be True, False or robot numbers, got {trace!r}", usage=True) from None
+    return simulate(sim, seed=seed, trials=trials, workers=workers, trace_robots=tids,
+                    model=model if isinstance(model, (str, Path)) else None)
+
+
+def _check_count(name, v, low=1):
+    if isinstance(v, bool) or not isinstance(v, int) or v < low:
+        raise EndocrineError(f"{name} must be a whole number >= {low}, got {v!r}", usage=True)
+
+
+def simulate(sim, seed: int = 0, trials: int = 1, workers: int = 1, trace_robots: Iterable[int] = (),
+             path_every: int = 0, progress=None, model=None) -> "RunResult":
+    """Run a prepared simulation (:func:`prepare`): what :func:`run` and ``endocrine run`` do
+    after loading. ``progress()`` is called after each replicate."""
+    from .sim.runner import engine_is_compiled
+    tids = list(trace_robots)
+    bad = [t for t in tids if not 0 <= t < sim.n_robots]
+    if bad:
+        raise EndocrineError(f"trace: robot {bad[0]} is not in a swarm of {sim.n_robots}", usage=True)
+    if not engine_is_compiled():
+        status("compiling the simulator engine (once per installed version; about two minutes on a 2-core "
+               "machine)...")
+    status(f"running {sim.ctl.model.name} in {sim.scenario.name}: {sim.n_robots} robots, {sim.n_ticks} ticks, "
+           f"{trials} replicate{'s' if trials != 1 else ''}, seed {seed}", at=VERBOSE)
+    t0 = time.perf_counter()
+    try:
+        results = sim.run(seed, trials, workers, tids, path_every, progress=progress)
+    except ValueError as e:      # the scenario cannot hold this swarm (start region, items)
+        raise EndocrineError(str(e)) from None
+    wall = time.perf_counter() - t0
+    ctl = sim.ctl
+    config = {"model": str(model) if model is not None else ctl.model.name, "model_name": ctl.model.name,
+              "scenario": sim.scenario.name, "robots": sim.n_robots, "ticks": sim.n_ticks, "trials": trials,
+              "seed": seed, "params": dict(ctl.params), "sample_every": sim.scenario.sample_every,
+              "version": __version__}
+    for r in results:
+        status(f"  replicate {r.replicate}: {r.loop_seconds:.2f} s in the tick loop, stopped at tick {r.stop_tick}",
+               at=VERBOSE)
+    return RunResult(sim, results, config, tids, wall)
+
+
+# ---- DataFrames ------------------------------------------------------------------------------
+def _pd():
+    import pandas as pd
+    return pd
+
+
+def _metric_order(names: Iterable[str]) -> list[str]:
+    """The engine's metrics first (in their order), then the stop tick, occupancy, jam figures."""
+    from .sim import engine as E
+    names = list(dict.fromkeys(names))
+    first = [m for m in E.METRICS if m != "tick" and m in names] + [m for m in ("stop_tick",) if m in names]
+    rest = [m for m in names if m not in first]
+    key = lambda m: (0 if m.startswith("occupancy:") else 2 if ":" in m else 1)
+    return first + sorted(rest, key=key)
+
+
+def _html_table(df, max_rows: int = 12) -> str:
+    return df.to_html(max_rows=max_rows, float_format=lambda v: f"{v:.4g}", border=0)
+
+
+class RunResult:
+    """What :func:`run` returns.
+
+    - ``final``: a DataFrame, one row per replicate (``replicate``, ``seed``, then one column
+      per metric: the engine's metrics, ``stop_tick``, ``occupancy:<state>``, the jam figures
+      and ``time:<state>``/``blocked:<state>``; see docs/simulator.md);
+    - ``series``: long form, one row per replicate, sample and metric: ``replicate``,
+      ``time`` (s), ``tick``, ``metric``, ``value``;
+    - ``trace`` (with ``trace=``): replicate 0's traced robots every tick, an xarray Dataset
+      (dims ``tick``, ``robot``) when xarray is installed, else the DataFrame ``trace_frame``
+      (one row per tick and robot);
+    - ``config``: model, scenario, robots, ticks, trials, seed, parameters, endocrine version;
+    - ``to_csv(path, table="final")``, ``to_json()`` (what ``endocrine run --json`` prints).
+    """
+
+    def __init__(self, sim, replicates: list, config: dict, trace_robots=(), seconds: float = 0.0):
+        self.sim = sim
+        self.replicates = replicates          # the simulator's ReplicateResult objects
+        self.config = config
+        self.trace_robots = list(trace_robots)
+        self.seconds = seconds
+        self._final = self._series = self._trace_frame = None
+
+    # plain data
+    @property
+    def model_name(self) -> str:
+        return self.sim.ctl.model.name
+
+    @property
+    def state_names(self) -> list[str]:
+        return list(self.sim.ctl.layout.states)
+
+    @property
+    def metric_names(self) -> list[str]:
+        return [c for c in self.final.columns if c not in ("replicate", "seed")]
+
+    def finals(self) -> list[dict]:
+        """The final metrics of each replicate, as dicts (``endocrine.sim.runner.final_metrics``)."""
+        from .sim.runner import final_metrics
+        return [final_metrics(self.sim, r) for r in self.replicates]
+
+    def series_dict(self, r) -> dict:
+        """One replicate's samples: {metric: [value per sample]} (the ``tick`` column included)."""
+        from .sim import engine as E
+        cols = list(E.METRICS) + [f"occupancy:{s}" for s in self.sim.ctl.layout.states]
+        return {c: r.samples[:, k].tolist() for k, c in enumerate(cols)}
+
+    def to_json(self) -> dict:
+        """{"config": ..., "replicates": [{"replicate", "final", "series"}]}: ``endocrine run --json``."""
+        return {"config": self.config,
+                "replicates": [{"replicate": r.replicate, "final": f, "series": self.series_dict(r)}
+                               for r, f in zip(self.replicates, self.finals())]}
+
+    @property
+    def final(self) -> "pd.DataFrame":
+        if self._final is None:
+            pd = _pd()
+            rows = self.finals()
+            cols = _metric_order(k for row in rows for k in row)
+            data = [{"replicate": r.replicate, "seed": self.config["seed"], **{c: f.get(c) for c in cols}}
+                    for r, f in zip(self.replicates, rows)]
+            self._final = pd.DataFrame(data, columns=["replicate", "seed"] + cols)
+        return self._final
+
+    @property
+    def series(self) -> "pd.DataFrame":
+        if self._series is None:
+            pd = _pd()
+            import numpy as np
+            from .sim import engine as E
+            metrics = [m for m in E.METRICS if m != "tick"] + [f"occupancy:{s}" for s in self.sim.ctl.layout.states]
+            parts = []
+            for r in self.replicates:
+                s = r.samples
+                n = s.shape[0]
+                ticks = s[:, 0].astype(np.int64)
+                parts.append(pd.DataFrame({
+                    "replicate": np.full(n * len(metrics), r.replicate, dtype=np.int64),
+                    "time": np.tile(ticks * TICK_SECONDS, len(metrics)),
+                    "tick": np.tile(ticks, len(metrics)),
+                    "metric": np.repeat(metrics, n),
+                    "value": s[:, 1:1 + len(metrics)].T.reshape(-1)}))
+            df = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(
+                columns=["replicate", "time", "tick", "metric", "value"])
+            self._series = df.sort_values(["replicate", "metric", "tick"], kind="stable").reset_index(drop=True)
+        return self._series
+
+    def _trace(self):
+        r = self.replicates[0] if self.replicates else None
+        if r is None or r.trace is None or not self.trace_robots:
+            raise EndocrineError("this run kept no trace; run it with trace=True (or trace=[robot numbers])")
+        return r.trace
+
+    @property
+    def trace_frame(self) -> "pd.DataFrame":
+        """The trace as a DataFrame: one row per tick and traced robot (replicate 0): ``tick``,
+        ``time`` (s), ``robot``, each hormone (by name), ``memory:<m>``, ``prev:<let>``,
+        ``input:<x>``, ``output:<o>`` and ``state`` (the state's name)."""
+        if self._trace_frame is None:
+            pd = _pd()
+            import numpy as np
+            tr = self._trace()
+            T, R, C = tr.shape
+            cols = self.sim.trace_columns()
+            flat = tr.reshape(T * R, C)
+            data = {"tick": np.repeat(np.arange(T), R), "time": np.repeat(np.arange(T), R) * TICK_SECONDS,
+                    "robot": np.tile(np.asarray(self.trace_robots[:R], dtype=np.int64), T)}
+            for k, c in enumerate(cols[:-1]):
+                data[c] = flat[:, k]
+            states = self.sim.ctl.layout.states
+            data["state"] = pd.Categorical.from_codes(flat[:, -1].astype(np.int64), categories=list(states)) \
+                if states else [""] * (T * R)
+            self._trace_frame = pd.DataFrame(data)
+        return self._trace_frame
+
+    @property
+    def trace(self):
+        """An xarray Dataset (dims ``tick`` and ``robot``; a variable per hormone, memory, input,
+        output and ``state``; coordinate ``time`` in seconds) when xarray is installed
+        (``pip install "endocrine[data]"``), else :attr:`trace_frame`."""
+        try:
+            import xarray as xr
+        except ImportError:
+            return self.trace_frame
+        import numpy as np
+        tr = self._trace()
+        T, R, _ = tr.shape
+        cols = self.sim.trace_columns()
+        kinds = {"memory:": "memory", "prev:": "previous value", "input:": "input", "output:": "output"}
+        data = {}
+        for k, c in enumerate(cols[:-1]):
+            kind = next((v for p, v in kinds.items() if c.startswith(p)), "hormone")
+            data[c] = (("tick", "robot"), tr[:, :, k].copy(), {"kind": kind})
+        states = list(self.sim.ctl.layout.states)
+        idx = tr[:, :, -1].astype(np.int64)
+        data["state"] = (("tick", "robot"), np.asarray(states, dtype=object)[idx] if states else
+                         np.full((T, R), "", dtype=object), {"kind": "state"})
+        return xr.Dataset(data, coords={"tick": np.arange(T), "robot": np.asarray(self.trace_robots[:R]),
+                                        "time": ("tick", np.arange(T) * TICK_SECONDS, {"units": "s"})},
+                          attrs={"model": self.model_name, "scenario": self.config["scenario"],
+                                 "seed": self.config["seed"], "replicate": 0, "endocrine": __version__})
+
+    def to_csv(self, path, table: str = "final") -> Path:
+        """Write ``final`` (default), ``series`` or ``trace`` (the :attr:`trace_frame`) as CSV,
+        atomically, never onto the model or scenario file. Returns the path."""
+        from .outputs import OutputError, atomic_output
+        frames = {"final": lambda: self.final, "series": lambda: self.series, "trace": lambda: self.trace_frame}
+        if table not in frames:
+            raise EndocrineError(f"table must be one of {', '.join(frames)}, got {table!r}", usage=True)
+        df = frames[table]()
+        try:
+            with atomic_output(path, getattr(self.sim.ctl, "input_files", [])) as tmp:
+                df.to_csv(tmp, index=False)
+        except OutputError as e:
+            raise EndocrineError(str(e), usage=True) from None
+        return Path(path)
+
+    def _summary(self) -> str:
+        c = self.config
+        return (f"{self.model_name} in {c['scenario']}: {c['robots']} robots, {c['ticks']} ticks, "
+                f"{c['trials']} replicate{'s' if c['trials'] != 1 else ''}, seed {c['seed']}")
+
+    def __repr__(self) -> str:
+        f = self.final
+        shown = [m for m in ("items_delivered", "energy", "energy_efficiency", "blocked_pct") if m in f]
+        med = ", ".join(f"{m} {f[m].median():.4g}" for m in shown)
+        tr = f"; trace of {len(self.trace_robots)} robots" if self.trace_robots else ""
+        return (f"<RunResult {self._summary()}; median {med}{tr}; states {', '.join(self.state_names)}; "
+                f".final {f.shape[0]}x{f.shape[1]}, .series {len(self.series)} rows>")
+
+    def _repr_html_(self) -> str:
+        return (f"<p><b>RunResult</b> {html.escape(self._summary())} (endocrine {__version__}, "
+                f"{self.seconds:.1f} s)</p>" + _html_table(self.final))
+
+
+# ---- experiments -------------------------------------------------------------------------------
+def _experiment_of(spec):
+    """(Experiment, base folder, input file or None) from a TOML path, a dict or an Experiment."""
+    from pydantic import ValidationError
+    from .sim.experiment import Experiment, ExperimentError, load
+    if isinstance(spec, Experiment):
+        return spec, Path.cwd(), None
+    if isinstance(spec, Mapping):
+        try:
+            return Experiment.model_validate(dict(spec)), Path.cwd(), None
+        except ValidationError as e:
+            msgs = [f"experiment: {'.'.join(map(str, err['loc'])) or '(top)'}: {err['msg']}" for err in e.errors()]
+            raise EndocrineError("\n".join(msgs)) from None
+    if not isinstance(spec, (str, Path)):
+        raise EndocrineError(f"an experiment is a TOML file or a dict, got {type(spec).__name__}", usage=True)
+    if not Path(spec).is_file():
+        raise EndocrineError(f"no such experiment file: {spec}", usage=True)
+    try:
+        exp, base = load(spec)
+    except ExperimentError as e:
+        raise EndocrineError(str(e)) from None
+    return exp, base, str(spec)
+
+
+def experiment(spec, out=None, workers: int = 1, scheduler: str | None = None, progress=None) -> "ExperimentResult":
+    """Run (or resume) an experiment: conditions x swarm sizes x values x replicates, stored in
+    ``out/results.sqlite`` (default ``out/<name>``). ``spec``: a TOML file (models relative to
+    it) or a dict of the same keys (models relative to the current folder). Only what is not
+    stored yet runs. ``progress``: a callback ``(n, total)``, or True for progress lines on
+    stderr. Returns an :class:`ExperimentResult`; its ``final`` and ``series`` load the
+    database.
+    """
+    from .outputs import OutputError, check_output
+    from .sim.experiment import ExperimentError, run_study
+    _check_count("workers", workers)
+    exp, base, file = _experiment_of(spec)
+    out = Path(out) if out is not None else Path("out") / exp.name
+    try:
+        check_output(out, [file] if file else [], "out", folder=True)
+    except OutputError as e:
+        raise EndocrineError(str(e), usage=True) from None
+    if progress is True:
+        from .progress import LineProgress
+        progress = LineProgress(exp.name)
+    try:
+        res = run_study(exp, base, out, workers, scheduler, progress or None)
+    except ExperimentError as e:
+        raise EndocrineError(str(e)) from None
+    return ExperimentResult(exp.name, Path(res["database"]), res)
+
+
+class Results:
+    """A results database read into DataFrames (:func:`load_results`).
+
+    - ``final``: one row per replicate: ``condition``, ``robots``, ``replicate``, ``seed``,
+      ``param:<name>`` for each parameter (and scenario key, ``param:set.<key>``) set by a
+      condition or sweep, ``seconds``, then one column per metric;
+    - ``series``: one row per stored sample: ``condition``, ``robots``, ``replicate``,
+      ``tick``, ``time`` (s), then one column per metric;
+    - ``meta``: the experiment and the versions that ran it.
+    """
+
+    def __init__(self, path: Path, final, series, meta: dict):
+        self.path, self.final, self.series, self.meta = Path(path), final, series, meta
+
+    @property
+    def metric_names(self) -> list[str]:
+        skip = ("condition", "robots", "replicate", "seed", "seconds")
+        return [c for c in self.final.columns if c not in skip and not c.startswith("param:")]
+
+    @property
+    def conditions(self) -> list[str]:
+        return list(dict.fromkeys(self.final["condition"]))
+
+    def __repr__(self) -> str:
+        return (f"<Results {self.path.name}: {len(self.final)} replicates, conditions "
+                f"{', '.join(self.conditions) or '-'}; {len(self.metric_names)} metrics; "
+                f"{len(self.series)} samples>")
+
+    def _repr_html_(self) -> str:
+        return f"<p><b>Results</b> {html.escape(str(self.path))}</p>" + _html_table(self.final)
+
+
+def load_results(db) -> Results:
+    """Read a results database (``endocrine experiment`` or :func:`experiment`) into DataFrames,
+    one column per metric; the database is opened read-only. See :class:`Results`."""
+    pd = _pd()
+    from .sim.experiment import ExperimentError, Store
+    try:
+        store = Store(Path(db), readonly=True)
+    except ExperimentError as e:
+        raise EndocrineError(str(e)) from None
+    con = store.db
+    meta = dict(con.execute("SELECT key, value FROM meta").fetchall())
+    rows = con.execute("SELECT job, condition, robots, params, replicate, seed, final, seconds FROM replicates "
+                       "ORDER BY condition, robots, replicate").fetchall()
+    finals, params = [], []
+    for job, cond, n, ps, k, seed, fin, secs in rows:
+        p = json.loads(ps)
+        params += [q for q in p if q not in params]
+        finals.append(({"condition": cond, "robots": n, "replicate": k, "seed": seed, "seconds": secs},
+                       {f"param:{q}": v for q, v in p.items()}, json.loads(fin)))
+    metrics = _metric_order(m for _, _, f in finals for m in f)
+    head = ["condition", "robots", "replicate", "seed"] + [f"param:{q}" for q in params] + ["seconds"]
+    final = pd.DataFrame([{**a, **b, **f} for a, b, f in finals], columns=head + metrics)
+    srows = con.execute("SELECT r.condition, r.robots, r.replicate, s.tick, s.metrics FROM samples s JOIN "
+                        "replicates r ON r.job = s.job ORDER BY r.condition, r.robots, r.replicate, s.sample").fetchall()
+    recs = [{"condition": c, "robots": n, "replicate": k, "tick": t, "time": t * TICK_SECONDS, **json.loads(m)}
+            for c, n, k, t, m in srows]
+    smetrics = _metric_order(m for r in recs for m in r if m not in ("condition", "robots", "replicate", "tick", "time"))
+    series = pd.DataFrame(recs, columns=["condition", "robots", "replicate", "tick", "time"] + smetrics)
+    con.close()
+    return Results(Path(db), final, series, meta)
+
+
+class ExperimentResult:
+    """What :func:`experiment` returns: ``name``, ``database`` (the SQLite file), ``summary``
+    (jobs, ran, skipped, seconds, robot_ticks), and the stored results as DataFrames:
+    ``final``, ``series`` (see :class:`Results`)."""
+
+    def __init__(self, name: str, database: Path, summary: dict):
+        self.name, self.database, self.summary = name, Path(database), summary
+        self._results = None
+
+    @property
+    def results(self) -> Results:
+        if self._results is None:
+            self._results = load_results(self.database)
+        return self._results
+
+    @property
+    def final(self):
+        return self.results.final
+
+    @property
+    def series(self):
+        return self.results.series
+
+    def __repr__(self) -> str:
+        s = self.summary
+        return (f"<ExperimentResult {self.name}: {s['ran']} replicates run, {s['skipped']} already stored, "
+                f"{s['jobs']} in all -> {self.database}>")
+
+    def _repr_html_(self) -> str:
+        return f"<p><b>ExperimentResult</b> {html.escape(repr(self)[18:-1])}</p>" + _html_table(self.final)
+
+
+# ---- reproductions -----------------------------------------------------------------------------
+CHAPTERS = ("ch3", "ch4", "ch5", "ch6")
+
+
+class ReproduceResult:
+    """What :func:`reproduce` returns: ``results`` ({chapter: the content of its
+    results.json}), ``out`` (the folder), ``reports`` ({chapter: report.md}) and
+    ``comparisons``, a DataFrame of every comparison (with a ``chapter`` column)."""
+
+    def __init__(self, results: dict, out: Path):
+        self.results, self.out = results, Path(out)
+
+    @property
+    def reports(self) -> dict:
+        return {ch: self.out / ch / "report.md" for ch in self.results}
+
+    @property
+    def comparisons(self):
+        pd = _pd()
+        rows = [{"chapter": ch, **c} for ch, r in self.results.items() for c in r["comparisons"]]
+        return pd.DataFrame(rows)
+
+    @property
+    def degenerate(self) -> int:
+        return sum(r.get("degenerate", 0) for r in self.results.values())
+
+    def __repr__(self) -> str:
+        parts = [f"{ch}: {len(r['comparisons'])} comparisons" for ch, r in self.results.items()]
+        return f"<ReproduceResult {'; '.join(parts)} -> {self.out}>"
+
+    def _repr_html_(self) -> str:
+        return f"<p><b>ReproduceResult</b> {html.escape(repr(self)[17:-1])}</p>" + _html_table(self.comparisons)
+
+
+def reproduce(chapter: str = "all", out="out/reproduce", quick: bool = False, replicates: int | None = None,
+              workers: int = 1, scheduler: str | None = None, progress=None) -> ReproduceResult:
+    """Run the thesis' protocols of a chapter (``"ch3"`` .. ``"ch6"``, or ``"all"``) and write
+    ``report.md`` and ``results.json`` into ``out/<chapter>/`` (resumable). ``quick``: the
+    small version for CI. ``progress``: a callback ``(n, total)`` (restarted for each study), or
+    True for progress lines on stderr."""
+    from .sim.experiment import ExperimentError
+    from .sim.reproduce import run_chapter
+    chapters = list(CHAPTERS) if chapter == "all" else [chapter]
+    if any(ch not in CHAPTERS for ch in chapters):
+        raise EndocrineError(f"chapter must be one of {', '.join(CHAPTERS)} or all, got {chapter!r}", usage=True)
+    if replicates is not None:
+        _check_count("replicates", replicates)
+    _check_count("workers", workers)
+    results = {}
+    for ch in chapters:
+        cb = progress
+        if progress is True:
+            from .progress import LineProgress
+            cb = LineProgress(ch)
+        try:
+            results[ch] = run_chapter(ch, Path(out), quick, replicates, workers, scheduler, cb or None)
+        except ExperimentError as e:
+            raise EndocrineError(str(e)) from None
+    return ReproduceResult(results, Path(out))
