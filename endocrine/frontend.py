@@ -40,6 +40,45 @@ class CheckResult:
     def errors(self) -> list[Diagnostic]:
         return [d for d in self.diagnostics if d.severity == "error"]
 
+    @property
+    def warnings(self) -> list[Diagnostic]:
+        return [d for d in self.diagnostics if d.severity != "error"]
+
+    @property
+    def state_names(self) -> list[str]:
+        return [s.name for s in self.model.states] if self.model else []
+
+    @property
+    def hormone_names(self) -> list[str]:
+        return [h.name for h in self.model.hormones] if self.model else []
+
+    def report(self) -> str:
+        """Every diagnostic rendered as ``endocrine check`` prints it (no colour)."""
+        from .diagnostics import render
+        return "\n".join(render(d, self.sources) for d in self.diagnostics)
+
+    def draw(self, params: bool = False):
+        """The model's graph (:class:`endocrine.ModelGraph`; drawn inline in a notebook)."""
+        from .drawing import draw_model
+        return draw_model(self, params)
+
+    def explain(self) -> str:
+        """The static analysis of every hormone as a table (``endocrine check --explain``)."""
+        from .explain import explain_table
+        if self.model is None or self.analysis is None:
+            raise ValueError(f"{self.path} could not be analysed (it has errors)")
+        return explain_table(self)
+
+    def __repr__(self) -> str:
+        e, w = len(self.errors), len(self.warnings)
+        counts = f"{e} error{'s' if e != 1 else ''}, {w} warning{'s' if w != 1 else ''}"
+        if self.model is None:
+            return f"<CheckResult {self.path}: {counts}; no model>"
+        m = self.model
+        return (f"<CheckResult {self.path}: {'ok' if self.ok else 'errors'} ({counts}); model {m.name}"
+                f"{' for host ' + m.host if m.host else ''}: hormones {', '.join(self.hormone_names) or '-'}; "
+                f"states {', '.join(self.state_names) or '-'}>")
+
 
 def check_file(path: str | Path, display: str | None = None, search_path=()) -> CheckResult:
     """Check one model file and everything it imports. Imports are looked up relative to the

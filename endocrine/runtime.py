@@ -313,12 +313,35 @@ class State:
         """The state index of each robot (see ``layout.states``)."""
         return self.I[int(self.off[self.layout.I[0].index])]
 
+    @property
     def state_names(self) -> list[str]:
-        return [self.layout.states[i] for i in self.state]
+        """The state name of each robot. (It was a method: ``state.state_names()`` still works.)"""
+        return _CallableList(self.layout.states[i] for i in self.state)
+
+    @property
+    def robots(self) -> int:
+        return self.n
+
+    def __repr__(self) -> str:
+        counts: dict[str, int] = {}
+        for i in self.state:
+            name = self.layout.states[i] if 0 <= i < len(self.layout.states) else str(i)
+            counts[name] = counts.get(name, 0) + 1
+        fam = f"; families {', '.join(f'{k}={v}' for k, v in self.families.items())}" if self.families else ""
+        states = ", ".join(f"{k} {v}" for k, v in counts.items())
+        return f"<State of {self.layout.model}: {self.n} robots, tick {self.tick}; in states: {states}{fam}>"
 
     def copy(self) -> "State":
         return State(self.layout, self.n, dict(self.families), self.off.copy(), self.F.copy(), self.I.copy(),
                      self.EP.copy(), self.EN.copy(), self.tick)
+
+
+class _CallableList(list):
+    """A list that can also be called (returning itself as a plain list), for names that were
+    methods and became properties."""
+
+    def __call__(self) -> list:
+        return list(self)
 
 
 @dataclass
@@ -389,6 +412,51 @@ class Controller:
         self._state_slot = self.layout.I[0].index
         if params:
             self.set_params(params)
+
+    # -- plain data --
+    @property
+    def name(self) -> str:
+        return self.model.name
+
+    @property
+    def state_names(self) -> list[str]:
+        return list(self.layout.states)
+
+    @property
+    def initial_state(self) -> str | None:
+        return self.layout.states[self.layout.initial] if self.layout.states else None
+
+    @property
+    def hormone_names(self) -> list[str]:
+        return [s.name for s in self.layout.hormones]
+
+    @property
+    def input_names(self) -> list[str]:
+        return [s.name for s in self.layout.X]
+
+    @property
+    def output_names(self) -> list[str]:
+        return [s.name for s in self.layout.O]
+
+    @property
+    def param_names(self) -> list[str]:
+        return list(self.layout.params)
+
+    def draw(self, params: bool = False):
+        """The model's graph (:class:`endocrine.ModelGraph`; drawn inline in a notebook)."""
+        from .drawing import draw_model
+        return draw_model(self.model, params)
+
+    def __repr__(self) -> str:
+        def names(xs, most=6):
+            return ", ".join(xs[:most]) + (f", ... ({len(xs)} in all)" if len(xs) > most else "")
+        mode = f"{self.target}, checked" if self.checked else self.target
+        states = self.state_names
+        parts = [f"hormones {names(self.hormone_names) or '-'}",
+                 f"states {names(states) or '-'}" + (f" (initial {self.initial_state})" if states else ""),
+                 f"inputs {names(self.input_names) or '-'}", f"outputs {names(self.output_names) or '-'}",
+                 f"{len(self.param_names)} parameters"]
+        return f"<Controller {self.model.name} ({mode}): " + "; ".join(parts) + ">"
 
     # -- parameters --
     def set_params(self, params: Mapping[str, float]) -> None:
