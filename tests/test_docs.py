@@ -1,4 +1,6 @@
 import re
+
+import pytest
 from pathlib import Path
 
 from endocrine.diagnostics import CATALOG, Diagnostic, Span, render
@@ -65,3 +67,40 @@ def test_gallery_covers_every_model():
         key = f"{p.parent.name}/{p.stem}"
         assert f"### `{key}.endo`" in text, f"{key} missing from docs/models.md (run python docs/make_gallery.py)"
         assert Path("docs/models", f"{p.parent.name}_{p.stem}.png").is_file()
+
+
+# ---- the Python snippets run as written ------------------------------------------------------
+SKIP = "# not run"        # a block whose first line starts so is shown, not run (it says why)
+PYTHON_DOCS = ["README.md", "docs/python-api.md", "docs/embedding.md"]
+
+
+def python_blocks(doc: str) -> list[str]:
+    return re.findall(r"```python\n(.*?)```", Path(doc).read_text(), re.S)
+
+
+@pytest.mark.parametrize("doc", PYTHON_DOCS)
+def test_python_snippets_run_as_written(doc, capsys):
+    """Each document's python blocks run in order in one namespace, as a reader would paste them
+    (from the top of the checkout)."""
+    blocks = python_blocks(doc)
+    assert blocks, f"{doc} has no python blocks"
+    ran = 0
+    ns: dict = {"__name__": "__snippet__"}
+    for i, code in enumerate(blocks):
+        if code.lstrip().startswith(SKIP):
+            continue
+        try:
+            exec(compile(code, f"{doc} (python block {i + 1})", "exec"), ns)
+        except Exception as e:      # name the block, not just the line
+            pytest.fail(f"{doc}, python block {i + 1} fails: {type(e).__name__}: {e}")
+        ran += 1
+    assert ran >= 1
+    capsys.readouterr()
+
+
+def test_skipped_snippets_say_why():
+    for doc in PYTHON_DOCS:
+        for code in python_blocks(doc):
+            first = code.lstrip().split("\n", 1)[0]
+            if first.startswith(SKIP):
+                assert len(first) > len(SKIP) + 5, f"{doc}: a skipped block must say why: {first!r}"
