@@ -115,10 +115,9 @@ def _layers(g: nx.DiGraph) -> dict[str, int]:
 
 def draw(g: nx.DiGraph, path: str | Path, fmt: str, params: bool = False, title: str | None = None,
          dpi: int = 150) -> None:
-    """Draw the network to ``path`` as ``svg`` or ``png``."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    """Draw the network to ``path`` (a file name or a binary file object) as ``svg`` or ``png``.
+    A figure of its own, outside pyplot: the backend of a notebook or a program is left as it is."""
+    from matplotlib.figure import Figure
     from matplotlib.patches import FancyArrowPatch, FancyBboxPatch, Circle
 
     g = _visible(g, params)
@@ -146,7 +145,8 @@ def draw(g: nx.DiGraph, path: str | Path, fmt: str, params: bool = False, title:
     ys = [p[1] for p in pos.values()] or [0]
     w = max(6.0, (max(xs) - min(xs)) * 0.9 + 3.5)
     h = max(3.5, (max(ys) - min(ys)) * 0.75 + 2.5)
-    fig, ax = plt.subplots(figsize=(w, h))
+    fig = Figure(figsize=(w, h))
+    ax = fig.subplots()
     ax.set_aspect("equal")
     ax.axis("off")
     boxes = {}
@@ -214,7 +214,6 @@ def draw(g: nx.DiGraph, path: str | Path, fmt: str, params: bool = False, title:
     fig.tight_layout()
     fig.savefig(path, format=fmt, dpi=dpi if fmt == "png" else None, bbox_inches="tight",
                 metadata={"Date": None} if fmt == "svg" else None)
-    plt.close(fig)
 
 
 class ModelGraph:

@@ -1,0 +1,37 @@
+"""The tutorial notebook (docs/tutorial.ipynb) runs from top to bottom, and is kept without outputs."""
+import json
+
+import pytest
+
+from conftest import ROOT
+
+NOTEBOOK = ROOT / "docs" / "tutorial.ipynb"
+
+
+def test_tutorial_is_stored_without_outputs():
+    nb = json.loads(NOTEBOOK.read_text())
+    code = [c for c in nb["cells"] if c["cell_type"] == "code"]
+    assert len(code) >= 10
+    assert all(c["outputs"] == [] and c["execution_count"] is None for c in code), \
+        "strip the notebook's outputs before committing (e.g. jupyter nbconvert --clear-output --inplace)"
+
+
+def test_tutorial_runs(tmp_path):
+    nbformat = pytest.importorskip("nbformat", reason="nbformat is not installed (pip install '.[test]')")
+    nbclient = pytest.importorskip("nbclient", reason="nbclient is not installed (pip install '.[test]')")
+    pytest.importorskip("ipykernel", reason="ipykernel is not installed (pip install '.[test]')")
+    nb = nbformat.read(NOTEBOOK, as_version=4)
+    # run where a reader would: outside the checkout, with the session's kernel cache
+    client = nbclient.NotebookClient(nb, timeout=600, kernel_name="python3",
+                                     resources={"metadata": {"path": str(tmp_path)}})
+    client.execute()
+    outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs]
+    assert not [o for o in outputs if o.output_type == "error"]
+    kinds = [k for o in outputs for k in o.get("data", {})]
+    assert kinds.count("image/png") >= 3, "the trace, occupancy and sweep figures"
+    assert "image/svg+xml" in kinds, "the model graph, drawn inline"
+    html = "".join(o["data"]["text/html"] for o in outputs if "text/html" in o.get("data", {}))
+    assert "RunResult" in html and "energy_efficiency" in html and "tired_at_sweep" in html
+    text = "".join(o.get("text", "") for o in outputs)
+    assert "no diagnostics" in text and "fatigue  0..100" in text
+    assert "wrote " in text and "sweep_export.csv: 9 rows" in text
