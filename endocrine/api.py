@@ -474,6 +474,17 @@ class Results:
     def conditions(self) -> list[str]:
         return list(dict.fromkeys(self.final["condition"]))
 
+    def compare(self, metric: str = "energy_efficiency"):
+        """Every pair of conditions at each swarm size compared on a final metric (medians,
+        rank-sum p, Vargha-Delaney A, magnitude, which is better): ``endocrine stats DB``
+        as a DataFrame."""
+        from .sim.experiment import ExperimentError, summarise
+        try:
+            rows = summarise(self.path, metric)
+        except ExperimentError as e:
+            raise EndocrineError(str(e)) from None
+        return _pd().DataFrame(rows)
+
     def __repr__(self) -> str:
         return (f"<Results {self.path.name}: {len(self.final)} replicates, conditions "
                 f"{', '.join(self.conditions) or '-'}; {len(self.metric_names)} metrics; "

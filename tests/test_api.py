@@ -200,6 +200,45 @@ def test_load_results_series(exp_db):
     assert "Results results.sqlite: 6 replicates" in repr(r) and r.conditions == ["g=0.1", "g=0.4", "hormone"]
 
 
+def test_compare_is_the_stats_command(exp_db):
+    res, out = exp_db
+    db = out / "results.sqlite"
+    cmp = endocrine.load_results(db).compare("items_delivered")
+    code, stdout, _ = run_cli("stats", db, "--metric", "items_delivered", "--json")
+    rows = json.loads(stdout)
+    assert code == 0 and len(cmp) == len(rows) == 3          # three conditions at one swarm size: 3 pairs
+    assert list(cmp["a"]) == [r["a"] for r in rows] and np.allclose(cmp["A"], [r["A"] for r in rows])
+    with pytest.raises(endocrine.EndocrineError, match="did you mean 'energy_efficiency'"):
+        endocrine.load_results(db).compare("energy_eficiency")
+
+
+def test_reproduce_passes_progress_and_the_cli_prints_lines(tmp_path, monkeypatch):
+    """The wiring (the chapters themselves run in the slow tests of test_reproduce.py)."""
+    import endocrine.sim.reproduce as R
+    seen = []
+
+    def fake_run_chapter(ch, out, quick, reps, workers, scheduler=None, progress=None):
+        seen.append((ch, quick, reps, workers))
+        for _ in range(2):                       # two studies of 2 replicates each
+            progress(0, 2)
+            for _ in range(2):
+                progress(1, None)
+        return {"chapter": ch, "quick": quick, "version": endocrine.__version__,
+                "comparisons": [{"study": "s", "a": "x", "b": "y", "metric": "m", "better": "neither"}],
+                "robot_ticks": 10, "seconds": 1.0, "flags": [], "degenerate": 0}
+
+    monkeypatch.setattr(R, "run_chapter", fake_run_chapter)
+    code, out, err = run_cli("reproduce", "ch3", "--quick", "--out", tmp_path)
+    assert code == 0 and seen == [("ch3", True, None, 1)]
+    assert "ch3: 2 replicates to run" in err and "ch3: 2/2 replicates (100%)" in err
+    assert "ch3 (part 2): 2 replicates to run" in err
+    assert "ch3: 1 comparisons (0 significant)" in out
+    rep = endocrine.reproduce("ch5", out=tmp_path, quick=True, progress=lambda n, total: None)
+    assert list(rep.comparisons["chapter"]) == ["ch5"] and rep.reports["ch5"] == tmp_path / "ch5" / "report.md"
+    with pytest.raises(endocrine.EndocrineError, match="chapter must be one of"):
+        endocrine.reproduce("ch7")
+
+
 def test_bad_experiments(tmp_path):
     bad = tiny_experiment()
     bad["conditions"][0]["params"] = {"gama_A": 1}
