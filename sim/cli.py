@@ -521,7 +521,10 @@ def register(main: click.Group):
                 raise click.ClickException(f"scenario '{sc0.name}' scaled to {n} robots is invalid: {e}")
             T = ticks or max(20, int(2e6 / n))
             sim = Simulation(ctl, sc, robots=n, ticks=T)
+            t_warm = time.perf_counter()
             Simulation(ctl, sc, robots=n, ticks=5).run_replicate(0, 0)          # compile / warm up
+            _say(f"{n} robots: arena scaled by {math.sqrt(n / sc0.robots.count):.3g} in length; warm-up "
+                 f"{time.perf_counter() - t_warm:.2f} s; timing {T} ticks", verbose_only=True)
             dt = sim.run_replicate(0, 1).loop_seconds     # the compiled tick loop, not the set-up
             rows.append((n, T, dt, n * T / dt))
             click.echo(f"{n:>7} robots  {T:>7} ticks  {n * T / dt:>12.3e} robot-ticks/s  {dt / T * 1e3:8.3f} ms/tick")
