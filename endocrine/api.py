@@ -29,14 +29,13 @@ from __future__ import annotations
 
 import html
 import json
-import math
 import time
 from collections.abc import Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Iterable
+from typing import TYPE_CHECKING, Iterable
 
 from . import __version__
-from .progress import NORMAL, VERBOSE, status
+from .progress import VERBOSE, status
 
 if TYPE_CHECKING:      # pragma: no cover
     import pandas as pd

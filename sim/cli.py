@@ -16,7 +16,7 @@ from endocrine.runtime import KernelError
 
 from . import engine as E
 from .host import MAX_NEIGHBOURS
-from .runner import final_metrics
+
 
 # what a model that passed its checks can still raise at run time (a divisor the checker could
 # not bound, a value becoming NaN in checked mode): reported with its .endo location
