@@ -1,5 +1,6 @@
 """The tutorial notebook (docs/tutorial.ipynb) runs from top to bottom, and is kept without outputs."""
 import json
+import sys
 
 import pytest
 
@@ -16,14 +17,23 @@ def test_tutorial_is_stored_without_outputs():
         "strip the notebook's outputs before committing (e.g. jupyter nbconvert --clear-output --inplace)"
 
 
-def test_tutorial_runs(tmp_path):
+def test_tutorial_runs(tmp_path, monkeypatch):
     nbformat = pytest.importorskip("nbformat", reason="nbformat is not installed (pip install '.[test]')")
     nbclient = pytest.importorskip("nbclient", reason="nbclient is not installed (pip install '.[test]')")
     pytest.importorskip("ipykernel", reason="ipykernel is not installed (pip install '.[test]')")
     nb = nbformat.read(NOTEBOOK, as_version=4)
+    # a kernel on this interpreter (the installed "python3" spec runs whatever `python` is on PATH)
+    spec = tmp_path / "jupyter" / "kernels" / "endocrine-test"
+    spec.mkdir(parents=True)
+    (spec / "kernel.json").write_text(json.dumps({
+        "argv": [sys.executable, "-m", "ipykernel_launcher", "-f", "{connection_file}"],
+        "display_name": "endocrine tests", "language": "python"}))
+    monkeypatch.setenv("JUPYTER_PATH", str(tmp_path / "jupyter"))
+    work = tmp_path / "work"
+    work.mkdir()
     # run where a reader would: outside the checkout, with the session's kernel cache
-    client = nbclient.NotebookClient(nb, timeout=600, kernel_name="python3",
-                                     resources={"metadata": {"path": str(tmp_path)}})
+    client = nbclient.NotebookClient(nb, timeout=600, kernel_name="endocrine-test",
+                                     resources={"metadata": {"path": str(work)}})
     client.execute()
     outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs]
     assert not [o for o in outputs if o.output_type == "error"]
