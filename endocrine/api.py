@@ -528,7 +528,7 @@ def load_results(db) -> Results:
 class ExperimentResult:
     """What :func:`experiment` returns: ``name``, ``database`` (the SQLite file), ``summary``
     (jobs, ran, skipped, seconds, robot_ticks), and the stored results as DataFrames:
-    ``final``, ``series`` (see :class:`Results`)."""
+    ``final``, ``series`` (see :class:`Results`) and ``compare(metric)``."""
 
     def __init__(self, name: str, database: Path, summary: dict):
         self.name, self.database, self.summary = name, Path(database), summary
@@ -547,6 +547,10 @@ class ExperimentResult:
     @property
     def series(self):
         return self.results.series
+
+    def compare(self, metric: str = "energy_efficiency"):
+        """The conditions compared on a final metric (:meth:`Results.compare`)."""
+        return self.results.compare(metric)
 
     def __repr__(self) -> str:
         s = self.summary
