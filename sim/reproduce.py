@@ -339,9 +339,9 @@ def run_chapter(ch: str, out: Path, quick: bool, reps: int | None, workers: int,
         if st.later is not None:
             st.exp, decision = st.later(out)
             decisions.append(decision)
-        if progress:
-            progress(f"{ch}: {st.name}")
-        res = run_study(st.exp, Path("."), out, workers, scheduler, None, db_name=f"{st.name}.sqlite", pool=pool)
+        if hasattr(progress, "section"):
+            progress.section(f"{ch} {st.name}")
+        res = run_study(st.exp, Path("."), out, workers, scheduler, progress, db_name=f"{st.name}.sqlite", pool=pool)
         robot_ticks += res["robot_ticks"]
         seconds += res["seconds"]
         if "replicates" in res:
