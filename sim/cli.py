@@ -74,6 +74,29 @@ def load_everything(model, scenario, params, robots=None, ticks=None, checked=Tr
     return ctl, sim
 
 
+def PLOT_OPTIONS(f):
+    """--title, --xlabel, --ylabel, --style: on every plotting command."""
+    for opt in reversed((
+            click.option("--title", default=None, help="the figure's title (default: the database or model name)"),
+            click.option("--xlabel", default=None, help="the x axis label (default: the quantity and its unit)"),
+            click.option("--ylabel", default=None, help="the y axis label (default: the quantity and its unit)"),
+            click.option("--style", default=None, metavar="NAME|FILE",
+                         help="a matplotlib style (e.g. seaborn-v0_8-paper, ggplot) or a .mplstyle file"))):
+        f = opt(f)
+    return f
+
+
+def _check_plot_options(output, style):
+    """The output's format and the style, before anything is read or drawn."""
+    from endocrine.style import StyleError, check_style
+    if Path(output).suffix.lower() not in (".png", ".svg", ".pdf"):
+        raise click.UsageError(f"-o {output}: the figure is written as .png, .svg or .pdf")
+    try:
+        check_style(style)
+    except StyleError as e:
+        raise click.UsageError(str(e))
+
+
 def series(sim, r) -> dict:
     cols = list(E.METRICS) + [f"occupancy:{s}" for s in sim.ctl.layout.states]
     return {c: r.samples[:, k].tolist() for k, c in enumerate(cols)}
@@ -95,9 +118,11 @@ def register(main: click.Group):
     @click.option("--trace", type=click.Path(), default=None, help="CSV of chosen robots' values every tick (replicate 0)")
     @click.option("--trace-robots", default="0", show_default=True, help="robots to trace, e.g. 0,1,2")
     @click.option("--render", type=click.Path(), default=None, help="picture (.png/.svg) or animation (.gif) of replicate 0")
+    @click.option("--render-every", type=click.IntRange(1, 10_000_000), default=None, metavar="TICKS",
+                  help="--render .gif: ticks between frames (default: at most 200 frames, at least 10 ticks apart)")
     @click.option("--unchecked", is_flag=True, help="do not stop when a value becomes NaN or infinite (faster)")
     def run(model, scenario, robots, trials, seed, params, params_file, ticks, workers, as_json, trace, trace_robots,
-            render, unchecked):
+            render, unchecked, render_every=None):
         """Run a model in a scenario of the simulator and print the metrics. A value becoming
         NaN or infinite stops the run with the robot, tick, value and .endo line (exit 1)."""
         from endocrine.outputs import atomic_output, check_output
@@ -131,7 +156,8 @@ def register(main: click.Group):
             raise click.UsageError("--render wants a .png, .svg or .gif file")
         path_every = 0
         if render:
-            path_every = 10 if Path(render).suffix.lower() != ".gif" else max(10, sim.n_ticks // 200)
+            from .render import frame_every
+            path_every = 10 if Path(render).suffix.lower() != ".gif" else frame_every(sim.n_ticks, render_every)
         from .runner import engine_is_compiled
         if not engine_is_compiled():
             click.echo("compiling the simulator engine (once per installed version; about two minutes on "
@@ -151,7 +177,7 @@ def register(main: click.Group):
         if render:
             from .render import render_run
             with atomic_output(render, inputs, "--render") as tmp:
-                render_run(sim, results[0], tmp, seed)
+                _render_with_progress(render_run, sim, results[0], tmp, seed, path_every)
             click.echo(f"wrote {render}", err=True)
         config = {"model": str(model), "model_name": ctl.model.name, "scenario": sim.scenario.name,
                   "robots": sim.n_robots, "ticks": sim.n_ticks, "trials": trials, "seed": seed,
@@ -375,11 +401,25 @@ def register(main: click.Group):
     @click.option("--metric", default="energy_efficiency", show_default=True)
     @click.option("-o", "--output", type=click.Path(), required=True, help="PNG or SVG; a box plot per condition and size")
     @click.option("--over-time", is_flag=True, help="the metric over time, mean and 95% band, instead")
-    def plot(db, metric, output, over_time):
-        """Plot a results database without rerunning anything."""
+    @click.option("--sweep", "sweeps", multiple=True, metavar="PARAM",
+                  help="a parameter sweep instead: once for the median with its IQR band over PARAM, twice for a "
+                       "heatmap of the median over two parameters (a model parameter, set.KEY, or robots)")
+    @click.option("--robots", type=click.IntRange(1, 100_000), default=None,
+                  help="--sweep with two parameters: the swarm size to show")
+    @PLOT_OPTIONS
+    def plot(db, metric, output, over_time, sweeps, robots, title, xlabel, ylabel, style):
+        """Plot a results database without rerunning anything: box plots per condition (default),
+        the metric over time (--over-time), or a parameter sweep (--sweep)."""
         from .experiment import ExperimentError, Store
-        from .plots import box_plot, time_series
+        from .plots import PlotError, box_plot, sweep_heatmap, sweep_line, sweep_rows, time_series
         from endocrine.outputs import atomic_output, check_output
+        _check_plot_options(output, style)
+        if len(sweeps) > 2:
+            raise click.UsageError("--sweep: one parameter (a line) or two (a heatmap), not more")
+        if sweeps and over_time:
+            raise click.UsageError("--sweep and --over-time draw different figures; choose one")
+        if len(sweeps) == 2 and sweeps[0] == sweeps[1]:
+            raise click.UsageError(f"--sweep {sweeps[0]} given twice; a heatmap needs two different parameters")
         check_output(output, [db], "-o")
         try:
             store = Store(Path(db), readonly=True)
@@ -393,26 +433,52 @@ def register(main: click.Group):
             check_metric(rows, metric, db)
         except ExperimentError as e:
             raise click.ClickException(str(e))
-        with atomic_output(output, [db], "-o") as tmp:
-            if over_time:
-                time_series(store.series(), metric, tmp, Path(db).stem)
-            else:
-                groups = {}
-                for r in rows:
-                    groups.setdefault((r["condition"], r["robots"]), []).append(r[metric])
-                box_plot(groups, metric, tmp, Path(db).stem)
+        default_title = Path(db).stem if title is None else title
+        labels = {"xlabel": xlabel, "ylabel": ylabel, "style": style}
+        try:
+            with atomic_output(output, [db], "-o") as tmp:
+                if sweeps:
+                    srows = sweep_rows(store)
+                    if len(sweeps) == 1:
+                        sweep_line(srows, sweeps[0], metric, tmp, default_title, **labels)
+                    else:
+                        sweep_heatmap(srows, sweeps[0], sweeps[1], metric, tmp, default_title, robots=robots,
+                                      **labels)
+                elif over_time:
+                    time_series(store.series(), metric, tmp, default_title, **labels)
+                else:
+                    groups = {}
+                    for r in rows:
+                        groups.setdefault((r["condition"], r["robots"]), []).append(r[metric])
+                    box_plot(groups, metric, tmp, default_title, **labels)
+        except PlotError as e:
+            raise click.ClickException(f"{db}: {e}")
         click.echo(f"wrote {output}", err=True)
 
     @main.command("plot-trace")
     @click.argument("trace", type=click.Path(exists=True, dir_okay=False))
     @click.option("-o", "--output", type=click.Path(), required=True, help="PNG or SVG")
-    def plot_trace(trace, output):
-        """Draw a trace CSV written by `endocrine run --trace`: hormones over time, states shaded."""
+    @click.option("--model", "model", type=click.Path(exists=True, dir_okay=False), default=None,
+                  help="the traced model: its state order fixes the state colours (as in graph and --render) "
+                       "and its host gives the units")
+    @PLOT_OPTIONS
+    def plot_trace(trace, output, model, title, xlabel, ylabel, style):
+        """Draw a trace CSV written by `endocrine run --trace`: hormones over time, states shaded,
+        outputs with their units in a panel of their own."""
         from .render import plot_trace_file
         from endocrine.outputs import atomic_output
+        _check_plot_options(output, style)
+        states, profile = None, None
+        if model:
+            import endocrine
+            res = endocrine.check_file(model)
+            if res.model is None:
+                raise click.ClickException(f"{model} has errors; run `endocrine check {model}`")
+            states, profile = [s.name for s in res.model.states], res.profile
         try:
-            with atomic_output(output, [trace], "-o") as tmp:
-                plot_trace_file(trace, tmp)
+            with atomic_output(output, [trace] + ([model] if model else []), "-o") as tmp:
+                plot_trace_file(trace, tmp, states=states, profile=profile, title=title, xlabel=xlabel,
+                                ylabel=ylabel, style=style)
         except ValueError as e:
             raise click.ClickException(str(e))
         click.echo(f"wrote {output}", err=True)
@@ -507,6 +573,21 @@ def _run_with_progress(sim, seed, trials, workers, tids, path_every):
                   TimeRemainingColumn(), transient=True) as prog:
         task = prog.add_task("run", total=trials)
         return sim.run(seed, trials, workers, tids, path_every, progress=lambda: prog.advance(task))
+
+
+def _render_with_progress(render_run, sim, r, path, seed, every):
+    """A GIF's frames with a progress bar on a terminal, a line saying how many otherwise."""
+    if Path(path).suffix.lower() != ".gif":
+        return render_run(sim, r, path, seed)
+    n = int(np.sum(~np.all(np.isnan(r.paths[:, :, 0]), axis=1)))
+    if not sys.stderr.isatty():
+        click.echo(f"rendering {n} frames, one every {every} ticks ({every / 10:g} s)...", err=True)
+        return render_run(sim, r, path, seed, every)
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+    with Progress(TextColumn("rendering frames"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
+                  transient=True) as prog:
+        task = prog.add_task("render", total=n)
+        return render_run(sim, r, path, seed, every, progress=lambda done, total: prog.update(task, completed=done))
 
 
 def write_trace(sim, r, tids, path):

@@ -42,31 +42,35 @@ def draw_arena(ax, sim, r=None):
     ax.set_ylabel("y (m)")
 
 
-def render_run(sim, r, path, seed=0):
+def frame_every(n_ticks: int, every: int | None = None) -> int:
+    """Ticks between two frames of a GIF: ``every`` (``run --render-every``) or enough for at most
+    200 frames, and never fewer than 10 ticks (1 s).
+
+    >>> frame_every(3000), frame_every(100_000), frame_every(3000, 50)
+    (15, 500, 50)
+    """
+    return every if every else max(10, n_ticks // 200)
+
+
+def _state_handles(colours):
+    from matplotlib.lines import Line2D
+    return [Line2D([0], [0], marker="o", ls="", color=c, label=s) for s, c in colours.items()]
+
+
+def render_run(sim, r, path, seed=0, every: int | None = None, progress=None):
+    """A picture (.png/.svg: every robot's path coloured by state) or an animation (.gif) of a
+    replicate run with ``path_every`` = :func:`frame_every`. ``progress(done, total)`` is called
+    per GIF frame."""
+    from endocrine.style import colour_of, state_colours
     plt = _mpl()
-    states = sim.ctl.layout.states or ["-"]
-    cmap = plt.get_cmap("tab10")
+    states = list(sim.ctl.layout.states) or ["-"]
+    colours = state_colours(states)
+    lut = np.array([colour_of(colours, s) for s in states])
     path = Path(path)
     P = r.paths
     title = f"{sim.ctl.model.name} in {sim.scenario.name}: {sim.n_robots} robots, seed {seed}"
     if path.suffix.lower() == ".gif":
-        from matplotlib.animation import FuncAnimation, PillowWriter
-        fig, ax = plt.subplots(figsize=(7, 7))
-        draw_arena(ax, sim, r)
-        ax.set_title(title, fontsize=10)
-        dots = ax.scatter([], [], s=30, zorder=4)
-        label = ax.text(0.01, 0.99, "", transform=ax.transAxes, va="top", fontsize=9)
-        frames = [k for k in range(P.shape[0]) if not np.all(np.isnan(P[k, :, 0]))]
-
-        def update(k):
-            ok = ~np.isnan(P[k, :, 0])
-            dots.set_offsets(P[k, ok, :2])
-            dots.set_color([cmap(int(s) % 10) for s in P[k, ok, 2]])
-            label.set_text(f"t = {k * (sim.n_ticks // max(1, P.shape[0] - 1)) / 10:.0f} s")
-            return dots, label
-        anim = FuncAnimation(fig, update, frames=frames, blit=False)
-        anim.save(path, writer=PillowWriter(fps=12))
-        plt.close(fig)
+        _render_gif(sim, r, path, title, colours, lut, every or frame_every(sim.n_ticks), progress)
         return
     fig, ax = plt.subplots(figsize=(8, 8))
     draw_arena(ax, sim, r)
@@ -75,19 +79,70 @@ def render_run(sim, r, path, seed=0):
         ok = ~np.isnan(xs)
         if ok.sum() < 2:
             continue
-        xs, ys, ss = xs[ok], ys[ok], ss[ok]
-        for s in np.unique(ss):
-            m = ss == s
-            ax.scatter(xs[m], ys[m], s=1.2, color=cmap(int(s) % 10), zorder=1.5)
-        ax.scatter(xs[-1:], ys[-1:], s=25, color=cmap(int(ss[-1]) % 10), edgecolors="black", linewidths=0.5, zorder=4)
+        xs, ys, ss = xs[ok], ys[ok], ss[ok].astype(int) % len(lut)
+        ax.scatter(xs, ys, s=1.2, c=lut[ss], zorder=1.5)
+        ax.scatter(xs[-1:], ys[-1:], s=25, color=lut[ss[-1]], edgecolors="black", linewidths=0.5, zorder=4)
     from matplotlib.lines import Line2D
-    handles = [Line2D([0], [0], marker="o", ls="", color=cmap(k % 10), label=s) for k, s in enumerate(states)]
+    handles = _state_handles(colours)
     handles.append(Line2D([0], [0], marker="s", ls="", color="#2e7d32", label="items at start"))
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1), fontsize=8, title="state", frameon=False)
     ax.set_title(title + f"\n{r.delivered} items delivered by tick {r.stop_tick}", fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=130)
+    fig.savefig(path, dpi=130, metadata={"Date": None} if path.suffix.lower() == ".svg" else None)
     plt.close(fig)
+
+
+def _render_gif(sim, r, path, title, colours, lut, every, progress):
+    """Blitting: the arena, the legend and the title are drawn once; each frame restores that
+    background and draws only the robots and the clock, then Pillow writes every frame with one
+    palette (taken from the background, which holds every state colour in its legend)."""
+    from PIL import Image
+    from endocrine.style import SIM_TICK_S
+    plt = _mpl()
+    P = r.paths
+    fig, ax = plt.subplots(figsize=(8.4, 7), dpi=90)
+    draw_arena(ax, sim, r)
+    ax.set_title(title, fontsize=10)
+    from matplotlib.lines import Line2D
+    handles = _state_handles(colours)
+    if r.items0 is not None and len(r.items0):
+        handles.append(Line2D([0], [0], marker="s", ls="", color="#2e7d32", label="items at start"))
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1), fontsize=9, title="state",
+              frameon=False)
+    fig.subplots_adjust(left=0.08, right=0.80, top=0.94, bottom=0.07)
+    dots = ax.scatter([], [], s=30, zorder=4, edgecolors="black", linewidths=0.3, animated=True)
+    label = ax.text(0.01, 0.99, "", transform=ax.transAxes, va="top", fontsize=9, animated=True,
+                    bbox={"fc": "white", "ec": "none", "alpha": 0.8})
+    canvas = fig.canvas
+    canvas.draw()
+    background = canvas.copy_from_bbox(fig.bbox)
+    base = Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3].copy())
+    # the palette: the background's colours (arena, legend: every state colour) plus the states' own
+    swatch = Image.new("RGB", (base.width, base.height + 8 * len(lut)), "white")
+    swatch.paste(base, (0, 0))
+    for k, c in enumerate(lut):
+        swatch.paste(tuple(int(c[i:i + 2], 16) for i in (1, 3, 5)), (0, base.height + 8 * k, base.width,
+                                                                      base.height + 8 * k + 8))
+    palette = swatch.quantize(colors=255, method=Image.Quantize.MEDIANCUT)
+    frames_idx = [k for k in range(P.shape[0]) if not np.all(np.isnan(P[k, :, 0]))]
+    frames = []
+    for n, k in enumerate(frames_idx):
+        ok = ~np.isnan(P[k, :, 0])
+        canvas.restore_region(background)
+        dots.set_offsets(P[k, ok, :2])
+        dots.set_facecolor(lut[P[k, ok, 2].astype(int) % len(lut)])
+        label.set_text(f"t = {k * every * SIM_TICK_S:.0f} s")
+        ax.draw_artist(dots)
+        ax.draw_artist(label)
+        rgb = Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3])
+        frames.append(rgb.quantize(palette=palette, dither=Image.Dither.NONE))
+        if progress:
+            progress(n + 1, len(frames_idx))
+    plt.close(fig)
+    if not frames:
+        raise ValueError("no frame to draw: the run recorded no positions")
+    frames[0].save(path, format="GIF", save_all=True, append_images=frames[1:], duration=1000 // 12, loop=0,
+                   optimize=False)
 
 
 def read_trace(path):
@@ -109,36 +164,68 @@ def read_trace(path):
     return head, data
 
 
-def plot_trace_file(path, out):
+def plot_trace_file(path, out, states=None, profile=None, title=None, xlabel=None, ylabel=None, style=None):
+    """One panel of hormones per traced robot, the time in each state shaded in the state's colour
+    (from ``states``, the model's state order, as in every other figure; without it, the order in
+    which the trace meets them), and a panel of the outputs below it with their units (from
+    ``profile``, the model's host profile)."""
+    from matplotlib.patches import Patch
+    from endocrine.style import SIM_TICK_S, axis_label, colour_of, finish, state_colours, style_context, value_unit
     plt = _mpl()
     head, data = read_trace(path)
-    value_cols = [k for k, h in enumerate(head[:-1]) if k >= 2 and not h.startswith(("input:", "output:", "memory:", "prev:"))]
     if not data:
         raise ValueError(f"{path}: no rows")
+    value_cols = [k for k, h in enumerate(head[:-1]) if k >= 2 and not h.startswith(("input:", "output:", "memory:", "prev:"))]
+    out_cols = [k for k, h in enumerate(head[:-1]) if h.startswith("output:")]
     robots = sorted(data)
-    fig, axes = plt.subplots(len(robots), 1, figsize=(10, 3.2 * len(robots)), squeeze=False, sharex=True)
-    cmap = plt.get_cmap("tab10")
-    for ax, rid in zip(axes[:, 0], robots):
-        rows = data[rid]
-        t = np.array([v[0] for v, _ in rows]) / 10.0
-        states = [s for _, s in rows]
-        names = list(dict.fromkeys(states))
-        start = 0
-        for k in range(1, len(states) + 1):
-            if k == len(states) or states[k] != states[start]:
-                ax.axvspan(t[start], t[min(k, len(t) - 1)], color=cmap(names.index(states[start]) % 10), alpha=0.12, lw=0)
-                start = k
-        for c in value_cols:
-            ax.plot(t, [v[c] for v, _ in rows], label=head[c], lw=1.2)
-        ax.set_ylabel(f"robot {rid}")
-        ax.legend(loc="upper right", fontsize=8, ncol=3)
-        from matplotlib.patches import Patch
-        ax2 = ax.twinx()
-        ax2.set_yticks([])
-        ax2.legend(handles=[Patch(color=cmap(k % 10), alpha=0.3, label=s) for k, s in enumerate(names)],
-                   loc="upper left", fontsize=8, title="state")
-    axes[-1, 0].set_xlabel("time (s)")
-    fig.suptitle(f"hormones over time ({Path(path).name})")
-    fig.tight_layout()
-    fig.savefig(out, dpi=130)
-    plt.close(fig)
+    seen = list(dict.fromkeys(s for rid in robots for _, s in data[rid]))
+    colours = state_colours(list(states) if states else seen)
+    shown = [s for s in colours if s in seen] + [s for s in seen if s not in colours]
+    kinds = ["hormones", "states"] + (["outputs"] if out_cols else [])
+    heights = {"hormones": 3.0, "states": 0.32, "outputs": 1.4}
+    with style_context(style):
+        fig, axes = plt.subplots(len(robots) * len(kinds), 1, squeeze=False, sharex=True,
+                                 figsize=(10, 0.5 + sum(heights[k] for k in kinds) * len(robots)),
+                                 gridspec_kw={"height_ratios": [heights[k] for k in kinds] * len(robots)})
+        lines = plt.get_cmap("tab10")
+        for n, rid in enumerate(robots):
+            panel = {k: axes[n * len(kinds) + i, 0] for i, k in enumerate(kinds)}
+            rows = data[rid]
+            t = np.array([v[0] for v, _ in rows]) * SIM_TICK_S
+            st = [s for _, s in rows]
+            strip = panel["states"]
+            start = 0
+            for k in range(1, len(st) + 1):
+                if k == len(st) or st[k] != st[start]:
+                    strip.axvspan(t[start], t[min(k, len(t) - 1)], color=colour_of(colours, st[start]), lw=0)
+                    start = k
+            strip.set_yticks([])
+            strip.set_ylabel("state", rotation=0, ha="right", va="center", fontsize=8)
+            for side in ("left", "right", "top"):
+                strip.spines[side].set_visible(False)
+            ax = panel["hormones"]
+            for j, c in enumerate(value_cols):
+                ax.plot(t, [v[c] for v, _ in rows], label=head[c], lw=1.3, color=lines(j % 10))
+            ax.set_ylabel(f"robot {rid}\nhormone level")
+            ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1), fontsize=8, title="hormones", title_fontsize=8)
+            if out_cols:
+                ao = panel["outputs"]
+                units = set()
+                for j, c in enumerate(out_cols):
+                    name = head[c][len("output:"):]
+                    unit = value_unit(profile, name)
+                    units.add(unit)
+                    ao.plot(t, [v[c] for v, _ in rows], label=axis_label(name, unit), lw=1.1,
+                            color=lines((j + len(value_cols)) % 10))
+                unit = units.pop() if len(units) == 1 else None
+                ao.set_ylabel(axis_label("output", unit))
+                ao.legend(loc="upper left", bbox_to_anchor=(1.01, 1), fontsize=8, title="outputs", title_fontsize=8)
+        axes[-1, 0].set_xlabel("time (s)")
+        fig.legend(handles=[Patch(color=colour_of(colours, s), label=s) for s in shown], loc="upper center",
+                   ncol=min(len(shown), 8), fontsize=8, title="state", title_fontsize=8, bbox_to_anchor=(0.5, 0.985))
+        fig.suptitle(title if title is not None else f"hormones over time ({Path(path).name})", y=1.02)
+        finish(axes[0, 0], None, None, ylabel)
+        finish(axes[-1, 0], None, xlabel, None)
+        fig.tight_layout(rect=(0, 0, 1, 0.93))
+        fig.savefig(out, dpi=130, bbox_inches="tight", metadata={"Date": None} if str(out).endswith(".svg") else None)
+        plt.close(fig)
