@@ -135,12 +135,21 @@ def check(files, fmt, explain, color, search):
               help="default: from the extension of -o, else dot")
 @click.option("-o", "--output", type=click.Path(), default=None, help="where to write (default: stdout for dot/json)")
 @click.option("--params", is_flag=True, help="also draw the parameters")
+@click.option("--title", default=None, help="svg/png: the picture's title (default: the model's name and doc)")
+@click.option("--style", default=None, metavar="NAME|FILE", help="svg/png: a matplotlib style or .mplstyle file")
 @PATH_OPTION
-def graph(file, fmt, output, params, search):
+def graph(file, fmt, output, params, title, style, search):
     """Draw the hormone network: inputs, derived values, hormones, memories, states, outputs.
 
-    Stimulus edges are green, inhibitor edges red with a bar, previous-tick edges dashed.
+    Stimulus edges are green, inhibitor edges red with a bar, previous-tick edges dashed;
+    transitions carry their guards, the initial state has a double ring, and each state has
+    the colour it has in every trace plot and render (docs/figures.md).
     """
+    from .style import StyleError, check_style
+    try:
+        check_style(style)
+    except StyleError as e:
+        raise click.UsageError(str(e))
     if fmt is None:
         fmt = Path(output).suffix.lstrip(".").lower() if output else "dot"
         if fmt not in ("dot", "json", "svg", "png"):
@@ -154,12 +163,13 @@ def graph(file, fmt, output, params, search):
     from .drawing import draw, to_dot
     from .graph import to_json
     if fmt == "dot":
-        text = to_dot(res.graph, params)
+        text = to_dot(res.graph, params, model=res.model, sources=res.sources)
     elif fmt == "json":
         text = json.dumps(to_json(res.graph), indent=2)
     else:
         with atomic_output(output, _inputs(file, res), "-o") as tmp:
-            draw(res.graph, tmp, fmt, params, title=f"{res.model.name}: {res.model.doc or ''}".strip(": "))
+            draw(res.graph, tmp, fmt, params, model=res.model, sources=res.sources, style=style,
+                 title=title if title is not None else f"{res.model.name}: {res.model.doc or ''}".strip(": "))
         click.echo(f"wrote {output}", err=True)
         return
     if output:

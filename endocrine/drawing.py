@@ -4,7 +4,10 @@ with matplotlib (no Graphviz binary needed).
 Nodes are laid out in layers from the host's inputs (left) through derived values and
 hormones to memories, outputs and messages, with the state machine on the right. Stimulus
 edges are green arrows, inhibitor edges red with a bar, previous-tick edges dashed, and
-guard dependencies dotted grey.
+guard dependencies dotted grey. Given the model, each transition carries its guard (in the
+order the transitions are tried), the initial state has a double ring and a start arrow, and
+every state is filled with its colour from :func:`endocrine.style.state_colours` (the colour it
+has in every trace plot and render).
 """
 from __future__ import annotations
 
@@ -12,6 +15,8 @@ import math
 from pathlib import Path
 
 import networkx as nx
+
+from .graph import node_id
 
 KIND_STYLE = {
     "input": ("#e8eef7", "#4a6fa5", "box"),
@@ -35,13 +40,56 @@ def _label(g, n) -> str:
     return f"{name}[{d['family']}]" if d.get("family") else name
 
 
+def guard_labels(model, sources: dict | None, width: int = 36) -> dict[tuple[str, str], str]:
+    """{(src node, dst node): the guards of its transitions, one a line, numbered in the order
+    they are tried from ``src``} from the model's source text (the IR's spans)."""
+    if model is None:
+        return {}
+    out: dict = {}
+    order: dict = {}
+    for t in model.transitions:
+        text = _span_text(t.guard.span, sources or {}) or "..."
+        text = " ".join(text.split())
+        if len(text) > width:
+            text = text[:width - 3] + "..."
+        order[t.src] = order.get(t.src, 0) + 1
+        key = (node_id("state", t.src), node_id("state", t.dst))
+        out.setdefault(key, []).append(f"{order[t.src]}: {text}")
+    return {k: "\n".join(v) for k, v in out.items()}
+
+
+def _span_text(span, sources: dict) -> str | None:
+    text = sources.get(span.file) if span is not None else None
+    if text is None:
+        return None
+    lines = text.splitlines()
+    if not (1 <= span.line <= span.end_line <= len(lines)):
+        return None
+    if span.line == span.end_line:
+        return lines[span.line - 1][span.col - 1:span.end_col - 1]
+    part = [lines[span.line - 1][span.col - 1:]] + lines[span.line:span.end_line - 1] + \
+        [lines[span.end_line - 1][:span.end_col - 1]]
+    return " ".join(part)
+
+
+def state_fill(g: nx.DiGraph) -> dict[str, str]:
+    """{state node: colour}, from the state order of the model (the graph keeps it)."""
+    from .style import state_colours
+    names = [d["name"] for _, d in g.nodes(data=True) if d["kind"] == "state"]
+    colours = state_colours(names)
+    return {node_id("state", n): c for n, c in colours.items()}
+
+
 def _visible(g: nx.DiGraph, params: bool) -> nx.DiGraph:
     keep = [n for n, d in g.nodes(data=True) if params or d["kind"] != "param"]
     return g.subgraph(keep)
 
 
-def to_dot(g: nx.DiGraph, params: bool = False) -> str:
+def to_dot(g: nx.DiGraph, params: bool = False, model=None, sources: dict | None = None) -> str:
     g = _visible(g, params)
+    guards = guard_labels(model, sources)
+    fills = state_fill(g)
+    initial = node_id("state", model.initial) if model is not None and model.initial else None
     q = lambda s: '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
     lines = [f"digraph {q(g.graph.get('name', 'model'))} {{", "  rankdir=LR;",
              '  node [fontname="Helvetica", fontsize=11];', '  edge [fontname="Helvetica", fontsize=9];']
@@ -55,7 +103,12 @@ def to_dot(g: nx.DiGraph, params: bool = False) -> str:
     if states:
         lines.append('  subgraph cluster_states { label="state machine"; style=rounded; color="#999999";')
         for n in states:
-            lines.append(f"    {q(n)} [label={q(_label(g, n))}, shape=circle];")
+            shape = "doublecircle" if n == initial else "circle"
+            lines.append(f"    {q(n)} [label={q(_label(g, n))}, shape={shape}, style=filled, "
+                         f"fillcolor={q(fills[n] + '55')}];")
+        if initial in g:
+            lines.append('    "__start__" [shape=point, width=0.12, label=""];')
+            lines.append(f'    "__start__" -> {q(initial)} [label="initial"];')
         lines.append("  }")
     for u, v, d in g.edges(data=True):
         attrs = []
@@ -71,6 +124,8 @@ def to_dot(g: nx.DiGraph, params: bool = False) -> str:
         attrs += [f"color={q(colour)}", f"arrowhead={head}"]
         if d["role"] in ("stimulus", "inhibitor", "message"):
             attrs.append(f"label={q(d['role'])}")
+        if d["role"] == "transition" and (u, v) in guards:
+            attrs.append("label=" + q(guards[(u, v)]).replace("\n", "\\n"))
         lines.append(f"  {q(u)} -> {q(v)} [{', '.join(attrs)}];")
     lines.append("}")
     return "\n".join(lines) + "\n"
@@ -114,14 +169,24 @@ def _layers(g: nx.DiGraph) -> dict[str, int]:
 
 
 def draw(g: nx.DiGraph, path: str | Path, fmt: str, params: bool = False, title: str | None = None,
-         dpi: int = 150) -> None:
-    """Draw the network to ``path`` as ``svg`` or ``png``."""
+         dpi: int = 150, model=None, sources: dict | None = None, style: str | None = None) -> None:
+    """Draw the network to ``path`` as ``svg``, ``png`` or ``pdf``; ``model`` and ``sources``
+    (a CheckResult's) add the guards and mark the initial state."""
+    from .style import style_context
+    with style_context(style):
+        _draw(g, path, fmt, params, title, dpi, model, sources)
+
+
+def _draw(g, path, fmt, params, title, dpi, model, sources) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.patches import FancyArrowPatch, FancyBboxPatch, Circle
 
     g = _visible(g, params)
+    guards = guard_labels(model, sources)
+    fills = state_fill(g)
+    initial = node_id("state", model.initial) if model is not None and model.initial else None
     layer = _layers(g)
     cols: dict[int, list[str]] = {}
     order = {n: i for i, n in enumerate(g.nodes)}
@@ -133,7 +198,7 @@ def draw(g: nx.DiGraph, path: str | Path, fmt: str, params: bool = False, title:
     for c, nodes in cols.items():
         states = g.nodes[nodes[0]]["kind"] == "state"
         if states and len(nodes) > 2:   # the state machine as a ring
-            r = max(1.2, 0.45 * len(nodes))
+            r = max(1.6, 0.62 * len(nodes)) if guards else max(1.2, 0.45 * len(nodes))
             cx, cy = c * xgap + r * 0.6, -(nrow - 1) * ygap / 2
             for i, n in enumerate(nodes):
                 a = math.pi / 2 - 2 * math.pi * i / len(nodes)
@@ -156,8 +221,15 @@ def draw(g: nx.DiGraph, path: str | Path, fmt: str, params: bool = False, title:
         label = _label(g, n)
         bw = max(1.2, 0.13 * len(label) + 0.5)
         if d["kind"] == "state":
-            ax.add_patch(Circle((x, y), 0.55, fc=fill, ec=line, lw=1.4, zorder=3))
-            boxes[n] = ("circle", 0.55)
+            ax.add_patch(Circle((x, y), 0.55, fc=fills.get(n, fill), ec=line, lw=1.4, zorder=3, alpha=0.45))
+            ax.add_patch(Circle((x, y), 0.55, fc="none", ec=line, lw=1.4, zorder=3))
+            if n == initial:
+                ax.add_patch(Circle((x, y), 0.66, fc="none", ec=line, lw=1.2, zorder=3))
+                ax.add_patch(FancyArrowPatch((x - 1.25, y + 0.75), (x - 0.5, y + 0.42), arrowstyle="-|>",
+                                             mutation_scale=10, color="#222222", lw=1.3, zorder=3))
+                ax.plot([x - 1.25], [y + 0.75], "o", color="#222222", ms=4, zorder=3)
+                ax.text(x - 1.3, y + 0.9, "initial", fontsize=7, ha="center", va="bottom", zorder=4)
+            boxes[n] = ("circle", 0.66 if n == initial else 0.55)
         else:
             style = "round,pad=0.08,rounding_size=0.3" if d["kind"] == "hormone" else "round,pad=0.05,rounding_size=0.05"
             ax.add_patch(FancyBboxPatch((x - bw / 2, y - 0.28), bw, 0.56, boxstyle=style, fc=fill, ec=line,
@@ -201,6 +273,14 @@ def draw(g: nx.DiGraph, path: str | Path, fmt: str, params: bool = False, title:
         ax.add_patch(FancyArrowPatch(a, b, connectionstyle=f"arc3,rad={rad}", arrowstyle=style,
                                      mutation_scale=10, color=colour, ls=ls, lw=1.3 if role in EDGE_STYLE else 1.0,
                                      zorder=2))
+        if role == "transition" and (u, v) in guards:
+            # the label sits at the arc's middle (arc3: the control point is offset by rad x length)
+            mx, my = (a[0] + b[0]) / 2, (a[1] + b[1]) / 2
+            dx, dy = b[0] - a[0], b[1] - a[1]
+            cx, cy = mx + rad * dy, my - rad * dx
+            lx, ly = (mx + cx) / 2, (my + cy) / 2
+            ax.text(lx, ly, guards[(u, v)], fontsize=6.5, ha="center", va="center", zorder=5, color="#222222",
+                    bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "#cccccc", "lw": 0.5, "alpha": 0.9})
     from matplotlib.lines import Line2D
     legend = [Line2D([0], [0], color="#2e7d32", lw=1.5, label="stimulus"),
               Line2D([0], [0], color="#c62828", lw=1.5, label="inhibitor"),
@@ -209,8 +289,8 @@ def draw(g: nx.DiGraph, path: str | Path, fmt: str, params: bool = False, title:
               Line2D([0], [0], color="#222222", lw=1.5, label="transition")]
     ax.legend(handles=legend, loc="lower left", fontsize=8, frameon=False, ncol=5, bbox_to_anchor=(0, -0.08))
     ax.set_title(title or g.graph.get("name", ""), fontsize=12)
-    ax.set_xlim(min(xs) - 1.8, max(xs) + 1.8)
-    ax.set_ylim(min(ys) - 1.3, max(ys) + 1.0)
+    ax.set_xlim(min(xs) - 1.8, max(xs) + 1.8 + (1.2 if guards else 0))
+    ax.set_ylim(min(ys) - 1.3, max(ys) + 1.0 + (0.6 if guards else 0))
     fig.tight_layout()
     fig.savefig(path, format=fmt, dpi=dpi if fmt == "png" else None, bbox_inches="tight",
                 metadata={"Date": None} if fmt == "svg" else None)
