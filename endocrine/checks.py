@@ -118,6 +118,42 @@ def outputs_accepted(c: CheckContext) -> list[Diagnostic]:
     return out
 
 
+def _constant_leaves(e, params):
+    """(value, expr) of every constant an output can be assigned: the expression itself, or the
+    branches of an ``if`` (a branch that is not constant has no leaf)."""
+    v = const_value(e, params)
+    if v is not None:
+        return [(v, e)]
+    if isinstance(e, ir.IfElse):
+        return _constant_leaves(e.then, params) + _constant_leaves(e.other, params)
+    return []
+
+
+@rule
+def outputs_in_range(c: CheckContext) -> list[Diagnostic]:
+    """An output assigned a constant outside the range the host declares for it (in its unit).
+
+        output speed = 1000      # W608: 1000 cm/s is outside the host's range for 'speed', 0..60 cm/s
+    """
+    p = c.profile
+    if p is None:
+        return []
+    out = []
+    for o in c.model.outputs:
+        spec = p.outputs.get(o.name)
+        if spec is None or spec.range is None or o.type == "error":
+            continue
+        lo, hi = spec.range
+        unit = f" {spec.unit}" if spec.unit else ""
+        for v, e in _constant_leaves(o.expr, c.analysis.params):
+            if not (lo <= v <= hi) and not math.isnan(v):
+                out.append(D("W608", f"output '{o.name}' is {v:g}{unit}, outside the host's range "
+                             f"{lo:g}..{hi:g}{unit}", e.span or o.span,
+                             hint=f"host '{p.name}' takes '{o.name}' in {lo:g}..{hi:g}{unit}"
+                                  + (f" ({spec.doc})" if spec.doc else "")))
+    return out
+
+
 @rule
 def behaviours_provided(c: CheckContext) -> list[Diagnostic]:
     """Every state runs a behaviour the host has.

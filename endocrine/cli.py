@@ -309,12 +309,25 @@ def profiles():
     for name in available_profiles():
         p = load_profile(name)
         click.echo(f"{name}: {p.doc}")
-        click.echo(f"  inputs:     {', '.join(f'{k}: {v.type}' for k, v in p.inputs.items())}")
-        click.echo(f"  outputs:    {', '.join(f'{k}: {v.type}' for k, v in p.outputs.items()) or '-'}")
+        for title, values in (("inputs", p.inputs), ("outputs", p.outputs)):
+            click.echo(f"  {title}:" + ("" if values else " -"))
+            width = max((len(k) for k in values), default=0)
+            for k, v in values.items():
+                click.echo(f"    {k:<{width}}  {_value_spec(v)}")
         click.echo(f"  behaviours: {', '.join(p.behaviours)}")
         if p.families:
             click.echo(f"  families:   {', '.join(p.families)}")
         click.echo(f"  messages:   {'yes' if p.messages else 'no'}")
+
+
+def _value_spec(v) -> str:
+    """``float in 0..60 cm/s``: the type, range and unit of a host value."""
+    text = v.type
+    if v.range is not None:
+        text += f" in {v.range[0]:g}..{v.range[1]:g}"
+    if v.unit:
+        text += f" {v.unit}"
+    return text
 
 
 @main.command("fmt")

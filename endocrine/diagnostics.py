@@ -107,6 +107,7 @@ CATALOG: dict[str, str] = {
     "W605": "unused parameter",
     "W606": "override of an identical definition",
     "W607": "argument may leave the function's domain",
+    "W608": "output constant outside the host's range",
     # E9xx: the compiler itself
     "E999": "internal compiler error",
 }
