@@ -99,6 +99,7 @@ CATALOG: dict[str, str] = {
     "E510": "parameter defined in terms of itself",
     "E511": "argument always outside the function's domain",
     "E512": "parameter without a finite value",
+    "E513": "duration in seconds without a tick length",
     # W6xx: warnings
     "W601": "unreachable state",
     "W602": "state with no way out",

@@ -33,7 +33,7 @@ _TOKEN = re.compile(r"""
 KEYWORDS = {"model", "host", "import", "family", "from", "param", "input", "hormone", "in", "base",
             "decay", "init", "stimulus", "inhibitor", "when", "unless", "let", "memory", "every", "on",
             "enter", "emit", "output", "states", "initial", "override", "if", "then", "else", "or",
-            "and", "not", "true", "false", "for", "where"}
+            "and", "not", "true", "false", "for", "where", "tick", "over"}
 _CLAUSE_WORDS = {"base", "decay", "init", "stimulus", "inhibitor", "every", "on", "override", "}"}
 
 

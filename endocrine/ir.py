@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal, Optional, Union
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_serializer
 
 from .diagnostics import Span
 
@@ -233,6 +233,8 @@ class Model(Node):
     doc: Optional[str] = None
     host: Optional[str] = None
     host_span: Optional[Span] = None
+    tick_s: Optional[float] = Field(None, description="seconds per tick, where the model declares it "
+                                                      "('tick 0.1 s'); absent otherwise")
     files: list[str] = []
     families: list[Family] = []
     params: list[Param] = []
@@ -245,6 +247,14 @@ class Model(Node):
     states: list[State] = []
     initial: Optional[str] = None
     transitions: list[Transition] = []
+
+    @model_serializer(mode="wrap")
+    def _without_unset_tick(self, handler):
+        # a model that declares no tick serialises as before (the kernel cache keys on this text)
+        data = handler(self)
+        if isinstance(data, dict) and data.get("tick_s", 0) is None:
+            del data["tick_s"]
+        return data
 
     # lookups (not serialised state; cheap to recompute)
     def hormone(self, name: str) -> Hormone | None:

@@ -15,8 +15,8 @@ from pygments.token import Comment, Keyword, Name, Number, Operator, Punctuation
 from .resolve import FUNCTIONS
 
 DECLARATIONS = ("model", "hormone", "family", "memory", "emit", "output", "input", "let", "param")
-NAMESPACE = ("import", "host", "states", "initial", "override", "from")
-CLAUSES = ("base", "decay", "stimulus", "inhibitor", "init", "every", "on", "enter")
+NAMESPACE = ("import", "host", "tick", "states", "initial", "override", "from")
+CLAUSES = ("base", "decay", "over", "stimulus", "inhibitor", "init", "every", "on", "enter")
 RESERVED = ("when", "unless", "if", "then", "else", "for", "in", "where", "and", "or", "not")
 CONSTANTS = ("true", "false")
 PSEUDO = ("received",)

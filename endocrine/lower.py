@@ -73,6 +73,17 @@ class Lower(Transformer):
     def import_decl(self, meta, children):
         return S.Import(_unquote(children[0]), self._span(meta))
 
+    def tick_decl(self, meta, children):
+        num, unit = children
+        if str(unit) != "s":
+            raise LowerError(Diagnostic.make("E008", f"a tick length is written in seconds ('tick {num} s'), "
+                                             f"not in {unit}", self._tok(unit), hint=f"write: tick {num} s"))
+        value = float(str(num))
+        if not value > 0 or value != value or value == float("inf"):
+            raise LowerError(Diagnostic.make("E008", f"a tick of {num} s: the tick length must be a positive "
+                                             "number of seconds", self._tok(num), hint="e.g. tick 0.1 s"))
+        return S.TickDecl(value, str(num), self._span(meta))
+
     def family_decl(self, meta, children):
         name, doc, members = children
         return S.FamilyDecl(str(name), doc, members, self._span(meta), self._tok(name))
@@ -113,6 +124,14 @@ class Lower(Transformer):
             cond = children[1] if len(children) > 1 else None
             return S.HormoneClause(kind, expr, cond, self._span(meta))
         return method
+
+    def decay_over(self, meta, children):
+        expr, unit = children
+        if str(unit) not in ("s", "ticks"):
+            raise LowerError(Diagnostic.make("E008", f"'{unit}' is not a unit of time here", self._tok(unit),
+                                             hint="write the duration in seconds ('decay over 60 s') or in ticks "
+                                                  "('decay over 600 ticks')"))
+        return S.HormoneClause("decay", expr, None, self._span(meta), unit=str(unit), unit_span=self._tok(unit))
 
     base = _clause("base")
     decay = _clause("decay")

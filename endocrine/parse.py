@@ -154,6 +154,8 @@ def item_starts(text: str) -> list[int]:
                      and toks[i + 3][2] == "{")
         elif kind == "name" and nxt is not None and nxt[0] == "arrow":
             start = not prev_override
+        elif kind == "name" and word == "tick" and nxt is not None and nxt[2][:1].isdigit():
+            start = True        # 'tick 0.1 s' (elsewhere 'tick' is an ordinary name)
         if start and pos > starts[-1]:
             starts.append(pos)
         prev_override = kind == "name" and word == "override"

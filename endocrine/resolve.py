@@ -86,6 +86,7 @@ class Merged:
     entries: dict[tuple[str, str], Def] = field(default_factory=dict)
     files: list[str] = field(default_factory=list)
     sources: dict[str, str] = field(default_factory=dict)
+    tick: Any = None     # the S.TickDecl in force: the file's own, else its imports' (one length)
 
 
 def _shape(x):
@@ -177,6 +178,7 @@ class Loader:
         acc.files.append(module.file)
         conflicts: dict[tuple[str, str], tuple[Def, Def]] = {}
         child_hosts: list[tuple[str, Span | None, str]] = []
+        child_ticks: list[S.TickDecl] = []
         for item in module.items:
             if not isinstance(item, S.Import):
                 continue
@@ -188,6 +190,8 @@ class Loader:
                 continue
             if child.host:
                 child_hosts.append((child.host, child.host_span, child.file))
+            if child.tick is not None:
+                child_ticks.append(child.tick)
             for f in child.files:
                 if f not in acc.files:
                     acc.files.append(f)
@@ -207,6 +211,22 @@ class Loader:
                     acc.initial = old or child.initial
                 else:
                     conflicts[("initial", "initial")] = (old, child.initial)
+        own_ticks = [i for i in module.items if isinstance(i, S.TickDecl)]
+        for extra in own_ticks[1:]:
+            self.diags.append(Diagnostic.make("E101", "the tick length is declared twice", extra.span,
+                                              notes=[f"first at {own_ticks[0].span}"]))
+        if own_ticks:
+            acc.tick = own_ticks[0]
+        else:
+            for t in child_ticks:
+                if acc.tick is None:
+                    acc.tick = t
+                elif t.seconds != acc.tick.seconds:
+                    self.diags.append(Diagnostic.make(
+                        "E303", f"the tick length is {acc.tick.text} s in {acc.tick.span.file} but {t.text} s in "
+                        f"{t.span.file}", module.name_span,
+                        hint=f"declare the tick this model runs with in {module.file}: tick {acc.tick.text} s"))
+                    break
         if not module.host and len({h for h, _, _ in child_hosts}) > 1:
             (h1, _, f1), (h2, _, f2) = child_hosts[0], next(c for c in child_hosts if c[0] != child_hosts[0][0])
             self.diags.append(Diagnostic.make(
@@ -483,6 +503,7 @@ class Resolver:
         memories = [mem.model_copy(update={"clauses": entry_clauses.get(mem.name, []) + list(mem.clauses)})
                     for mem in memories]
         return ir.Model(span=mod.name_span, name=mod.name, doc=mod.doc, host=m.host, host_span=m.host_span,
+                        tick_s=m.tick.seconds if m.tick is not None else None,
                         files=list(m.files),
                         families=fams, params=params, inputs=inputs, hormones=hormones, lets=lets,
                         memories=memories, emits=emits, outputs=outputs, states=states, initial=initial,
@@ -580,6 +601,9 @@ class Resolver:
                              notes=[f"first at {seen[cl.kind].span}"])
                     continue
                 seen[cl.kind] = cl
+                if cl.unit is not None:
+                    decay = self.decay_over(h, cl, loops)
+                    continue
                 e = self.expr(cl.expr, Ctx("init" if cl.kind == "init" else "hormone", dict(loops)))
                 self.scalar(e, cl.expr.span)
                 if cl.kind == "base":
@@ -605,6 +629,34 @@ class Resolver:
             decay = ir.Num(span=h.name_span, value=1.0)
         return ir.Hormone(span=h.name_span, name=h.name, family=fam, var=h.index.var if h.index else None,
                           lo=lo, hi=hi, base=base, decay=decay, init=init, terms=terms, doc=h.doc)
+
+    def decay_over(self, h: S.HormoneDecl, cl: S.HormoneClause, loops: dict) -> ir.Node:
+        """``decay over D s`` / ``decay over N ticks``: the decay whose relevance window is that
+        long, from the hormone's upper bound to 1 (Eq. 3.4): exactly ``relevance(N, sat=HI)``, with
+        N = D / tick for seconds (a literal D is divided exactly: 60 s / 0.1 s is 600)."""
+        n_expr = cl.expr
+        if cl.unit == "s":
+            tick = self.m.tick
+            if tick is None:
+                self.err("E513", f"the decay of '{h.name}' is written in seconds, but the model does not say "
+                         "how long a tick is", cl.unit_span or cl.span,
+                         hint="declare it once in the model, e.g. 'tick 0.1 s' (the simulator's tick), "
+                              "or write the duration in ticks: 'decay over 600 ticks'")
+                return ir.Num(span=cl.span, value=1.0)
+            if isinstance(n_expr, S.Num):
+                from decimal import Decimal, InvalidOperation
+                try:
+                    q = Decimal(n_expr.text) / Decimal(tick.text)
+                    text = format(q.normalize(), "f")
+                    n_expr = S.Num(float(q), text, n_expr.span)
+                except (InvalidOperation, ValueError, ArithmeticError):
+                    n_expr = S.Num(n_expr.value / tick.seconds, repr(n_expr.value / tick.seconds), n_expr.span)
+            else:
+                n_expr = S.Binary("/", n_expr, S.Num(tick.seconds, tick.text, cl.span), n_expr.span)
+        call = S.Call("relevance", cl.span, (n_expr, S.Keyword("sat", h.range.hi, cl.span)), cl.span)
+        e = self.expr(call, Ctx("hormone", dict(loops)))
+        self.scalar(e, cl.expr.span)
+        return e
 
     def resolve_lets_in_order(self) -> None:
         """Resolve every derived value after the derived values it names (an iterative

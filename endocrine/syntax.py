@@ -168,6 +168,16 @@ class HormoneClause:
     expr: Expr
     cond: tuple[str, Expr] | None  # ("when" | "unless", condition)
     span: Span
+    unit: str | None = None        # decay over EXPR UNIT: "s" or "ticks" (expr is then a duration)
+    unit_span: Span | None = None
+
+
+@dataclass(frozen=True)
+class TickDecl:
+    """``tick 0.1 s``: the length of one tick, for durations written in seconds."""
+    seconds: float
+    text: str
+    span: Span
 
 
 @dataclass(frozen=True)
@@ -288,7 +298,7 @@ class EntryBlock:
     span: Span
 
 
-Item = Union[Import, FamilyDecl, ParamDecl, InputDecl, HormoneDecl, LetDecl, MemoryDecl, EmitDecl,
+Item = Union[Import, TickDecl, FamilyDecl, ParamDecl, InputDecl, HormoneDecl, LetDecl, MemoryDecl, EmitDecl,
              OutputDecl, StatesBlock, InitialDecl, Transition, EntryBlock]
 
 

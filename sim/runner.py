@@ -113,6 +113,10 @@ class Simulation:
         if m.host not in profile_names():
             raise ScenarioMismatch(f"model '{m.name}' is written for host '{m.host}'; the simulator provides "
                                    f"the hosts {', '.join(profile_names())}")
+        from endocrine.style import SIM_TICK_S
+        if getattr(m, "tick_s", None) is not None and abs(m.tick_s - SIM_TICK_S) > 1e-12:
+            raise ScenarioMismatch(f"model '{m.name}' declares a tick of {m.tick_s:g} s; the simulator's tick is "
+                                   f"{SIM_TICK_S:g} s (write 'tick {SIM_TICK_S:g} s', or durations in ticks)")
         offer = offers(m.host)
         problems = []
         for s in L.inputs:
