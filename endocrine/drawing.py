@@ -221,7 +221,8 @@ def _draw(g, path, fmt, params, title, dpi, model, sources) -> None:
         label = _label(g, n)
         bw = max(1.2, 0.13 * len(label) + 0.5)
         if d["kind"] == "state":
-            ax.add_patch(Circle((x, y), 0.55, fc=fills.get(n, fill), ec=line, lw=1.4, zorder=3, alpha=0.45))
+            ax.add_patch(Circle((x, y), 0.55, fc=fills.get(n, fill), ec=line, lw=1.4, zorder=3, alpha=0.45,
+                                gid=n))     # the SVG id: state:NAME
             ax.add_patch(Circle((x, y), 0.55, fc="none", ec=line, lw=1.4, zorder=3))
             if n == initial:
                 ax.add_patch(Circle((x, y), 0.66, fc="none", ec=line, lw=1.2, zorder=3))

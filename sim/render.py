@@ -197,7 +197,8 @@ def plot_trace_file(path, out, states=None, profile=None, title=None, xlabel=Non
             start = 0
             for k in range(1, len(st) + 1):
                 if k == len(st) or st[k] != st[start]:
-                    strip.axvspan(t[start], t[min(k, len(t) - 1)], color=colour_of(colours, st[start]), lw=0)
+                    strip.axvspan(t[start], t[min(k, len(t) - 1)], color=colour_of(colours, st[start]), lw=0,
+                                  gid=f"state:{st[start]}:robot{rid}:{start}")
                     start = k
             strip.set_yticks([])
             strip.set_ylabel("state", rotation=0, ha="right", va="center", fontsize=8)

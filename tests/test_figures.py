@@ -1,0 +1,228 @@
+"""Figures (docs/figures.md): one state colour per state in every figure, labels with units,
+sweep plots from a results database, the --title/--xlabel/--ylabel/--style options, the GIF."""
+import json
+import re
+
+import matplotlib
+import numpy as np
+import pytest
+
+matplotlib.use("Agg")
+from matplotlib.figure import Figure  # noqa: E402
+
+from conftest import ROOT, run_cli  # noqa: E402
+from endocrine.style import PALETTE, StyleError, check_style, state_colours  # noqa: E402
+
+SLEEP = ROOT / "models" / "ch4" / "sleep.endo"
+SLEEP_STATES = ["search", "approach", "carry", "retreat", "rest"]
+
+
+@pytest.fixture
+def figures(monkeypatch):
+    """Every figure saved while the test runs (savefig still writes the file)."""
+    saved = []
+    original = Figure.savefig
+
+    def savefig(self, *a, **kw):
+        saved.append(self)
+        return original(self, *a, **kw)
+    monkeypatch.setattr(Figure, "savefig", savefig)
+    return saved
+
+
+def _hex(rgba) -> str:
+    return matplotlib.colors.to_hex(rgba, keep_alpha=False)
+
+
+def test_state_colours_follow_the_state_order():
+    c = state_colours(SLEEP_STATES)
+    assert list(c) == SLEEP_STATES
+    assert [c[s] for s in SLEEP_STATES] == list(PALETTE[:5])
+    assert len(set(c.values())) == 5
+    # the colour of a state depends on its place in the model, not on the figure
+    assert state_colours(SLEEP_STATES)["rest"] == c["rest"]
+
+
+def _trace_csv(path, states):
+    rows = ["tick,robot,avoidance,hunger,sleep,input:avoiding,output:speed,state"]
+    for t in range(40):
+        rows.append(f"{t},0,{t * 0.5},{1.0},{t * 0.1},0.0,{20.0 + t},{states[(t // 10) % len(states)]}")
+    path.write_text("\n".join(rows) + "\n")
+
+
+def test_a_state_has_the_same_colour_in_the_graph_and_the_trace_plot(tmp_path, figures):
+    import endocrine
+    from endocrine.drawing import draw
+    from endocrine.profiles import load_profile
+    from endocrine.sim.render import plot_trace_file
+    res = endocrine.check_file(SLEEP)
+    draw(res.graph, tmp_path / "g.svg", "svg", model=res.model, sources=res.sources)
+    # the trace meets 'rest' first and 'search' last: the colours must still be the model's
+    trace = tmp_path / "t.csv"
+    _trace_csv(trace, ["rest", "carry", "search"])
+    plot_trace_file(trace, tmp_path / "t.png", states=[s.name for s in res.model.states],
+                    profile=load_profile("foraging"))
+    graph_fig, trace_fig = figures
+    in_graph = {p.get_gid()[len("state:"):]: _hex(p.get_facecolor()) for p in graph_fig.axes[0].patches
+                if (p.get_gid() or "").startswith("state:")}
+    in_trace = {}
+    for ax in trace_fig.axes:
+        for p in ax.patches:
+            gid = p.get_gid() or ""
+            if gid.startswith("state:"):
+                in_trace.setdefault(gid.split(":")[1], set()).add(_hex(p.get_facecolor()))
+    assert set(in_graph) == set(SLEEP_STATES)
+    assert set(in_trace) == {"rest", "carry", "search"}
+    for s, cols in in_trace.items():
+        assert cols == {in_graph[s]} == {state_colours(SLEEP_STATES)[s]}
+    # the graph's SVG carries the ids and the same fill
+    svg = (tmp_path / "g.svg").read_text()
+    block = svg[svg.index('id="state:rest"'):]
+    assert re.search(r"fill:\s*" + state_colours(SLEEP_STATES)["rest"], block[:2000])
+
+
+def test_trace_plot_units_and_legends(tmp_path, figures):
+    from endocrine.profiles import load_profile
+    from endocrine.sim.render import plot_trace_file
+    trace = tmp_path / "t.csv"
+    _trace_csv(trace, ["search", "rest"])
+    plot_trace_file(trace, tmp_path / "t.svg", states=SLEEP_STATES, profile=load_profile("foraging"),
+                    title="two states", xlabel="seconds")
+    (fig,) = figures
+    labels = [ax.get_ylabel() for ax in fig.axes]
+    assert "output (cm/s)" in labels and any("hormone level" in lab for lab in labels)
+    assert fig.axes[-1].get_xlabel() == "seconds"
+    assert fig._suptitle.get_text() == "two states"
+    legend_texts = [t.get_text() for leg in fig.legends for t in leg.get_texts()]
+    assert legend_texts == ["search", "rest"]          # the model's order, only the states met
+
+
+def test_graph_marks_the_initial_state_and_labels_guards(tmp_path, figures):
+    import endocrine
+    from endocrine.drawing import draw, guard_labels, to_dot
+    res = endocrine.check_file(SLEEP)
+    labels = guard_labels(res.model, res.sources)
+    assert labels[("state:rest", "state:search")] == "1: sleep < hunger"
+    assert labels[("state:search", "state:retreat")] == "2: avoidance > hunger"
+    dot = to_dot(res.graph, model=res.model, sources=res.sources)
+    assert '"state:search" [label="search", shape=doublecircle' in dot
+    assert '"__start__" -> "state:search"' in dot
+    assert 'label="1: sleep < hunger"' in dot
+    draw(res.graph, tmp_path / "g.png", "png", model=res.model, sources=res.sources)
+    texts = [t.get_text() for t in figures[0].axes[0].texts]
+    assert "initial" in texts and "1: item_visible" in texts
+
+
+def test_graph_cli_title_and_style(tmp_path):
+    code, _, err = run_cli("graph", SLEEP, "-o", tmp_path / "g.svg", "--title", "Figure 1", "--style", "ggplot")
+    assert code == 0, err
+    code, _, err = run_cli("graph", SLEEP, "-o", tmp_path / "g.svg", "--style", "no-such-style")
+    assert code == 2 and "--style 'no-such-style' is neither a matplotlib style nor a file" in err
+    assert "ggplot" in err                             # the names it could have been
+
+
+def test_check_style(tmp_path):
+    assert check_style("ggplot") == "ggplot" and check_style(None) is None
+    good = tmp_path / "paper.mplstyle"
+    good.write_text("font.size: 8\naxes.grid: True\n")
+    assert check_style(str(good)) == str(good)
+    with pytest.raises(StyleError, match="no such style file"):
+        check_style(str(tmp_path / "missing.mplstyle"))
+
+
+# ---- results databases -----------------------------------------------------------------------
+def _database(path, cells, replicates=4, robots=(10,)):
+    """A results database holding condition x robots x replicate rows with the given params and a
+    metric that depends on them (no simulation: the store is written directly)."""
+    from endocrine.sim.experiment import Job, Store
+    store = Store(path)
+    for name, params in cells:
+        for n in robots:
+            for k in range(replicates):
+                value = sum(params.values()) + k + n / 100
+                job = Job(json.dumps([name, n, k]), name, "m.endo", "ch4/octagon", n, None,
+                          tuple(sorted(params.items())), k, 0)
+                store.write(job, {"robots": n, "final": {"items_delivered": value, "target_pct": value},
+                                  "seconds": 0.0, "robot_ticks": 0}, samples=False)
+    store.db.close()
+    return path
+
+
+def test_sweep_line_median_and_iqr(tmp_path, figures):
+    db = _database(tmp_path / "r.sqlite", [(f"speed={v}", {"speed": v}) for v in (20, 5, 100)],
+                   robots=(5, 10))
+    code, _, err = run_cli("plot", db, "--metric", "target_pct", "--sweep", "speed", "-o", tmp_path / "s.png",
+                           "--title", "A sweep")
+    assert code == 0, err
+    ax = figures[0].axes[0]
+    assert ax.get_xlabel() == "speed" and ax.get_ylabel() == "target_pct (%)" and ax.get_title() == "A sweep"
+    lines = ax.get_lines()
+    assert [line.get_label() for line in lines] == ["5 robots", "10 robots"]
+    xs, ys = lines[1].get_data()
+    assert list(xs) == [5, 20, 100]                                    # numeric order
+    assert list(ys) == [5 + 1.5 + 0.1, 20 + 1.5 + 0.1, 100 + 1.5 + 0.1]  # medians of k = 0..3
+    assert len(ax.collections) == 2                                   # one IQR band per line
+
+
+def test_sweep_heatmap_axes_carry_the_parameter_names(tmp_path, figures):
+    cells = [(f"a={a},b={b}", {"alpha": a, "beta": b}) for a in (1, 2, 3) for b in (10, 20)]
+    db = _database(tmp_path / "r.sqlite", cells)
+    code, _, err = run_cli("plot", db, "--metric", "items_delivered", "--sweep", "alpha", "--sweep", "beta",
+                           "-o", tmp_path / "h.svg")
+    assert code == 0, err
+    fig = figures[0]
+    ax = fig.axes[0]
+    assert ax.get_xlabel() == "alpha" and ax.get_ylabel() == "beta"
+    assert [t.get_text() for t in ax.get_xticklabels()] == ["1", "2", "3"]
+    assert [t.get_text() for t in ax.get_yticklabels()] == ["10", "20"]
+    z = ax.images[0].get_array()
+    assert z.shape == (2, 3) and z[1, 2] == pytest.approx(3 + 20 + 1.5 + 0.1)
+    assert fig.axes[1].get_ylabel() == "median items_delivered (items)"      # the colour bar
+
+
+def test_sweep_errors_are_clear(tmp_path):
+    db = _database(tmp_path / "r.sqlite", [(f"speed={v}", {"speed": v}) for v in (20, 40)], robots=(5, 10))
+    code, _, err = run_cli("plot", db, "--metric", "target_pct", "--sweep", "sped", "-o", tmp_path / "x.png")
+    assert code == 1 and "no replicate in the database sets 'sped'" in err and "speed" in err
+    code, _, err = run_cli("plot", db, "--metric", "target_pct", "--sweep", "speed", "--sweep", "robots",
+                           "-o", tmp_path / "x.png")
+    assert code == 0, err
+    code, _, err = run_cli("plot", db, "--sweep", "a", "--sweep", "b", "--sweep", "c", "-o", tmp_path / "x.png")
+    assert code == 2 and "not more" in err
+    code, _, err = run_cli("plot", db, "--metric", "target_pct", "--style", "nope", "-o", tmp_path / "x.png")
+    assert code == 2 and "--style 'nope'" in err
+    code, _, err = run_cli("plot", db, "--metric", "target_pct", "-o", tmp_path / "x.txt")
+    assert code == 2 and ".png, .svg or .pdf" in err
+
+
+def test_box_plot_medians_labels_and_order(tmp_path, figures):
+    db = _database(tmp_path / "r.sqlite", [(f"speed={v}", {"speed": v}) for v in (100, 20, 3)])
+    code, _, err = run_cli("plot", db, "--metric", "target_pct", "-o", tmp_path / "b.png", "--ylabel", "reached")
+    assert code == 0, err
+    ax = figures[0].axes[0]
+    assert [t.get_text() for t in ax.get_xticklabels()] == ["speed=3", "speed=20", "speed=100"]
+    assert ax.get_ylabel() == "reached"
+    medians = [line for line in ax.get_lines() if line.get_color() == "black" and line.get_linewidth() == 2.0]
+    assert len(medians) == 3
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["median"]
+
+
+def test_gif_render_has_a_legend_and_the_state_colours(tmp_path, monkeypatch):
+    from PIL import Image
+    import matplotlib.pyplot as plt
+    closed, close = [], plt.close
+    monkeypatch.setattr(plt, "close", lambda fig=None: (closed.append(fig), close(fig)))
+    gif = tmp_path / "a.gif"
+    code, _, err = run_cli("run", SLEEP, "--scenario", "ch4/octagon", "--ticks", "300", "--render", gif,
+                           "--render-every", "20")
+    assert code == 0, err
+    assert "rendering 15 frames, one every 20 ticks" in err          # not a terminal: one line
+    im = Image.open(gif)
+    assert im.n_frames == 15                                         # ticks 0, 20, ..., 280
+    legend = [f for f in closed if isinstance(f, Figure)][-1].axes[0].get_legend()
+    assert [t.get_text() for t in legend.get_texts()] == SLEEP_STATES + ["items at start"]
+    # every state colour survives the GIF's palette
+    pal = np.array(im.getpalette()[:768]).reshape(-1, 3)
+    for colour in state_colours(SLEEP_STATES).values():
+        rgb = np.array(matplotlib.colors.to_rgb(colour)) * 255
+        assert np.abs(pal - rgb).sum(axis=1).min() < 24, colour
