@@ -72,7 +72,7 @@ def box_plot(groups: dict, metric: str, path, title: str = "", targets: dict | N
     conds = sorted(dict.fromkeys(c for c, _ in groups), key=natural_key)
     sizes = sorted({n for _, n in groups}, key=lambda x: (x is None, x))
     with style_context(style):
-        fig, ax = plt.subplots(figsize=(max(5, 1.2 * len(conds) * len(sizes) + 2), 4.5))
+        fig, ax = plt.subplots(figsize=(min(16, max(5, 1.2 * len(conds) * len(sizes) + 2)), 4.5))
         pos, data, labels, colours = [], [], [], []
         for i, n in enumerate(sizes):
             for j, c in enumerate(conds):
