@@ -88,7 +88,7 @@ def render_run(sim, r, path, seed=0, every: int | None = None, progress=None):
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1), fontsize=8, title="state", frameon=False)
     ax.set_title(title + f"\n{r.delivered} items delivered by tick {r.stop_tick}", fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=130, metadata={"Date": None} if path.suffix.lower() == ".svg" else None)
+    fig.savefig(path, dpi=130, bbox_inches="tight", metadata={"Date": None} if path.suffix.lower() == ".svg" else None)
     plt.close(fig)
 
 
