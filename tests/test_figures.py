@@ -226,3 +226,9 @@ def test_gif_render_has_a_legend_and_the_state_colours(tmp_path, monkeypatch):
     for colour in state_colours(SLEEP_STATES).values():
         rgb = np.array(matplotlib.colors.to_rgb(colour)) * 255
         assert np.abs(pal - rgb).sum(axis=1).min() < 24, colour
+
+
+def test_the_viewer_uses_the_same_state_colours():
+    html = (ROOT / "endocrine" / "viewer.html").read_text()
+    line = next(line for line in html.splitlines() if line.startswith("const PALETTE = ["))
+    assert re.findall(r'"(#[0-9a-f]{6})"', line) == list(PALETTE)
