@@ -74,7 +74,7 @@ def main():
         res = endocrine.check_file(path.relative_to(ROOT))
         m = res.model
         pic = f"models/{key.replace('/', '_')}.png"
-        draw(res.graph, ROOT / "docs" / pic, "png", title=f"{m.name}", dpi=70)
+        draw(res.graph, ROOT / "docs" / pic, "png", title=f"{m.name}", dpi=70, model=res.model, sources=res.sources)
         scenario, where = RUNS.get(key, (None, ""))
         doc += [f"### `{key}.endo`: {m.name}", "", f"{m.doc}" + (f" ({where})" if where else ""), ""]
         imports = [f for f in m.files[1:]]
