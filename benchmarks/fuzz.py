@@ -52,7 +52,7 @@ from endocrine.parse import MAX_DEPTH  # noqa: E402
 KEYWORDS = ["model", "host", "import", "family", "param", "input", "hormone", "let", "memory", "emit",
             "output", "states", "initial", "override", "base", "decay", "init", "stimulus", "inhibitor",
             "when", "unless", "every", "on", "enter", "if", "then", "else", "and", "or", "not", "for", "in",
-            "where", "from", "true", "false"]
+            "where", "from", "true", "false", "tick", "over", "s", "ticks"]
 HOSTS = ["foraging", "foraging_areas", "mapping", "forage", "h" * 300, "__init__", "profiles"]
 INPUTS = ["avoiding", "delivered", "at_nest", "holding", "item_visible", "picked_up", "collision", "demand",
           "speed_now", "wall_distance", "left", "right", "in_area", "area_visible"]
@@ -121,14 +121,18 @@ def _opt(x):
     return x or ""
 
 
+UNITS = st.one_of(st.sampled_from(["s", "ticks", "ms", "min", "S", "tick"]), name)
 clause = st.one_of(
     st.tuples(st.sampled_from(["base", "decay", "init"]), any_expr).map(lambda t: f"{t[0]} {t[1]}"),
+    st.tuples(any_expr, UNITS).map(lambda t: f"decay over {t[0]} {t[1]}"),
     st.tuples(st.sampled_from(["stimulus", "inhibitor"]), any_expr,
               st.one_of(st.none(), st.tuples(st.sampled_from(["when", "unless"]), expr))).map(
         lambda t: f"{t[0]} {t[1]}" + (f" {t[2][0]} {t[2][1]}" if t[2] else "")))
 family_index = st.one_of(st.none(), st.tuples(name, name).map(lambda t: f"[{t[0]} in {t[1]}]"))
 declaration = st.one_of(
     st.sampled_from(IMPORTS).map(lambda p: f'import "{p}"'),
+    st.tuples(st.one_of(number, st.sampled_from(["0", "0.1", "1e999", "4.9e-324", "0.0"])), UNITS).map(
+        lambda t: f"tick {t[0]} {t[1]}"),
     st.tuples(name, doc, st.one_of(st.just("from host"), st.lists(name, min_size=1, max_size=4).map(
         lambda ns: "= {" + ", ".join(ns) + "}"))).map(lambda t: f"family {t[0]} {_opt(t[1])} {t[2]}"),
     st.tuples(ov, name, any_expr, rng, doc).map(lambda t: f"{t[0]}param {t[1]} = {t[2]}{_opt(t[3])} {_opt(t[4])}"),
@@ -163,7 +167,8 @@ SEEDS = sorted((ROOT / "models").rglob("*.endo")) + sorted((ROOT / "tests/fixtur
 SEED_TEXT = [(p, p.read_bytes()) for p in SEEDS]
 INSERTS = [b"(", b")", b"{", b"}", b"not ", b"-", b"**", b" 1e999 ", b"\x00", b"\xff", b"\xc3", b"'", b"@",
            b"\xe2\x98\x83", b"\r", b"override ", b"param p = p\n", b'import "/etc/passwd"\n', b"#", b"\"",
-           b"let x = sqrt(0 - 1)\n", b"when ", b"->", b"..", b" in ", b"m.", b"received", b"prev(", b"[a]"]
+           b"let x = sqrt(0 - 1)\n", b"when ", b"->", b"..", b" in ", b"m.", b"received", b"prev(", b"[a]",
+           b"tick 0.1 s\n", b"tick 0 s\n", b" over ", b" s ", b" ticks "]
 
 
 def mutate(data: bytes, ops) -> bytes:
