@@ -232,3 +232,14 @@ def test_the_viewer_uses_the_same_state_colours():
     html = (ROOT / "endocrine" / "viewer.html").read_text()
     line = next(line for line in html.splitlines() if line.startswith("const PALETTE = ["))
     assert re.findall(r'"(#[0-9a-f]{6})"', line) == list(PALETTE)
+
+
+def test_the_figure_modules_examples_run():
+    """The docstring examples of the simulator's figure modules (sim/ is outside the doctest paths)."""
+    import doctest
+
+    import endocrine.sim.plots
+    import endocrine.sim.render
+    for mod in (endocrine.sim.plots, endocrine.sim.render):
+        res = doctest.testmod(mod)
+        assert res.attempted > 0 and res.failed == 0, mod.__name__
