@@ -135,12 +135,21 @@ def check(files, fmt, explain, color, search):
               help="default: from the extension of -o, else dot")
 @click.option("-o", "--output", type=click.Path(), default=None, help="where to write (default: stdout for dot/json)")
 @click.option("--params", is_flag=True, help="also draw the parameters")
+@click.option("--title", default=None, help="svg/png: the picture's title (default: the model's name and doc)")
+@click.option("--style", default=None, metavar="NAME|FILE", help="svg/png: a matplotlib style or .mplstyle file")
 @PATH_OPTION
-def graph(file, fmt, output, params, search):
+def graph(file, fmt, output, params, title, style, search):
     """Draw the hormone network: inputs, derived values, hormones, memories, states, outputs.
 
-    Stimulus edges are green, inhibitor edges red with a bar, previous-tick edges dashed.
+    Stimulus edges are green, inhibitor edges red with a bar, previous-tick edges dashed;
+    transitions carry their guards, the initial state has a double ring, and each state has
+    the colour it has in every trace plot and render (docs/figures.md).
     """
+    from .style import StyleError, check_style
+    try:
+        check_style(style)
+    except StyleError as e:
+        raise click.UsageError(str(e))
     if fmt is None:
         fmt = Path(output).suffix.lstrip(".").lower() if output else "dot"
         if fmt not in ("dot", "json", "svg", "png"):
@@ -154,12 +163,13 @@ def graph(file, fmt, output, params, search):
     from .drawing import draw, to_dot
     from .graph import to_json
     if fmt == "dot":
-        text = to_dot(res.graph, params)
+        text = to_dot(res.graph, params, model=res.model, sources=res.sources)
     elif fmt == "json":
         text = json.dumps(to_json(res.graph), indent=2)
     else:
         with atomic_output(output, _inputs(file, res), "-o") as tmp:
-            draw(res.graph, tmp, fmt, params, title=f"{res.model.name}: {res.model.doc or ''}".strip(": "))
+            draw(res.graph, tmp, fmt, params, model=res.model, sources=res.sources, style=style,
+                 title=title if title is not None else f"{res.model.name}: {res.model.doc or ''}".strip(": "))
         click.echo(f"wrote {output}", err=True)
         return
     if output:
@@ -299,12 +309,25 @@ def profiles():
     for name in available_profiles():
         p = load_profile(name)
         click.echo(f"{name}: {p.doc}")
-        click.echo(f"  inputs:     {', '.join(f'{k}: {v.type}' for k, v in p.inputs.items())}")
-        click.echo(f"  outputs:    {', '.join(f'{k}: {v.type}' for k, v in p.outputs.items()) or '-'}")
+        for title, values in (("inputs", p.inputs), ("outputs", p.outputs)):
+            click.echo(f"  {title}:" + ("" if values else " -"))
+            width = max((len(k) for k in values), default=0)
+            for k, v in values.items():
+                click.echo(f"    {k:<{width}}  {_value_spec(v)}")
         click.echo(f"  behaviours: {', '.join(p.behaviours)}")
         if p.families:
             click.echo(f"  families:   {', '.join(p.families)}")
         click.echo(f"  messages:   {'yes' if p.messages else 'no'}")
+
+
+def _value_spec(v) -> str:
+    """``float in 0..60 cm/s``: the type, range and unit of a host value."""
+    text = v.type
+    if v.range is not None:
+        text += f" in {v.range[0]:g}..{v.range[1]:g}"
+    if v.unit:
+        text += f" {v.unit}"
+    return text
 
 
 @main.command("fmt")
