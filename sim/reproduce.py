@@ -39,12 +39,38 @@ RESULTS_SCHEMA = {
                            "better": {"type": "string"}, "sweep": {"type": "boolean"},
                            "flags": {"type": "array", "items": {"type": "string"}}}}},
         "flags": {"type": "array", "items": {"type": "string"}},
+        "explained": {"type": "object", "additionalProperties": {"type": "string"}},
+        "unexplained": {"type": "array", "items": {"type": "string"}},
     },
 }
 
 #: a comparison carrying one of these flags is degenerate: `reproduce` exits 3 (unless
 #: --allow-degenerate) because the two samples cannot tell the conditions apart
 DEGENERATE = ("identical samples", "missing partner")
+
+
+#: why a flag is expected, where the cause is known: (chapter, regular expression on the flag,
+#: "quick"/"full"/"any", the explanation). Each was found by looking at traces of the runs (the
+#: explanation says how); a flag no entry matches is reported as unexplained.
+EXPLANATIONS = [
+    ("ch6", r"^speed_\w+: speed=\d+ vs static=\d+ .*identical samples", "any",
+     "At this item target the swarm delivers faster than the demand asks while driving at 35 cm/s, so "
+     "D (Eq. 6.2) is negative whenever a robot leaves the nest, the speed hormone stays at 0 and the speed "
+     "system drives at the static 35 cm/s: the two conditions are the same runs (seen in traces of the "
+     "speed hormone and the demand, e.g. target 100 in the square arena: D from -1.8 to -0.08, H_s = 0 "
+     "throughout)."),
+    ("any", r"jam in [ab]: median \d+% of robots carrying at the end", "quick",
+     "--quick runs last at most 150 s: robots are still on their way home with an item when a run ends."),
+]
+
+
+def explain_flag(ch: str, flag: str, quick: bool) -> str | None:
+    """The known cause of a flag (:data:`EXPLANATIONS`), or None."""
+    import re
+    for chapter, pattern, mode, why in EXPLANATIONS:
+        if chapter in (ch, "any") and mode in ("any", "quick" if quick else "full") and re.search(pattern, flag):
+            return why
+    return None
 
 
 def result_flags(va, vb, rows_a, rows_b) -> list[str]:
@@ -349,10 +375,13 @@ def run_chapter(ch: str, out: Path, quick: bool, reps: int | None, workers: int,
         sections.append(analyse(st, Store(out / f"{st.name}.sqlite"), figdir, comparisons, study_flags))
     flags = sorted({f"{c['study']}: {c['a']} vs {c['b']} ({c['metric']}, {c['robots']} robots): {f}"
                     for c in comparisons for f in c.get("flags", [])}) + study_flags
+    notes = {f: explain_flag(ch, f, quick) for f in flags}
+    unexplained = [f for f in flags if notes[f] is None]
     wall = time.perf_counter() - t_start
     result = {"chapter": ch, "quick": quick, "version": __version__, "decisions": decisions,
               "comparisons": comparisons, "robot_ticks": robot_ticks, "seconds": seconds, "wall_seconds": wall,
               "workers": workers, "flags": flags, "replicates_run": replicates_run,
+              "explained": {f: w for f, w in notes.items() if w}, "unexplained": unexplained,
               "degenerate": sum(1 for c in comparisons if any(f in DEGENERATE for f in c.get("flags", [])))}
     (out / "results.json").write_text(json.dumps(result, indent=2, default=_json))
     report = [f"# Reproduction of {ch}" + (" (quick)" if quick else ""), "",
@@ -365,7 +394,9 @@ def run_chapter(ch: str, out: Path, quick: bool, reps: int | None, workers: int,
         report += ["## Flags", "", "Comparisons whose samples cannot be trusted as they stand (identical samples, zero "
                    "variance, a missing partner at the same swarm size, runs that jammed), and studies whose sweep "
                    "or metric never moved:", ""]
-        report += [f"- {f}" for f in flags] + [""]
+        report += [f"- {f}" + (f". *Why:* {notes[f]}" if notes[f] else " (**unexplained**)") for f in flags] + [""]
+        report += [f"{len(unexplained)} of {len(flags)} flags are unexplained." if unexplained else
+                   "Every flag has an explanation.", ""]
     from .engine.metrics import metrics_markdown
     report += sections + ["## Metrics", "", metrics_markdown(), ""]
     (out / "report.md").write_text("\n".join(report) + "\n")

@@ -134,3 +134,12 @@ def test_best_of_sweep_and_sweep_alarms(tmp_path):
     analyse(st, FakeStore(rows, series), tmp_path, [], flags)
     assert "d: every D of the sweep gives the same samples as D = 300" in flags
     assert "d: mapped_points never leaves 5 in any replicate" in flags
+
+
+def test_flags_are_explained_only_where_a_known_cause_matches():
+    from endocrine.sim.reproduce import explain_flag
+    f = "speed_square: speed=40 vs static=40 (food_per_energy, 20 robots): identical samples"
+    assert "D (Eq. 6.2) is negative" in explain_flag("ch6", f, False)
+    assert explain_flag("ch5", f, False) is None                 # another chapter: not this cause
+    jam = "octagon: hormone vs timer_n5 (energy_efficiency, 5 robots): jam in b: median 60% of robots carrying at the end"
+    assert explain_flag("ch4", jam, True) and explain_flag("ch4", jam, False) is None
