@@ -73,9 +73,12 @@ def explain_flag(ch: str, flag: str, quick: bool) -> str | None:
     return None
 
 
-def result_flags(va, vb, rows_a, rows_b) -> list[str]:
+def result_flags(va, vb, rows_a, rows_b, ticks_a: int | None = None, ticks_b: int | None = None) -> list[str]:
     """What makes a comparison untrustworthy: identical samples, a side with zero variance, and
-    runs in which robots ended carrying or were blocked (the simulator's jam figures).
+    runs in which robots ended carrying or were blocked (the simulator's jam figures). Robots
+    carrying at the end count only in runs that ran their full length (``ticks_a``/``ticks_b``,
+    when known): a run that stops the moment its item target is met ends with robots on their
+    way home, which says nothing about jams.
 
     >>> result_flags([1, 2], [1, 2], [], [])
     ['identical samples']
@@ -90,8 +93,9 @@ def result_flags(va, vb, rows_a, rows_b) -> list[str]:
             flags.append("zero variance in a")
         if len(vb) > 1 and len(set(vb)) == 1:
             flags.append("zero variance in b")
-    for side, rows in (("a", rows_a), ("b", rows_b)):
-        carrying = [r.get("carrying_end_pct") for r in rows if r.get("carrying_end_pct") is not None]
+    for side, rows, ticks in (("a", rows_a, ticks_a), ("b", rows_b, ticks_b)):
+        carrying = [r.get("carrying_end_pct") for r in rows if r.get("carrying_end_pct") is not None
+                    and (ticks is None or r.get("stop_tick") is None or r["stop_tick"] >= ticks)]
         blocked = [r.get("blocked_pct") for r in rows if r.get("blocked_pct") is not None]
         if carrying and float(np.median(carrying)) > 20:
             flags.append(f"jam in {side}: median {np.median(carrying):.0f}% of robots carrying at the end")
@@ -436,6 +440,19 @@ def _json(x):
     raise TypeError(type(x))
 
 
+def run_ticks(st: Study, condition: str) -> int | None:
+    """The run length a condition of a study was given (None where it is the scenario's)."""
+    if st.exp is None:
+        return None
+    for c in st.exp.conditions:
+        if c.name == condition:
+            return c.ticks
+    for s in st.exp.sweeps:
+        if condition.startswith(s.name + "="):
+            return s.ticks
+    return None
+
+
 def analyse(st: Study, store: Store, figdir: Path, comparisons: list, study_flags: list | None = None) -> str:
     rows = store.finals()
     study_flags = [] if study_flags is None else study_flags
@@ -465,7 +482,8 @@ def analyse(st: Study, store: Store, figdir: Path, comparisons: list, study_flag
                      "p": None, "A": 0.5, "magnitude": "negligible", "n_a": len(va), "n_b": len(vb), "better": "neither"}
             else:
                 c = compare(va, vb, a, b, metric, hib).to_json()
-            c.update({"study": st.name, "robots": n, "flags": result_flags(va, vb, groups[(a, n)], groups[(b, n)])})
+            c.update({"study": st.name, "robots": n, "flags": result_flags(va, vb, groups[(a, n)], groups[(b, n)],
+                                                                             run_ticks(st, a), run_ticks(st, b))})
             comparisons.append(c)
     mine = [c for c in comparisons if c["study"] == st.name]
     if mine:

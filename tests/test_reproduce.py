@@ -92,6 +92,8 @@ def test_comparisons_never_cross_swarm_sizes_and_degenerate_ones_are_flagged(tmp
     assert set(by) == {(5, "timer_n5"), (10, "timer_n10")}          # no hormone@10 against timer@5
     assert by[(5, "timer_n5")]["flags"] == ["identical samples"]
     assert by[(10, "timer_n10")]["better"] == "missing" and by[(10, "timer_n10")]["n_b"] == 0
+    # carrying at the end counts only in runs that ran their full length (not stopped at a target)
+    assert result_flags([1, 2, 3], [4, 5, 7], [{"carrying_end_pct": 40.0, "stop_tick": 90}], [], 5000, 5000) == []
     assert result_flags([1, 2, 3], [4, 5, 7], [{"carrying_end_pct": 40.0}], []) == \
         ["jam in a: median 40% of robots carrying at the end"]
     assert np.isfinite(by[(5, "timer_n5")]["median_b"])

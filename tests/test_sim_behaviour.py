@@ -220,3 +220,24 @@ def test_metric_formulas_on_a_hand_computed_run(tmp_path):
     assert final["target_pct"] == pytest.approx(100 * 1 / 2)     # no demand: the target is every item
     assert final["mapped_points"] == 0 and final["correct_pct"] == 0   # no walls followed, no areas
     assert r.samples[0][0] == 100 and final["tick"] == 600
+
+
+def test_wear_slows_the_robot_but_energy_is_charged_for_the_commanded_speed():
+    """Eq. 6.10 (spec section 4): M_c multiplies the actual speed while the energy is charged for
+    the commanded speed: one robot driving straight in an empty arena (no random turns, which a
+    worn robot makes more slowly), worn and unworn, uses the same energy and covers less ground
+    worn."""
+    ctl = endocrine.compile_model(ROOT / "models/ch6/static_speed.endo")
+    out = {}
+    for zeta in (0.0, 1050.0):          # 150 ticks of 3.5 cm commanded: M_c ends at 0.5
+        sc = scene(boundary={"rect": [0, 0, 40, 40]}, robots={"count": 1, "start": [19.9, 19.9, 20.1, 20.1],
+                                                             "wear_zeta": zeta, "speed": 35.0},
+                   energy={"model": "polynomial"}, random_walk={"turn_probability": 0.0}, ticks=150,
+                   demand={"target_items": 10})
+        r = Simulation(ctl, sc).run_replicate(0, 3, path_every=1)
+        xy = r.paths[:, 0, :2]
+        out[zeta] = (r.energy, float(np.nansum(np.hypot(*np.diff(xy, axis=0).T))))
+    (e0, d0), (e1, d1) = out[0.0], out[1050.0]
+    assert d0 == pytest.approx(150 * 0.035, rel=0.02)            # straight on at 35 cm/s
+    assert d1 < 0.8 * d0
+    assert e1 == pytest.approx(e0, rel=1e-6)

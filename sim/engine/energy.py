@@ -14,10 +14,16 @@ def charge(S, R, i, v, w, cmd):
 
 @njit(cache=True, nogil=True, error_model='numpy')
 def charge_in(S, energy, carry, wear, i, v, w, cmd):
-    """:func:`charge` on the robots' arrays (see :func:`physics.free_in`)."""
+    """:func:`charge` on the robots' arrays (see :func:`physics.free_in`).
+
+    Wear (Eq. 6.10) slows the wheels, not the motors: the energy is charged for the speed the
+    robot would drive at unworn, ``v / M_c`` (spec section 4). Without wear M_c stays 1."""
     dt = S.dt
     if S.energy_poly:
+        m = wear[i]
         s = v / (0.01 * dt) if v > 0 else (abs(w) / dt * S.axle / 2 * 100.0 if w != 0 else 0.0)
+        if m > 0.0 and m < 1.0:
+            s = s / m
         p = S.p0 + s * (S.p1 + s * (S.p2 + s * (S.p3 + s * S.p4)))
         energy[i] += 2.0 * p * dt
     else:
