@@ -119,6 +119,8 @@ class Study:
     #: folder -> (the experiment, a decision to report)); ``exp`` is None until then
     later: object = None
     scalability: bool = False                              # a numeric table per swarm size
+    #: further alarms, from the study's results: (the chapter's folder, its finals) -> flags
+    checks: object = None
 
 
 #: sweeps stop a point's replicates once its mean is consistent (Robinson's test, spec section 5):
@@ -219,9 +221,23 @@ def chapter4(quick: bool, reps: int | None, out: Path, workers: int, tune_budget
             exp = Experiment(name=f"ch4_{arena}", replicates=R, seed=4, conditions=conds,
                              stop_when_consistent=stop if arena == "octagon_dynamic" else None)
             return exp, f"{arena}: the GA tuned the timer to " + "; ".join(found) + "."
+        def tuned_holds(folder: Path, rows: list, arena=arena) -> list[str]:
+            # a baseline tuned on the GA's few trials may not hold on the experiment's replicates
+            flags = []
+            for n in sizes:
+                f = folder / f"tuned_timer_{arena}_{n}.json"
+                vals = [r["energy_efficiency"] for r in rows if r["condition"] == f"timer_n{n}"]
+                if not f.exists() or not vals:
+                    continue
+                fit = json.loads(f.read_text()).get("fitness")
+                med = float(np.median(vals))
+                if fit is not None and abs(med - fit) > 0.5 * max(abs(fit), 0.02):
+                    flags.append(f"{arena}: the timer tuned for {n} robots scored {fit:.3g} in the GA's trials but "
+                                 f"{med:.3g} (median) in the experiment: the tuning does not hold beyond its trials")
+            return flags
         studies.append(Study(arena, f"Experiment {'4.1' if arena == 'octagon' else '4.2'}: hormone vs tuned timer", None,
                              later=build, compare=[("hormone", f"timer_n{n}", "energy_efficiency", True, n) for n in sizes],
-                             boxes=["energy_efficiency"], series=["items_delivered"]))
+                             boxes=["energy_efficiency"], series=["items_delivered"], checks=tuned_holds))
     stopping = (f", stopping early when the best fitness has not improved by 0.1% for {ga['patience']} generations"
                 if ga["patience"] else "")
     decisions = [f"The timer baseline is GA-tuned (population {ga['population']}, at most {ga['generations']} "
@@ -377,7 +393,10 @@ def run_chapter(ch: str, out: Path, quick: bool, reps: int | None, workers: int,
         seconds += res["seconds"]
         if "replicates" in res:
             replicates_run[st.name] = res["replicates"]
-        sections.append(analyse(st, Store(out / f"{st.name}.sqlite"), figdir, comparisons, study_flags))
+        store = Store(out / f"{st.name}.sqlite")
+        sections.append(analyse(st, store, figdir, comparisons, study_flags))
+        if st.checks is not None:
+            study_flags.extend(st.checks(out, store.finals()))
     flags = sorted({f"{c['study']}: {c['a']} vs {c['b']} ({c['metric']}, {c['robots']} robots): {f}"
                     for c in comparisons for f in c.get("flags", [])}) + study_flags
     stored = stored_totals([out / f"{st.name}.sqlite" for st in studies])

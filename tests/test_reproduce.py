@@ -145,3 +145,15 @@ def test_flags_are_explained_only_where_a_known_cause_matches():
     assert explain_flag("ch5", f, False) is None                 # another chapter: not this cause
     jam = "octagon: hormone vs timer_n5 (energy_efficiency, 5 robots): jam in b: median 60% of robots carrying at the end"
     assert explain_flag("ch4", jam, True) and explain_flag("ch4", jam, False) is None
+
+
+def test_a_tuned_timer_that_does_not_hold_beyond_its_trials_is_flagged(tmp_path):
+    from endocrine.sim.reproduce import chapter4
+    studies, _ = chapter4(True, None, tmp_path, 1)
+    octagon = studies[0]
+    (tmp_path / "tuned_timer_octagon_5.json").write_text(json.dumps({"fitness": 0.4}))
+    (tmp_path / "tuned_timer_octagon_10.json").write_text(json.dumps({"fitness": 0.3}))
+    rows = [{"condition": "timer_n5", "energy_efficiency": v} for v in (0.39, 0.41, 0.40)] + \
+           [{"condition": "timer_n10", "energy_efficiency": v} for v in (0.01, 0.02, 0.0)]
+    flags = octagon.checks(tmp_path, rows)
+    assert len(flags) == 1 and "tuned for 10 robots scored 0.3" in flags[0]
