@@ -596,12 +596,14 @@ class ReproduceResult:
 
 
 def reproduce(chapter: str = "all", out="out/reproduce", quick: bool = False, replicates: int | None = None,
-              workers: int = 1, scheduler: str | None = None, progress=None, wear: str = "run") -> ReproduceResult:
+              workers: int = 1, scheduler: str | None = None, progress=None, wear: str = "run",
+              report_only: bool = False) -> ReproduceResult:
     """Run the thesis' protocols of a chapter (``"ch3"`` .. ``"ch6"``, or ``"all"``) and write
     ``report.md`` and ``results.json`` into ``out/<chapter>/`` (resumable). ``quick``: the
     small version for CI. ``progress``: a callback ``(n, total)`` (restarted for each study), or
     True for progress lines on stderr. ``wear``: ``"run"`` (Chapter 6's wear loss reached over the
-    175 m a robot covers in a run) or ``"thesis"`` (over 1.75 km)."""
+    175 m a robot covers in a run) or ``"thesis"`` (over 1.75 km). ``report_only``: run nothing,
+    report what ``out`` holds now (a partial or still-running reproduction)."""
     from .sim.experiment import ExperimentError, process_pool
     from .sim.reproduce import run_chapter
     if wear not in ("run", "thesis"):
@@ -614,7 +616,7 @@ def reproduce(chapter: str = "all", out="out/reproduce", quick: bool = False, re
     _check_count("workers", workers)
     results = {}
     # one process pool for every study (workers keep their compiled simulations)
-    pool = process_pool(workers) if workers > 1 and not scheduler else None
+    pool = process_pool(workers) if workers > 1 and not scheduler and not report_only else None
     try:
         for ch in chapters:
             cb = progress
@@ -623,7 +625,7 @@ def reproduce(chapter: str = "all", out="out/reproduce", quick: bool = False, re
                 cb = LineProgress(ch)
             try:
                 results[ch] = run_chapter(ch, Path(out), quick, replicates, workers, scheduler, cb or None,
-                                          wear=wear, pool=pool)
+                                          wear=wear, pool=pool, report_only=report_only)
             except ExperimentError as e:
                 raise EndocrineError(str(e)) from None
     finally:

@@ -396,8 +396,10 @@ def register(main: click.Group):
                                                            "samples, a missing partner); they stay flagged")
     @click.option("--thesis-wear", is_flag=True, help="Chapter 6's wear sweep reaches its loss after the thesis' "
                                                       "1.75 km (default: 175 m, what a robot covers in a run)")
+    @click.option("--report-only", is_flag=True, help="run nothing: report what OUT holds now (a partial or "
+                                                      "still-running reproduction)")
     @_verbosity
-    def reproduce(chapter, out, quick, replicates, workers, scheduler, allow_degenerate, thesis_wear):
+    def reproduce(chapter, out, quick, replicates, workers, scheduler, allow_degenerate, thesis_wear, report_only):
         """Run the thesis' protocols for a chapter (or all) and write report.md and results.json
         into OUT/<chapter>/. Resumable: running it again runs only what is missing."""
         from endocrine.api import EndocrineError, reproduce as run_reproduce
@@ -409,7 +411,7 @@ def register(main: click.Group):
             progress, stop = _progress(ch)
             try:
                 res = run_reproduce(ch, Path(out), quick, replicates, workers, scheduler, progress,
-                                    wear="thesis" if thesis_wear else "run").results[ch]
+                                    wear="thesis" if thesis_wear else "run", report_only=report_only).results[ch]
             except EndocrineError as e:
                 raise _click_error(e) from None
             except RUNTIME_ERRORS as e:

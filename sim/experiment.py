@@ -505,9 +505,13 @@ def _run_locked(exp, base, out, workers, scheduler, progress, db_name, pool=None
                 progress(1, None)
         if rule is None:
             break
-        finals = {}
-        for r in store.finals():
-            finals.setdefault((r["condition"], r["robots"]), {})[r["replicate"]] = r.get(rule.metric)
+        # by the job's own unit: a condition without explicit swarm sizes is stored with the
+        # scenario's robot count, but its unit key says None
+        finals: dict = {}
+        for key, final in store.db.execute("SELECT job, final FROM replicates"):
+            j = by_key.get(key)
+            if j is not None:
+                finals.setdefault((j.condition, j.robots), {})[j.replicate] = json.loads(final).get(rule.metric)
         for u in sorted(active, key=str):
             vals = [finals.get(u, {}).get(k) for k in range(planned[u])]
             if planned[u] >= len(units[u]) or consistent([v for v in vals if v is not None], rule.threshold):

@@ -192,6 +192,11 @@ def test_stopping_when_consistent_runs_fewer_replicates_and_is_deterministic(tmp
         for m in range(4, n, 4):
             assert not consistent(vals[:m], thr)
     assert reps_e["hormone@4"] < 12 and reps_i["hormone@4"] == 12
+    # a condition without explicit swarm sizes (the scenario's count) stops the same way
+    p = tmp_path / "default_size.toml"
+    p.write_text(STOPPING.format(metric="energy", root=ROOT, threshold=0.2).replace("robots = [4]\n", ""))
+    res = run_experiment(p, tmp_path / "out_default", workers=1)
+    assert res["replicates"]["hormone@None"] < 12
 
 
 def test_stopping_metric_is_validated(tmp_path):
