@@ -157,3 +157,23 @@ def test_a_tuned_timer_that_does_not_hold_beyond_its_trials_is_flagged(tmp_path)
            [{"condition": "timer_n10", "energy_efficiency": v} for v in (0.01, 0.02, 0.0)]
     flags = octagon.checks(tmp_path, rows)
     assert len(flags) == 1 and "tuned for 10 robots scored 0.3" in flags[0]
+
+
+def test_report_only_runs_nothing_and_names_what_is_missing(tmp_path):
+    code, out, err = run_cli("reproduce", "ch5", "--quick", "--report-only", "--out", tmp_path)
+    assert code == 0, err
+    report = (tmp_path / "ch5" / "report.md").read_text()
+    assert report.startswith("# Reproduction of ch5 (quick) (partial)")
+    assert "no results yet: two_area, two_area_swap, three_area" in report
+    res = json.loads((tmp_path / "ch5" / "results.json").read_text())
+    assert res["robot_ticks"] == 0 and res["comparisons"] == [] and "two_area" in res["not_run"]
+    assert not list((tmp_path / "ch5").glob("*.sqlite"))        # nothing was run or created
+
+
+@pytest.mark.slow
+def test_report_only_reads_an_existing_reproduction(tmp_path, ch4_quick):
+    before = json.loads((ch4_quick / "ch4" / "results.json").read_text())
+    code, _, err = run_cli("reproduce", "ch4", "--quick", "--report-only", "--out", ch4_quick)
+    after = json.loads((ch4_quick / "ch4" / "results.json").read_text())
+    assert code == 0, err
+    assert after["comparisons"] == before["comparisons"] and after["not_run"] == [] and after["robot_ticks"] == 0
