@@ -217,7 +217,7 @@ def test_reproduce_passes_progress_and_the_cli_prints_lines(tmp_path, monkeypatc
     import endocrine.sim.reproduce as R
     seen = []
 
-    def fake_run_chapter(ch, out, quick, reps, workers, scheduler=None, progress=None, wear="run", pool=None):
+    def fake_run_chapter(ch, out, quick, reps, workers, scheduler=None, progress=None, **options):
         seen.append((ch, quick, reps, workers))
         for _ in range(2):                       # two studies of 2 replicates each
             progress(0, 2)
