@@ -599,7 +599,6 @@ def analyse(st: Study, store: Store, figdir: Path, comparisons: list, study_flag
         box_plot(g, metric, f, st.title, targets)
         lines += [f"![{metric}](figures/{f.name})", ""]
     if st.series:
-        ser = store.series()
         for metric in st.series:
             f = figdir / f"{st.name}_{metric}_time.png"
             time_series(ser, metric, f, st.title)
