@@ -622,7 +622,7 @@ def _print_jam(sim, reps):
     """The jam figures (spec section 4b): how much robots were blocked, how many carry an item at
     the end, how far they got from the nest, and where their time went."""
     states = list(sim.ctl.layout.states)
-    jam = [("blocked %", "blocked_pct"), ("worst robot blocked %", "blocked_pct_max"),
+    jam = [("blocked %", "blocked_pct"), ("worst robot blocked %", "blocked_pct_max"), ("turning on the spot %", "turning_pct"),
            ("carrying at end", "carrying_end"), ("furthest from nest (m)", "max_dist_from_nest"),
            ("median furthest (m)", "median_max_dist_from_nest")]
     head = ["replicate"] + [h for h, _ in jam] + [f"time in {s} %" for s in states]

@@ -394,7 +394,11 @@ def process_pool(workers: int):
     """A process pool for :func:`run_study`'s ``pool`` (spawned workers keep their compiled
     simulations between studies)."""
     import multiprocessing as mp
+    import os
     from concurrent.futures import ProcessPoolExecutor
+    # one BLAS thread per worker: the workers already fill the cores, and idle OpenBLAS threads
+    # spin (seen in perf on this 2-core machine); a value the user set is kept
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     return ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"))
 
 

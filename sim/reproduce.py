@@ -101,8 +101,24 @@ def result_flags(va, vb, rows_a, rows_b, ticks_a: int | None = None, ticks_b: in
         if carrying and float(np.median(carrying)) > 20:
             flags.append(f"jam in {side}: median {np.median(carrying):.0f}% of robots carrying at the end")
         if blocked and float(np.median(blocked)) > 30:
-            flags.append(f"jam in {side}: robots blocked {np.median(blocked):.0f}% of the time they drove")
+            flags.append(f"jam in {side}: robots blocked {np.median(blocked):.0f}% of the time they drove"
+                         + _where_blocked(rows))
     return flags
+
+
+def _where_blocked(rows) -> str:
+    """The state in which most of the blocked robot-time falls, for a jam flag ('' when the
+    rows have no per-state figures).
+
+    >>> _where_blocked([{"time:go": 0.5, "blocked:go": 60.0, "time:map": 0.5, "blocked:map": 2.0}])
+    ' (mostly in go: blocked 60% of its time)'
+    """
+    states = sorted({k.split(":", 1)[1] for r in rows for k in r if k.startswith("blocked:")})
+    if not states:
+        return ""
+    share = {s: float(np.median([r.get(f"time:{s}", 0.0) * r.get(f"blocked:{s}", 0.0) for r in rows])) for s in states}
+    top = max(states, key=lambda s: share[s])
+    return f" (mostly in {top}: blocked {np.median([r.get(f'blocked:{top}', 0.0) for r in rows]):.0f}% of its time)"
 
 
 @dataclass
@@ -196,8 +212,8 @@ def chapter3(quick: bool, reps: int | None) -> tuple[list[Study], list[str]]:
 
 
 #: the Chapter 4 GA (spec section 2): full size, and the tiny one of --quick
-GA_FULL = {"population": 30, "generations": 30, "trials": 3, "patience": 5}
-GA_QUICK = {"population": 4, "generations": 1, "trials": 1, "patience": None}
+GA_FULL = {"population": 30, "generations": 30, "trials": 3, "patience": 5, "finalists": 5, "reevaluate": 10}
+GA_QUICK = {"population": 4, "generations": 1, "trials": 1, "patience": None, "finalists": 2, "reevaluate": 1}
 
 
 def chapter4(quick: bool, reps: int | None, out: Path, workers: int, tune_budget=None) -> tuple[list[Study], list[str]]:
@@ -229,10 +245,14 @@ def chapter4(quick: bool, reps: int | None, out: Path, workers: int, tune_budget
                 vals = [r["energy_efficiency"] for r in rows if r["condition"] == f"timer_n{n}"]
                 if not f.exists() or not vals:
                     continue
-                fit = json.loads(f.read_text()).get("fitness")
+                saved = json.loads(f.read_text())
+                re_ = saved.get("reevaluation") or []
+                # the winner's re-evaluation on fresh seeds when there is one, else its GA trials
+                fit, where = ((re_[0]["median"], f"(median) on {saved['settings'].get('reevaluate')} fresh seeds")
+                              if re_ else (saved.get("fitness"), "in the GA's trials"))
                 med = float(np.median(vals))
                 if fit is not None and abs(med - fit) > 0.5 * max(abs(fit), 0.02):
-                    flags.append(f"{arena}: the timer tuned for {n} robots scored {fit:.3g} in the GA's trials but "
+                    flags.append(f"{arena}: the timer tuned for {n} robots scored {fit:.3g} {where} but "
                                  f"{med:.3g} (median) in the experiment: the tuning does not hold beyond its trials")
             return flags
         studies.append(Study(arena, f"Experiment {'4.1' if arena == 'octagon' else '4.2'}: hormone vs tuned timer", None,
@@ -243,7 +263,10 @@ def chapter4(quick: bool, reps: int | None, out: Path, workers: int, tune_budget
     decisions = [f"The timer baseline is GA-tuned (population {ga['population']}, at most {ga['generations']} "
                  f"generation{'s' if ga['generations'] != 1 else ''}, {ga['trials']} trial{'s' if ga['trials'] != 1 else ''} "
                  f"with common random numbers, energy efficiency{stopping}) for each swarm size and arena, with Th_A "
-                 "and Th_S searched over the whole run (0 to its length in ticks).",
+                 "and Th_S searched over the whole run (0 to its length in ticks)." +
+                 (f" The {ga['finalists']} best of its last population are run again on {ga['reevaluate']} fresh seed{'s' if ga['reevaluate'] != 1 else ''} "
+                  "and the best mean there is the tuned timer (the GA's best on its few trials is the luckiest, "
+                  "not the best)." if ga.get("finalists") else ""),
                  "Hormone and timer are compared at each swarm size with the rank-sum test on energy efficiency."]
     if stop:
         decisions.append("Experiment 4.2 stops a condition's replicates once its mean energy efficiency is consistent "
@@ -269,9 +292,11 @@ def tuned_timer(folder: Path, arena: str, n: int, ticks: int, ga: dict, workers:
     ctl = endocrine.compile_model(M("ch4/timer.endo"))
     sim = Simulation(ctl, load(f"ch4/{arena}"), robots=n, ticks=ticks)
     res = tune(sim, {k: tuple(v) for k, v in settings["bounds"].items()}, ga["population"], ga["generations"],
-               ga["trials"], seed=n, objective="energy_efficiency", workers=workers, patience=ga["patience"])
+               ga["trials"], seed=n, objective="energy_efficiency", workers=workers, patience=ga["patience"],
+               finalists=ga.get("finalists", 0), reevaluate=ga.get("reevaluate", 10))
     from endocrine.outputs import atomic_write
     atomic_write(f, json.dumps({"settings": settings, "best": res.best, "fitness": res.fitness,
+                              "ga_fitness": res.ga_fitness, "reevaluation": res.reevaluation,
                               "generations": res.generations, "evaluations": res.evaluations,
                               "history": res.history}, indent=2))
     return res.best, res.generations

@@ -360,9 +360,10 @@ class Simulation:
             msg_bear=np.zeros(cap), near_wall_x=F(), near_wall_y=F(), near_wall_d=F(), near_rob_d=F(),
             near_rob_b=F(), diff_x=F(), diff_y=F(), near_obst_d=F(), vis_item=F(-1, np.int64),
             cam_x=F(np.nan), cam_y=F(np.nan), cam_ver=F(-1, np.int64),
-            blocked_ticks=F(0, np.int64), moving_ticks=F(0, np.int64), max_dist=F(),
+            blocked_ticks=F(0, np.int64), turning_ticks=F(0, np.int64), moving_ticks=F(0, np.int64), max_dist=F(),
             state_ticks=np.zeros(max(1, len(self.ctl.layout.states)), np.int64),
-            state_blocked=np.zeros(max(1, len(self.ctl.layout.states)), np.int64))
+            state_blocked=np.zeros(max(1, len(self.ctl.layout.states)), np.int64),
+            state_turning=np.zeros(max(1, len(self.ctl.layout.states)), np.int64))
         R.counters[E.CT_ACTIVE] = n0
         R.counters[E.CT_ITEMS_DIRTY] = 1
         st = self.ctl.init(n, seed=0, families=self.families)
@@ -471,11 +472,13 @@ class Simulation:
 
     def _jam(self, R, stop: int) -> dict:
         """The jam figures of a replicate (spec section 4b): how long robots that wanted to drive
-        did not (a refused move, or a turn in place), how many carry an item at the end, how far
-        they got from the nest, and the share of robot-time in each state."""
+        were refused (blocked by a wall or a robot) and how long they turned on the spot instead,
+        how many carry an item at the end, how far they got from the nest, and the share of
+        robot-time in each state."""
         act = R.active
         moving = R.moving_ticks[act]
         blocked = R.blocked_ticks[act]
+        turning = R.turning_ticks[act]
         per_robot = np.where(moving > 0, 100.0 * blocked / np.maximum(moving, 1), 0.0)
         states = list(self.ctl.layout.states) or ["-"]
         total = max(1, int(R.state_ticks.sum()))
@@ -483,6 +486,7 @@ class Simulation:
         carrying = int((R.carry[act] >= 0).sum())
         out = {"blocked_pct": float(100.0 * blocked.sum() / max(1, moving.sum())),
                "blocked_pct_max": float(per_robot.max()) if n_act else 0.0,
+               "turning_pct": float(100.0 * turning.sum() / max(1, moving.sum())),
                "carrying_end": carrying,
                "carrying_end_pct": 100.0 * carrying / max(1, n_act),
                "max_dist_from_nest": float(R.max_dist[act].max()) if n_act else 0.0,
@@ -492,6 +496,7 @@ class Simulation:
             out[f"time:{s}"] = float(R.state_ticks[k] / total) if k < len(R.state_ticks) else 0.0
             # the share of that state's robot-time spent blocked
             out[f"blocked:{s}"] = float(100.0 * R.state_blocked[k] / max(1, R.state_ticks[k])) if k < len(R.state_ticks) else 0.0
+            out[f"turning:{s}"] = float(100.0 * R.state_turning[k] / max(1, R.state_ticks[k])) if k < len(R.state_ticks) else 0.0
         return out
 
     def run(self, seed: int = 0, replicates: int = 1, workers: int = 1, trace_ids=(), path_every: int = 0,
@@ -520,8 +525,11 @@ class Simulation:
 
 #: the jam figures every replicate reports (besides ``time:<state>``), with their meaning
 JAM_FIGURES = {
-    "blocked_pct": "% of the ticks in which robots wanted to drive but did not (a refused move or a turn in place)",
+    "blocked_pct": "% of the ticks in which robots wanted to drive but were refused (a wall or a robot in the way, "
+                   "after trying to slide along it)",
     "blocked_pct_max": "the same for the most blocked robot",
+    "turning_pct": "% of the ticks in which robots wanted to drive but turned on the spot instead (a hard turn, "
+                   "or a wall follower lining up with its wall): a manoeuvre, not a jam",
     "carrying_end": "robots carrying an item when the run ends",
     "carrying_end_pct": "% of the robots carrying an item when the run ends",
     "max_dist_from_nest": "m: the furthest any robot got from the nest",

@@ -14,6 +14,11 @@ fitness a metric of the simulation (energy efficiency for Chapter 4). Built on D
   an unchanged copy) is not simulated again.
 * Early stopping (``patience``): the GA stops when the best fitness has not improved by more
   than ``tolerance`` (relative) for ``patience`` generations; ``None`` runs every generation.
+* Re-evaluation (``finalists``, ``reevaluate``): the best of a noisy GA is the individual that
+  was luckiest on its few trials (the winner's curse). With ``finalists`` > 0 the best distinct
+  individuals of the last population are each run again on ``reevaluate`` fresh seeds (none of
+  the GA's), and the one with the best mean there is the result; its ``fitness`` is that
+  out-of-sample mean, and ``ga_fitness`` the mean on the GA's own trials.
 """
 from __future__ import annotations
 
@@ -34,6 +39,10 @@ class TuneResult:
     fitness: float
     history: list[dict] = field(default_factory=list)
     evaluations: int = 0
+    #: the winner's fitness on the GA's own trials (equal to ``fitness`` without re-evaluation)
+    ga_fitness: float | None = None
+    #: the finalists' re-evaluation: [{"params", "ga_fitness", "mean", "median"}], best first
+    reevaluation: list[dict] = field(default_factory=list)
 
     @property
     def generations(self) -> int:
@@ -44,7 +53,7 @@ class TuneResult:
 def tune(sim: Simulation, bounds: dict[str, tuple[float, float]], population: int = 30, generations: int = 30,
          trials: int = 3, seed: int = 0, objective: str = "energy_efficiency", minimize: bool = False,
          workers: int = 1, elite: int = 1, progress=None, patience: int | None = None,
-         tolerance: float = 1e-3) -> TuneResult:
+         tolerance: float = 1e-3, finalists: int = 0, reevaluate: int = 10) -> TuneResult:
     from deap import base, tools
 
     if objective not in E.METRICS or objective == "tick":
@@ -60,18 +69,13 @@ def tune(sim: Simulation, bounds: dict[str, tuple[float, float]], population: in
     def decode(ind) -> dict[str, float]:
         return {n: bounds[n][0] + g * (bounds[n][1] - bounds[n][0]) for n, g in zip(names, ind)}
 
-    def evaluate_all(inds):
-        todo = []
-        for ind in inds:
-            key = tuple(round(g, 12) for g in ind)
-            if key not in cache:
-                todo.append((key, sim.ctl.param_vector_for(decode(ind))))
-        jobs = [(key, P, k) for key, P in dict(todo).items() for k in range(trials)]
+    def run_jobs(jobs, run_seed) -> dict[tuple, list[float]]:
+        """(key, parameter vector, replicate) jobs -> key -> the objective of each replicate."""
         results: dict[tuple, list[float]] = {}
 
         def one(job):
             key, P, k = job
-            r = sim.run_replicate(k, eval_seed, P=P)
+            r = sim.run_replicate(k, run_seed, P=P)
             return key, float(r.samples[-1, col]) if len(r.samples) else 0.0
 
         if workers > 1:
@@ -86,6 +90,16 @@ def tune(sim: Simulation, bounds: dict[str, tuple[float, float]], population: in
                 results.setdefault(key, []).append(v)
                 if progress:
                     progress()
+        return results
+
+    def evaluate_all(inds):
+        todo = []
+        for ind in inds:
+            key = tuple(round(g, 12) for g in ind)
+            if key not in cache:
+                todo.append((key, sim.ctl.param_vector_for(decode(ind))))
+        jobs = [(key, P, k) for key, P in dict(todo).items() for k in range(trials)]
+        results = run_jobs(jobs, eval_seed)
         for key, vals in results.items():
             cache[key] = sign * float(np.mean(vals))
         for ind in inds:
@@ -141,8 +155,28 @@ def tune(sim: Simulation, bounds: dict[str, tuple[float, float]], population: in
                 if abs(now - then) <= tolerance * max(abs(then), 1e-12):
                     break
         best = max(pop, key=lambda i: i.fitness.values[0])
-        return TuneResult(best=decode(best), fitness=best.fitness.values[0] * sign, history=history,
-                          evaluations=len(cache) * trials)
+        evaluations = len(cache) * trials
+        if not finalists:
+            return TuneResult(best=decode(best), fitness=best.fitness.values[0] * sign, history=history,
+                              evaluations=evaluations, ga_fitness=best.fitness.values[0] * sign)
+        ranked, seen = [], set()
+        for ind in sorted(pop, key=lambda i: -i.fitness.values[0]):
+            key = tuple(round(g, 12) for g in ind)
+            if key not in seen:
+                seen.add(key)
+                ranked.append((key, ind))
+        ranked = ranked[:finalists]
+        # fresh seeds: the GA's trials use eval_seed, an experiment usually a small seed
+        fresh = eval_seed + 1_000_003
+        res = run_jobs([(key, sim.ctl.param_vector_for(decode(ind)), k) for key, ind in ranked
+                        for k in range(reevaluate)], fresh)
+        table = [{"params": decode(ind), "ga_fitness": ind.fitness.values[0] * sign,
+                  "mean": float(np.mean(res[key])), "median": float(np.median(res[key]))} for key, ind in ranked]
+        table.sort(key=lambda row: -sign * row["mean"])
+        top = table[0]
+        return TuneResult(best=top["params"], fitness=top["mean"], history=history,
+                          evaluations=evaluations + len(ranked) * reevaluate, ga_fitness=top["ga_fitness"],
+                          reevaluation=table)
     finally:
         random.setstate(saved)
 

@@ -189,6 +189,23 @@ initial go
     assert r.jam["blocked_pct"] > 90
 
 
+def test_a_wall_follower_lining_up_with_its_wall_turns_and_is_not_blocked(tmp_path):
+    """A robot facing a wall 20 cm away starts wall following: it turns on the spot until the wall
+    is on its right, then drives. Turning on the spot is its own figure; nothing refused it."""
+    text = """model follow "wall following only" host mapping
+states { go: wall_follow }
+initial go
+"""
+    ctl = compiled(text, tmp_path)
+    sc = scene(robots={"count": 1, "start": [4, 4, 6, 6]}, ticks=60)
+    sim = placed(Simulation(ctl, sc), lambda R: (R.x.__setitem__(0, 9.7), R.y.__setitem__(0, 5.0),
+                                               R.th.__setitem__(0, 0.0)))
+    r = sim.run_replicate(0, 0)
+    assert r.jam["turning_pct"] > 0 and r.jam["turning:go"] > 0
+    assert r.jam["blocked_pct"] == 0
+    assert r.jam["turning_pct"] < 100                          # it drove off along the wall
+
+
 def test_metric_definitions_are_in_the_docs():
     from endocrine.sim.engine.metrics import METRIC_INFO, METRICS, metrics_markdown
     assert set(METRIC_INFO) == set(METRICS)

@@ -64,3 +64,30 @@ def test_tune_stops_early_when_the_best_stops_improving():
     stop = next((g for g in range(2, 9) if best[g] == best[g - 2]), 8)
     assert early.generations == stop
     assert early.history == full.history[:stop + 1]
+
+
+def test_finalists_are_chosen_on_fresh_seeds():
+    """finalists: the best distinct individuals of the last population run again on fresh seeds;
+    the result is the best mean there, and its fitness is that mean (checked against runs made
+    here with the same parameters and seeds), not its score on the GA's own trials."""
+    import numpy as np
+    import endocrine
+    from endocrine.sim.engine import METRICS
+    from endocrine.sim.runner import Simulation
+    from endocrine.sim.scenario import load
+    from endocrine.sim.tune import tune
+    sim = Simulation(endocrine.compile_model("models/ch6/static_speed.endo"), load("ch6/square"), robots=4, ticks=300)
+    plain = tune(sim, {"static": (5.0, 50.0)}, population=5, generations=2, trials=1, seed=2,
+                 objective="items_delivered")
+    res = tune(sim, {"static": (5.0, 50.0)}, population=5, generations=2, trials=1, seed=2,
+               objective="items_delivered", finalists=3, reevaluate=4)
+    assert res.history == plain.history                          # the GA itself is unchanged
+    assert 1 <= len(res.reevaluation) <= 3 and res.best == res.reevaluation[0]["params"]
+    means = [row["mean"] for row in res.reevaluation]
+    assert means == sorted(means, reverse=True) and res.fitness == means[0]
+    assert res.ga_fitness == res.reevaluation[0]["ga_fitness"]
+    col = METRICS.index("items_delivered")
+    P = sim.ctl.param_vector_for(res.best)
+    again = [sim.run_replicate(k, 2 + 1 + 1_000_003, P=P).samples[-1, col] for k in range(4)]
+    assert res.fitness == pytest.approx(float(np.mean(again)))
+    assert plain.reevaluation == [] and plain.ga_fitness == plain.fitness

@@ -74,7 +74,7 @@ Rep = namedtuple("Rep", [
     "near_wall_x", "near_wall_y", "near_wall_d", "near_rob_d", "near_rob_b", "diff_x", "diff_y", "near_obst_d",
     "vis_item", "cam_x", "cam_y", "cam_ver",
     # jam figures, per robot
-    "blocked_ticks", "moving_ticks", "max_dist", "state_ticks", "state_blocked"])
+    "blocked_ticks", "turning_ticks", "moving_ticks", "max_dist", "state_ticks", "state_blocked", "state_turning"])
 
 # counters (int64)
 # CT_ITEMS_VERSION: bumped whenever what a camera could see changes (an item picked up, freed or

@@ -42,6 +42,7 @@ def act(W, S, R, tick, O, omap, state, bmap):
     r_avoid_flag = R.avoid_flag
     r_beh = R.beh
     r_blocked_ticks = R.blocked_ticks
+    r_turning_ticks = R.turning_ticks
     r_carry = R.carry
     r_item_x = R.item_x
     r_item_y = R.item_y
@@ -53,6 +54,7 @@ def act(W, S, R, tick, O, omap, state, bmap):
     r_speed_now = R.speed_now
     r_state_ticks = R.state_ticks
     r_state_blocked = R.state_blocked
+    r_state_turning = R.state_turning
     r_diff_y = R.diff_y
     r_th = R.th
     r_typ = R.typ
@@ -123,6 +125,7 @@ def act(W, S, R, tick, O, omap, state, bmap):
         # turn, then drive unless that overlaps a wall or a robot
         th = wrap(r_th[i] + w)
         r_th[i] = th
+        tried = v > 0
         moved = False
         if v > 0:
             # straight on; if that overlaps, slide: 30 then 60 degrees away from the side the
@@ -147,13 +150,19 @@ def act(W, S, R, tick, O, omap, state, bmap):
             deposit(W, S, R, i, tick)
         r_speed_now[i] = (v / (0.01 * dt)) if moved else 0.0
         charge_in(S, r_energy, r_carry, r_wear, i, v, w, cmd)
-        # jam figures: wanted to drive and did not (a refused move or a turn in place)
+        # jam figures: wanted to drive and did not: a refused move (blocked by a wall or a robot)
+        # or a turn in place (the behaviour chose to turn on the spot)
         if wants:
             r_moving_ticks[i] += 1
             if not moved:
-                r_blocked_ticks[i] += 1
-                if 0 <= st < n_st:
-                    r_state_blocked[st] += 1
+                if tried:
+                    r_blocked_ticks[i] += 1
+                    if 0 <= st < n_st:
+                        r_state_blocked[st] += 1
+                else:
+                    r_turning_ticks[i] += 1
+                    if 0 <= st < n_st:
+                        r_state_turning[st] += 1
         d = dist_to_nest(S, r_x[i], r_y[i])
         if d > r_max_dist[i]:
             r_max_dist[i] = d
