@@ -60,6 +60,13 @@ EXPLANATIONS = [
      "system drives at the static 35 cm/s: the two conditions are the same runs (seen in traces of the "
      "speed hormone and the demand, e.g. target 100 in the square arena: D from -1.8 to -0.08, H_s = 0 "
      "throughout)."),
+    ("ch4", r"^octagon: the timer tuned for 20 robots scored 0\.136 in the GA's trials", "full",
+     "The GA (seed 20) stopped after 5 generations on its first population's luckiest individual (Th_A = 526, "
+     "Th_S = 1418: 0.136 on its 3 trials, 0.017 mean on 10 fresh seeds): no offspring beat that lucky score, "
+     "so patience ended the search. The good region is narrow (Th_A near 50 of 0..15,000, which the GA found for 5 "
+     "and 15 robots): the 15-robot tuning (Th_A = 50, Th_S = 6618) gives 0.166 median at 20 robots, and the "
+     "5-robot one 0.183 (10 replicates each, seed 77, endocrine.run on ch4/timer.endo). So the timer baseline at "
+     "20 robots is badly tuned, and 'hormone better' at 20 robots in 4.1 says nothing against a tuned timer."),
     ("any", r"jam in [ab]: median \d+% of robots carrying at the end", "quick",
      "--quick runs last at most 150 s: robots are still on their way home with an item when a run ends."),
 ]
@@ -132,7 +139,8 @@ class Study:
     sweep: tuple | None = None                             # (sweep name, param, baseline value, metric)
     targets: bool = False                                  # colour boxes by % of the item target
     #: built when its turn comes, from what earlier studies of the chapter found (the chapter's
-    #: folder -> (the experiment, a decision to report)); ``exp`` is None until then
+    #: folder -> (the experiment, a decision to report[, the robot-ticks building it simulated]));
+    #: ``exp`` is None until then
     later: object = None
     scalability: bool = False                              # a numeric table per swarm size
     #: further alarms, from the study's results: (the chapter's folder, its finals) -> flags
@@ -216,7 +224,8 @@ GA_FULL = {"population": 30, "generations": 30, "trials": 3, "patience": 5, "fin
 GA_QUICK = {"population": 4, "generations": 1, "trials": 1, "patience": None, "finalists": 2, "reevaluate": 1}
 
 
-def chapter4(quick: bool, reps: int | None, out: Path, workers: int, tune_budget=None) -> tuple[list[Study], list[str]]:
+def chapter4(quick: bool, reps: int | None, out: Path, workers: int, tune_budget=None,
+             progress=None) -> tuple[list[Study], list[str]]:
     sizes = [5, 10] if quick else [5, 10, 15, 20]
     ga = GA_QUICK if quick else GA_FULL
     stop = None if (quick or reps) else {"metric": "energy_efficiency", **SWEEP_STOPPING}
@@ -227,16 +236,17 @@ def chapter4(quick: bool, reps: int | None, out: Path, workers: int, tune_budget
 
         def build(folder: Path, arena=arena, R=R, t=t):
             conds = [Condition(name="hormone", model=M("ch4/sleep.endo"), scenario=f"ch4/{arena}", robots=sizes, ticks=t)]
-            found = []
+            found, ga_ticks = [], 0
             for n in sizes:
-                best, gens = tuned_timer(folder, arena, n, t, ga, workers)
+                best, gens, rt = tuned_timer(folder, arena, n, t, ga, workers, progress, f"ch4 {arena} GA, {n} robots")
+                ga_ticks += rt
                 found.append(f"{n} robots: Th_A = {best['Th_A']:.0f}, Th_S = {best['Th_S']:.0f} ({gens} generation"
                              f"{'s' if gens != 1 else ''})")
                 conds.append(Condition(name=f"timer_n{n}", model=M("ch4/timer.endo"), scenario=f"ch4/{arena}",
                                        params=best, robots=[n], ticks=t))
             exp = Experiment(name=f"ch4_{arena}", replicates=R, seed=4, conditions=conds,
                              stop_when_consistent=stop if arena == "octagon_dynamic" else None)
-            return exp, f"{arena}: the GA tuned the timer to " + "; ".join(found) + "."
+            return exp, f"{arena}: the GA tuned the timer to " + "; ".join(found) + ".", ga_ticks
         def tuned_holds(folder: Path, rows: list, arena=arena) -> list[str]:
             # a baseline tuned on the GA's few trials may not hold on the experiment's replicates
             flags = []
@@ -246,14 +256,15 @@ def chapter4(quick: bool, reps: int | None, out: Path, workers: int, tune_budget
                 if not f.exists() or not vals:
                     continue
                 saved = json.loads(f.read_text())
-                re_ = saved.get("reevaluation") or []
-                # the winner's re-evaluation on fresh seeds when there is one, else its GA trials
-                fit, where = ((re_[0]["median"], f"(median) on {saved['settings'].get('reevaluate')} fresh seeds")
-                              if re_ else (saved.get("fitness"), "in the GA's trials"))
+                # the winner's score on the GA's own trials (in sample), against the experiment
+                fit = saved.get("ga_fitness", saved.get("fitness"))
                 med = float(np.median(vals))
                 if fit is not None and abs(med - fit) > 0.5 * max(abs(fit), 0.02):
-                    flags.append(f"{arena}: the timer tuned for {n} robots scored {fit:.3g} {where} but "
-                                 f"{med:.3g} (median) in the experiment: the tuning does not hold beyond its trials")
+                    re_ = saved.get("reevaluation") or []
+                    fresh = (f", {re_[0]['median']:.3g} (median) on {saved['settings'].get('reevaluate')} fresh seeds"
+                             if re_ else "")
+                    flags.append(f"{arena}: the timer tuned for {n} robots scored {fit:.3g} in the GA's trials{fresh} "
+                                 f"and {med:.3g} (median) in the experiment: the tuning does not hold beyond its trials")
             return flags
         studies.append(Study(arena, f"Experiment {'4.1' if arena == 'octagon' else '4.2'}: hormone vs tuned timer", None,
                              later=build, compare=[("hormone", f"timer_n{n}", "energy_efficiency", True, n) for n in sizes],
@@ -275,9 +286,13 @@ def chapter4(quick: bool, reps: int | None, out: Path, workers: int, tune_budget
     return studies, decisions
 
 
-def tuned_timer(folder: Path, arena: str, n: int, ticks: int, ga: dict, workers: int) -> tuple[dict, int]:
+def tuned_timer(folder: Path, arena: str, n: int, ticks: int, ga: dict, workers: int, progress=None,
+                label: str = "GA") -> tuple[dict, int, int]:
     """The GA-tuned timer thresholds for one arena and swarm size, kept in FOLDER (and tuned
-    again when the GA's settings or the run length change)."""
+    again when the GA's settings or the run length change): (best, generations, robot-ticks
+    simulated now, 0 when the saved tuning was used). ``progress``: the reproduction's progress
+    callback, advanced once per simulation (the count is an upper bound: the GA may stop early
+    and never runs an individual twice)."""
     import endocrine
     from .runner import Simulation
     from .scenario import load
@@ -288,18 +303,27 @@ def tuned_timer(folder: Path, arena: str, n: int, ticks: int, ga: dict, workers:
     if f.exists():
         saved = json.loads(f.read_text())
         if saved.get("settings") == settings:
-            return saved["best"], saved["generations"]
+            return saved["best"], saved["generations"], 0
     ctl = endocrine.compile_model(M("ch4/timer.endo"))
     sim = Simulation(ctl, load(f"ch4/{arena}"), robots=n, ticks=ticks)
+    step = None
+    if progress is not None:
+        if hasattr(progress, "section"):
+            progress.section(label)
+        progress(0, ga["population"] * ga["trials"] * (ga["generations"] + 1)
+                 + ga.get("finalists", 0) * ga.get("reevaluate", 10))
+
+        def step():
+            progress(1, None)
     res = tune(sim, {k: tuple(v) for k, v in settings["bounds"].items()}, ga["population"], ga["generations"],
                ga["trials"], seed=n, objective="energy_efficiency", workers=workers, patience=ga["patience"],
-               finalists=ga.get("finalists", 0), reevaluate=ga.get("reevaluate", 10))
+               finalists=ga.get("finalists", 0), reevaluate=ga.get("reevaluate", 10), progress=step)
     from endocrine.outputs import atomic_write
     atomic_write(f, json.dumps({"settings": settings, "best": res.best, "fitness": res.fitness,
                               "ga_fitness": res.ga_fitness, "reevaluation": res.reevaluation,
                               "generations": res.generations, "evaluations": res.evaluations,
-                              "history": res.history}, indent=2))
-    return res.best, res.generations
+                              "robot_ticks": res.robot_ticks, "history": res.history}, indent=2))
+    return res.best, res.generations, res.robot_ticks
 
 
 def chapter5(quick: bool, reps: int | None) -> tuple[list[Study], list[str]]:
@@ -397,7 +421,7 @@ def run_chapter(ch: str, out: Path, quick: bool, reps: int | None, workers: int,
     if ch == "ch3":
         studies, decisions = chapter3(quick, reps)
     elif ch == "ch4":
-        studies, decisions = chapter4(quick, reps, out, workers)
+        studies, decisions = chapter4(quick, reps, out, workers, progress=None if report_only else progress)
     elif ch == "ch5":
         studies, decisions = chapter5(quick, reps)
     elif ch == "ch6":
@@ -418,7 +442,10 @@ def run_chapter(ch: str, out: Path, quick: bool, reps: int | None, workers: int,
             continue
         if st.later is not None:
             try:
-                st.exp, decision = st.later(out)
+                # (experiment, decision[, robot-ticks its building simulated: Chapter 4's GA])
+                built = st.later(out)
+                st.exp, decision = built[0], built[1]
+                robot_ticks += built[2] if len(built) > 2 else 0
             except (ValueError, OSError):
                 if not report_only:
                     raise
@@ -593,8 +620,9 @@ def analyse(st: Study, store: Store, figdir: Path, comparisons: list, study_flag
         from endocrine.stats import cumulative_mean_consistency
         lines += [f"Consistency of {metric0} (Robinson's cumulative mean; the replicates from which the relative "
                   "deviation of the mean stays below 0.05):", "", "| condition | robots | replicates | enough |", "|---|---|---:|---:|"]
-        for (c, n), v in groups.items():
-            vals = [r[metric0] for r in v]
+        from .plots import natural_key
+        for (c, n) in sorted(groups, key=lambda k: (natural_key(k[0]), k[1] is None, k[1])):
+            vals = [r[metric0] for r in groups[(c, n)]]
             enough = cumulative_mean_consistency(vals)[1] if len(vals) > 2 else None
             lines.append(f"| {c} | {n} | {len(vals)} | {enough or 'not reached'} |")
         lines.append("")

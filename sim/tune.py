@@ -43,6 +43,8 @@ class TuneResult:
     ga_fitness: float | None = None
     #: the finalists' re-evaluation: [{"params", "ga_fitness", "mean", "median"}], best first
     reevaluation: list[dict] = field(default_factory=list)
+    #: robot-ticks simulated (every evaluation's length times the swarm size)
+    robot_ticks: int = 0
 
     @property
     def generations(self) -> int:
@@ -64,6 +66,7 @@ def tune(sim: Simulation, bounds: dict[str, tuple[float, float]], population: in
     col = E.METRICS.index(objective)
     sign = -1.0 if minimize else 1.0
     cache: dict[tuple, float] = {}
+    work = [0]                      # robot-ticks simulated
     eval_seed = seed + 1
 
     def decode(ind) -> dict[str, float]:
@@ -76,6 +79,7 @@ def tune(sim: Simulation, bounds: dict[str, tuple[float, float]], population: in
         def one(job):
             key, P, k = job
             r = sim.run_replicate(k, run_seed, P=P)
+            work[0] += int(r.stop_tick) * sim.n_robots
             return key, float(r.samples[-1, col]) if len(r.samples) else 0.0
 
         if workers > 1:
@@ -158,7 +162,7 @@ def tune(sim: Simulation, bounds: dict[str, tuple[float, float]], population: in
         evaluations = len(cache) * trials
         if not finalists:
             return TuneResult(best=decode(best), fitness=best.fitness.values[0] * sign, history=history,
-                              evaluations=evaluations, ga_fitness=best.fitness.values[0] * sign)
+                              evaluations=evaluations, ga_fitness=best.fitness.values[0] * sign, robot_ticks=work[0])
         ranked, seen = [], set()
         for ind in sorted(pop, key=lambda i: -i.fitness.values[0]):
             key = tuple(round(g, 12) for g in ind)
@@ -176,7 +180,7 @@ def tune(sim: Simulation, bounds: dict[str, tuple[float, float]], population: in
         top = table[0]
         return TuneResult(best=top["params"], fitness=top["mean"], history=history,
                           evaluations=evaluations + len(ranked) * reevaluate, ga_fitness=top["ga_fitness"],
-                          reevaluation=table)
+                          reevaluation=table, robot_ticks=work[0])
     finally:
         random.setstate(saved)
 

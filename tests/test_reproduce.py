@@ -34,6 +34,10 @@ def test_reproduce_ch4_quick(ch4_quick):
     assert set(tuned["best"]) == {"Th_A", "Th_S"}
     # the GA searches the whole run (spec section 2), and the report quotes the GA that ran
     assert tuned["settings"]["bounds"] == {"Th_A": [0.0, 1500.0], "Th_S": [0.0, 1500.0]}
+    # the winner was chosen on fresh seeds, and the GA's simulations count in the chapter's work
+    assert tuned["reevaluation"] and tuned["best"] == tuned["reevaluation"][0]["params"]
+    ga_ticks = sum(json.loads(f.read_text())["robot_ticks"] for f in (tmp_path / "ch4").glob("tuned_timer_*.json"))
+    assert ga_ticks > 0 and res["robot_ticks"] > ga_ticks
     report = (tmp_path / "ch4" / "report.md").read_text()
     assert "# Reproduction of ch4 (quick)" in report and "| robots | a | b |" in report
     assert "population 4, at most 1 generation, 1 trial" in report and "population 30" not in report
@@ -145,6 +149,11 @@ def test_flags_are_explained_only_where_a_known_cause_matches():
     assert explain_flag("ch5", f, False) is None                 # another chapter: not this cause
     jam = "octagon: hormone vs timer_n5 (energy_efficiency, 5 robots): jam in b: median 60% of robots carrying at the end"
     assert explain_flag("ch4", jam, True) and explain_flag("ch4", jam, False) is None
+    # a cause found for one tuning (the GA is deterministic) explains that tuning only
+    luck = ("octagon: the timer tuned for 20 robots scored 0.136 in the GA's trials, -0.0283 (median) on 10 fresh "
+            "seeds and 0.0313 (median) in the experiment: the tuning does not hold beyond its trials")
+    assert "patience ended the search" in explain_flag("ch4", luck, False)
+    assert explain_flag("ch4", luck.replace("20 robots scored 0.136", "15 robots scored 0.2"), False) is None
 
 
 def test_a_tuned_timer_that_does_not_hold_beyond_its_trials_is_flagged(tmp_path):

@@ -91,3 +91,5 @@ def test_finalists_are_chosen_on_fresh_seeds():
     again = [sim.run_replicate(k, 2 + 1 + 1_000_003, P=P).samples[-1, col] for k in range(4)]
     assert res.fitness == pytest.approx(float(np.mean(again)))
     assert plain.reevaluation == [] and plain.ga_fitness == plain.fitness
+    # every simulation is counted: runs of 300 ticks (no item target is met that soon), 4 robots
+    assert res.robot_ticks == res.evaluations * 300 * 4 and plain.robot_ticks == plain.evaluations * 300 * 4
