@@ -258,3 +258,22 @@ def test_wear_slows_the_robot_but_energy_is_charged_for_the_commanded_speed():
     assert d0 == pytest.approx(150 * 0.035, rel=0.02)            # straight on at 35 cm/s
     assert d1 < 0.8 * d0
     assert e1 == pytest.approx(e0, rel=1e-6)
+
+
+@pytest.mark.parametrize("scen, expected", [
+    ("ch5/two_area", {"wood_wheel": {"wood"}, "grass_wheel": {"grass"}}),
+    ("ch5/three_area", {"wood_wheel": {"wood"}, "grass_wheel": {"grass"}, "conceptual": {"rough"}}),
+])
+def test_each_wheel_type_suits_the_floor_it_is_fastest_of_the_types_on(scen, expected):
+    """Spec section 3 (revised Decision): the floor a wheel suits is where that type is the
+    fastest of the types; Experiment 5.3 has 5 robots of each of the three types, the conceptual
+    wheel (15 cm/s everywhere) suiting rough."""
+    ctl = endocrine.compile_model(ROOT / "models/ch5/hibas.endo")
+    sc = load(scen)
+    sim = Simulation(ctl, sc)
+    assert set(sim.types) == set(expected)
+    assert all(sc.robots.types[t].count == (7 if scen == "ch5/two_area" else 5) for t in expected)
+    area_floors = {a.floor for a in sc.areas}          # the nest floor ties: no area has it
+    for t, floors in expected.items():
+        k = sim.types.index(t)
+        assert {f for j, f in enumerate(sim.floors) if sim.W.type_best[k, j] and f in area_floors} == floors
