@@ -204,3 +204,10 @@ def test_stopping_metric_is_validated(tmp_path):
     p.write_text(STOPPING.format(metric="energy_eficiency", root=ROOT, threshold=0.05))
     exp, base = load(p)
     assert any("did you mean 'energy_efficiency'" in m for m in validate(exp, base))
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "examples" / "experiments").glob("*.toml")), ids=lambda p: p.name)
+def test_example_experiments_load_and_validate(path):
+    """The experiment files under examples/ name models, scenarios and parameters that exist."""
+    exp, base = load(path)
+    assert validate(exp, base) == []
