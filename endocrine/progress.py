@@ -52,7 +52,7 @@ class LineProgress:
 
     def __init__(self, label: str, stream: TextIO | None = None, fraction: float = 0.1, seconds: float = 30.0,
                  every_item: bool | None = None, unit: str = "replicates", clock: Callable[[], float] = time.monotonic):
-        self.label, self.unit = label, unit
+        self.label, self.unit, self._unit0 = label, unit, unit
         self.stream = stream
         self.fraction, self.seconds = fraction, seconds
         self.every_item = (_level >= VERBOSE) if every_item is None else every_item
@@ -61,9 +61,23 @@ class LineProgress:
         self.phase = 0
         self._last_t = self._last_step = 0
 
-    def section(self, label: str) -> None:
-        """Name what the next counts are for (a study of a reproduction)."""
+    def section(self, label: str, unit: str | None = None) -> None:
+        """Name what the next counts are for (a study of a reproduction), and what they count
+        (``unit``; the unit given at construction when None).
+
+        >>> import io
+        >>> out = io.StringIO()
+        >>> p = LineProgress("ch4", stream=out, clock=iter(range(100)).__next__)
+        >>> p.section("ch4 octagon GA, 5 robots", unit="GA simulations")
+        >>> p(0, 2)
+        >>> p.section("ch4 octagon")
+        >>> p(0, 3)
+        >>> print(out.getvalue(), end="")
+        ch4 octagon GA, 5 robots: 2 GA simulations to run
+        ch4 octagon: 3 replicates to run
+        """
         self.label, self.phase = label, 0
+        self.unit = unit or self._unit0
 
     def _print(self, text: str) -> None:
         print(text, file=self.stream or sys.stderr, flush=True)

@@ -309,7 +309,7 @@ def tuned_timer(folder: Path, arena: str, n: int, ticks: int, ga: dict, workers:
     step = None
     if progress is not None:
         if hasattr(progress, "section"):
-            progress.section(label)
+            progress.section(f"{label} (it may stop early)", unit="GA simulations")
         progress(0, ga["population"] * ga["trials"] * (ga["generations"] + 1)
                  + ga.get("finalists", 0) * ga.get("reevaluate", 10))
 
