@@ -69,6 +69,10 @@ def tune(sim: Simulation, bounds: dict[str, tuple[float, float]], population: in
     work = [0]                      # robot-ticks simulated
     eval_seed = seed + 1
 
+    def key_of(ind) -> tuple:
+        """An individual's genes as a cache key."""
+        return tuple(round(g, 12) for g in ind)
+
     def decode(ind) -> dict[str, float]:
         return {n: bounds[n][0] + g * (bounds[n][1] - bounds[n][0]) for n, g in zip(names, ind)}
 
@@ -79,27 +83,27 @@ def tune(sim: Simulation, bounds: dict[str, tuple[float, float]], population: in
         def one(job):
             key, P, k = job
             r = sim.run_replicate(k, run_seed, P=P)
-            work[0] += int(r.stop_tick) * sim.n_robots
-            return key, float(r.samples[-1, col]) if len(r.samples) else 0.0
+            return key, float(r.samples[-1, col]) if len(r.samples) else 0.0, int(r.stop_tick) * sim.n_robots
+
+        def gather(done):
+            # in this thread only: the counts are not shared with the simulating threads
+            for key, v, ticks in done:
+                results.setdefault(key, []).append(v)
+                work[0] += ticks
+                if progress:
+                    progress()
 
         if workers > 1:
             with ThreadPoolExecutor(max_workers=workers) as pool:
-                for key, v in pool.map(one, jobs):
-                    results.setdefault(key, []).append(v)
-                    if progress:
-                        progress()
+                gather(pool.map(one, jobs))
         else:
-            for job in jobs:
-                key, v = one(job)
-                results.setdefault(key, []).append(v)
-                if progress:
-                    progress()
+            gather(map(one, jobs))
         return results
 
     def evaluate_all(inds):
         todo = []
         for ind in inds:
-            key = tuple(round(g, 12) for g in ind)
+            key = key_of(ind)
             if key not in cache:
                 todo.append((key, sim.ctl.param_vector_for(decode(ind))))
         jobs = [(key, P, k) for key, P in dict(todo).items() for k in range(trials)]
@@ -107,7 +111,7 @@ def tune(sim: Simulation, bounds: dict[str, tuple[float, float]], population: in
         for key, vals in results.items():
             cache[key] = sign * float(np.mean(vals))
         for ind in inds:
-            ind.fitness.values = (cache[tuple(round(g, 12) for g in ind)],)
+            ind.fitness.values = (cache[key_of(ind)],)
 
     class Fitness(base.Fitness):
         weights = (1.0,)
@@ -165,7 +169,7 @@ def tune(sim: Simulation, bounds: dict[str, tuple[float, float]], population: in
                               evaluations=evaluations, ga_fitness=best.fitness.values[0] * sign, robot_ticks=work[0])
         ranked, seen = [], set()
         for ind in sorted(pop, key=lambda i: -i.fitness.values[0]):
-            key = tuple(round(g, 12) for g in ind)
+            key = key_of(ind)
             if key not in seen:
                 seen.add(key)
                 ranked.append((key, ind))

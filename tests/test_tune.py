@@ -93,3 +93,6 @@ def test_finalists_are_chosen_on_fresh_seeds():
     assert plain.reevaluation == [] and plain.ga_fitness == plain.fitness
     # every simulation is counted: runs of 300 ticks (no item target is met that soon), 4 robots
     assert res.robot_ticks == res.evaluations * 300 * 4 and plain.robot_ticks == plain.evaluations * 300 * 4
+    two = tune(sim, {"static": (5.0, 50.0)}, population=5, generations=2, trials=1, seed=2,
+               objective="items_delivered", finalists=3, reevaluate=4, workers=2)
+    assert two.best == res.best and two.robot_ticks == res.robot_ticks       # threads: the same numbers
