@@ -67,7 +67,7 @@ class Stepper:
             t = self.t
             E.apply_events(sim.W, sim.S, R, t, *sim.events, sim.start_rect)
             E.sense(sim.W, sim.S, R, t, sim.uses_messages)
-            E.gather_inputs(R, self.xmap, self.X)
+            E.gather_inputs(R.HX, self.xmap, self.X)
             self.kernel(self.n, t, self.P, st.F, st.I, self.X, self.O, st.EP, st.EN, st.off, self.fam,
                         R.msg_off, R.msg_src, R.msg_dist, R.msg_bear, self.err)
             if self.err[3] != 0:
@@ -80,7 +80,7 @@ class Stepper:
             st.EP[:, :] = st.EN
             E.act(sim.W, sim.S, R, t, self.O, self.omap, self.state, self.bmap)
             self.t = t + 1
-            if E.finished(sim.S, R):
+            if E.finished(sim.S, R.counters):
                 self.done = True
 
     # -- what the page sees --

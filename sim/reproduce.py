@@ -205,7 +205,7 @@ def chapter3(quick: bool, reps: int | None) -> tuple[list[Study], list[str]]:
                                        ticks=t)]), sweep=("D", "D", 300, "mapped_points")))
     sizes = [5, 15] if quick else list(range(5, 56, 5))
     studies.append(Study("scalability", "System 2 scalability (obstacles, mapped points at tick 8000)",
-                         Experiment(name="ch3_scal", replicates=R, seed=3, conditions=[
+                         Experiment(name="ch3_scal", replicates=R, seed=3, stop_when_consistent=stop, conditions=[
                              Condition(name="system2", model=M("ch3/system2.endo"), scenario="ch3/obstacles",
                                        robots=sizes, ticks=_ticks(quick, 8000))]), boxes=["mapped_points"],
                          scalability=True))
@@ -213,9 +213,10 @@ def chapter3(quick: bool, reps: int | None) -> tuple[list[Study], list[str]]:
                  "System 1 is compared with the random baseline, and System 2 with System 1, at the optimum Th_b "
                  "its sweep found in that environment (the value with the highest median mapped points)."]
     if stop:
-        decisions.append("Sweep points stop their replicates once the mean of mapped points is consistent "
-                         "(Robinson's cumulative mean, 95% interval within 5% of the mean: at least 20 replicates, "
-                         "then 10 more at a time, at most 100); the comparisons run all 100.")
+        decisions.append("Sweep points and scalability sizes stop their replicates once the mean of mapped points is "
+                         "consistent (Robinson's cumulative mean, 95% interval within 5% of the mean: at least 20 "
+                         "replicates, then 10 more at a time, at most 100); the comparisons run all 100. The "
+                         "replicates each point ran are in its table.")
     return studies, decisions
 
 
@@ -339,12 +340,18 @@ def chapter5(quick: bool, reps: int | None) -> tuple[list[Study], list[str]]:
                              boxes=["correct_pct", "items_delivered"], series=["correct_pct", "items_delivered"]))
     sizes = [10, 20] if quick else [10, 20, 30, 40, 50]
     R = reps or (3 if quick else 100)
+    stop = None if (quick or reps) else {"metric": "correct_pct", **SWEEP_STOPPING}
     for scen in ("two_area", "three_area"):
         studies.append(Study(f"scalability_{scen}", f"HIBAS scalability in {scen} (categorisation at 500 s)",
-                             Experiment(name=f"ch5_scal_{scen}", replicates=R, seed=5, conditions=[
-                                 Condition(name="hibas", model=M("ch5/hibas.endo"), scenario=f"ch5/{scen}", robots=sizes,
-                                           ticks=_ticks(quick, 5000))]), boxes=["correct_pct"], scalability=True))
-    return studies, ["Scalability uses 10 to 50 robots in steps of 10, 100 replicates (the spec gives no sizes).",
+                             Experiment(name=f"ch5_scal_{scen}", replicates=R, seed=5, stop_when_consistent=stop,
+                                        conditions=[Condition(name="hibas", model=M("ch5/hibas.endo"),
+                                                              scenario=f"ch5/{scen}", robots=sizes,
+                                                              ticks=_ticks(quick, 5000))]),
+                             boxes=["correct_pct"], scalability=True))
+    return studies, ["Scalability uses 10 to 50 robots in steps of 10, at most 100 replicates (the spec gives no sizes)"
+                     + ("; a size stops once its mean correct_pct is consistent (Robinson's cumulative mean, 95% "
+                        "interval within 5% of the mean: at least 20 replicates, then 10 more at a time), the "
+                        "replicates run are in its table." if stop else "."),
                      "Categorisation is compared at the end of the run (1000 s).",
                      "Items are not replaced: each area holds its 50 items until they are collected (spec section 3)."]
 

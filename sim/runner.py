@@ -54,6 +54,27 @@ def robot_seeds_for(seed: int, n: int, k: int) -> np.ndarray:
     return out
 
 
+#: the largest swarm whose robot-to-robot lines of sight are shared through an n x n table
+#: (4 MiB at 2048 robots); larger swarms test each pair from both ends
+LOS_PAIR_MAX = 2048
+
+
+def _convex(poly) -> bool:
+    """Is the polygon convex (no segment between two points inside it crosses an edge)?
+
+    >>> _convex([(0, 0), (1, 0), (1, 1), (0, 1)]), _convex([(0, 0), (2, 0), (1, 0.5), (2, 1), (0, 1)])
+    (True, False)
+    """
+    m = len(poly)
+    signs = set()
+    for a in range(m):
+        (x1, y1), (x2, y2), (x3, y3) = poly[a], poly[(a + 1) % m], poly[(a + 2) % m]
+        c = (x2 - x1) * (y3 - y2) - (y2 - y1) * (x3 - x2)
+        if c != 0:
+            signs.add(c > 0)
+    return m >= 3 and len(signs) == 1
+
+
 def _in_polygon(x, y, poly) -> bool:
     inside = False
     n = len(poly)
@@ -227,6 +248,7 @@ class Simulation:
             walls=np.asarray(walls, dtype=np.float64).reshape(-1, 4),
             wall_box=np.asarray([(min(a, c), min(b, d), max(a, c), max(b, d)) for a, b, c, d in walls],
                                 dtype=np.float64).reshape(-1, 4), wall_group=np.asarray(groups, dtype=np.int64),
+            los_walls=np.asarray([k for k, g in enumerate(groups) if g != -2 or not _convex(pts)], dtype=np.int64),
             reg_rect=np.asarray([x.rect for x in regs], dtype=np.float64).reshape(-1, 4),
             reg_kind=np.asarray([0 if x.kind == "nest" else 1 for x in regs], dtype=np.int64),
             reg_area=np.asarray([areas.index(x) if x.kind == "area" else -1 for x in regs], dtype=np.int64),
@@ -357,7 +379,9 @@ class Simulation:
             map_head=np.full(cell_n(S.mnx, S.mny), -1, np.int64), map_next=np.zeros(mcap, np.int64),
             map_x=np.zeros(mcap), map_y=np.zeros(mcap),
             msg_off=np.zeros(n + 1, np.int64), msg_src=np.zeros(cap, np.int64), msg_dist=np.zeros(cap),
-            msg_bear=np.zeros(cap), near_wall_x=F(), near_wall_y=F(), near_wall_d=F(), near_rob_d=F(),
+            msg_bear=np.zeros(cap), los_pair=np.zeros((n, n) if self.uses_messages and n <= LOS_PAIR_MAX else (0, 0),
+                                                      np.uint8),
+            near_wall_x=F(), near_wall_y=F(), near_wall_d=F(), near_rob_d=F(),
             near_rob_b=F(), diff_x=F(), diff_y=F(), near_obst_d=F(), vis_item=F(-1, np.int64),
             cam_x=F(np.nan), cam_y=F(np.nan), cam_ver=F(-1, np.int64),
             blocked_ticks=F(0, np.int64), turning_ticks=F(0, np.int64), moving_ticks=F(0, np.int64), max_dist=F(),

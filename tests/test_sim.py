@@ -127,13 +127,16 @@ def test_energy_of_driving(tmp_path):
 def test_mapped_points_fifteen_cm_rule(tmp_path):
     sim = Simulation(controller(IDLE, tmp_path), box_scenario())
     R, _, _ = sim._replicate_arrays(0, 0)
-    R.map_x.resize(0, refcheck=False) if False else None
     R2 = R._replace(map_x=np.zeros(100), map_y=np.zeros(100), map_next=np.zeros(100, np.int64))
-    assert E.record_point(sim.W, sim.S, R2, 1.0, 1.0)
-    assert not E.record_point(sim.W, sim.S, R2, 1.1, 1.0)     # 10 cm from a counted point
-    assert not E.record_point(sim.W, sim.S, R2, 1.0, 1.149)
-    assert E.record_point(sim.W, sim.S, R2, 1.2, 1.0)         # 20 cm from the first
-    assert E.record_point(sim.W, sim.S, R2, 2.0, 2.0)
+
+    def rec(x, y):
+        return E.record_point(sim.S, sim.W.bbox[0], sim.W.bbox[1], R2.map_head, R2.map_next, R2.map_x, R2.map_y,
+                              R2.counters, x, y)
+    assert rec(1.0, 1.0)
+    assert not rec(1.1, 1.0)      # 10 cm from a counted point
+    assert not rec(1.0, 1.149)
+    assert rec(1.2, 1.0)          # 20 cm from the first
+    assert rec(2.0, 2.0)
     assert R2.counters[E.CT_NMAP] == 3
 
 

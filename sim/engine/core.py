@@ -54,7 +54,9 @@ INT_SETTINGS = {"has_nest", "nest_open_b", "nest_open_r", "nest_open_t", "nest_o
 World = namedtuple("World", [
     # wall_box: each wall's bounding box (x0, y0, x1, y1), to skip walls out of range cheaply
     # wall_group: -2 outer boundary, -1 unnamed wall, k >= 0 the k-th named wall
-    "walls", "wall_box", "wall_group", "reg_rect", "reg_kind", "reg_area", "area_center", "area_rect",
+    # los_walls: the walls a line of sight between two points in the arena can cross (all but the
+    # edges of a convex outer boundary, which no segment between two points inside it crosses)
+    "walls", "wall_box", "wall_group", "los_walls", "reg_rect", "reg_kind", "reg_area", "area_center", "area_rect",
     "floor_factor", "bbox", "type_best"])
 
 Rep = namedtuple("Rep", [
@@ -70,6 +72,8 @@ Rep = namedtuple("Rep", [
     "map_head", "map_next", "map_x", "map_y",
     # messages (CSR)
     "msg_off", "msg_src", "msg_dist", "msg_bear",
+    # line of sight between robots i < j, found at i's turn and read at j's (n x n, or 0 x 0)
+    "los_pair",
     # what sensing found, per robot
     "near_wall_x", "near_wall_y", "near_wall_d", "near_rob_d", "near_rob_b", "diff_x", "diff_y", "near_obst_d",
     "vis_item", "cam_x", "cam_y", "cam_ver",
@@ -210,25 +214,26 @@ def dist_to_nest(S, x, y):
 
 # ---- grids (counting sort into cells) ------------------------------------------------------
 @njit(cache=True, nogil=True, error_model='numpy')
-def cell_of(W, x, y, cell, nx, ny):
-    cx = int((x - W.bbox[0]) / cell)
-    cy = int((y - W.bbox[1]) / cell)
+def cell_of(x0, y0, x, y, cell, nx, ny):
+    cx = int((x - x0) / cell)
+    cy = int((y - y0) / cell)
     cx = 0 if cx < 0 else (nx - 1 if cx >= nx else cx)
     cy = 0 if cy < 0 else (ny - 1 if cy >= ny else cy)
     return cy * nx + cx
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
-def build_grid(W, xs, ys, use, cell, nx, ny, start, items):
+def build_grid(x0, y0, xs, ys, use, cell, nx, ny, start, items):
+    """Counting sort of the points that ``use`` into cells of a grid with origin (x0, y0)."""
     start[:] = 0
     for i in range(xs.shape[0]):
         if use[i]:
-            start[cell_of(W, xs[i], ys[i], cell, nx, ny) + 1] += 1
+            start[cell_of(x0, y0, xs[i], ys[i], cell, nx, ny) + 1] += 1
     for c in range(nx * ny):
         start[c + 1] += start[c]
     fill = start[:-1].copy()
     for i in range(xs.shape[0]):
         if use[i]:
-            c = cell_of(W, xs[i], ys[i], cell, nx, ny)
+            c = cell_of(x0, y0, xs[i], ys[i], cell, nx, ny)
             items[fill[c]] = i
             fill[c] += 1

@@ -67,6 +67,7 @@ def act(W, S, R, tick, O, omap, state, bmap):
     r_wall_on = R.wall_on
     r_rcell_start = R.rcell_start
     r_rcell_items = R.rcell_items
+    r_map_head, r_map_next, r_map_x, r_map_y, r_counters = R.map_head, R.map_next, R.map_x, R.map_y, R.counters
     w_walls = W.walls
     w_wall_box = W.wall_box
     w_reg_rect = W.reg_rect
@@ -117,7 +118,8 @@ def act(W, S, R, tick, O, omap, state, bmap):
         if action == ACT_PICK_UP:
             pick_up(R, i, r_vis_item[i])
         elif action == ACT_RECORD:
-            record_point(W, S, R, r_near_wall_x[i], r_near_wall_y[i])
+            record_point(S, bx0, by0, r_map_head, r_map_next, r_map_x, r_map_y, r_counters, r_near_wall_x[i],
+                         r_near_wall_y[i])
         if mode == HEADING:
             v, w = wheels(S, r_turn_mech, i, a, b, v_max)
         else:
@@ -175,11 +177,19 @@ def _run(kernel, W, S, R, F, I, X, O, EP, EN, off, fam, P, xmap, omap, bmap, ev_
          need_msgs, err):
     n = F.shape[1]
     si = 0
+    # R's arrays read once: a tuple's array read inside the loop costs atomic reference counts
+    HX, counters = R.HX, R.counters
+    msg_off, msg_src, msg_dist, msg_bear = R.msg_off, R.msg_src, R.msg_dist, R.msg_bear
     for t in range(ticks):
-        apply_events(W, S, R, t, ev_tick, ev_kind, ev_a, ev_b, start_rect)
+        # a call that takes R costs about 0.6 us however little it does (the reference counts of
+        # every array in it), so apply_events is entered only on a tick with an event
+        for e in range(ev_tick.shape[0]):
+            if ev_tick[e] == t:
+                apply_events(W, S, R, t, ev_tick, ev_kind, ev_a, ev_b, start_rect)
+                break
         sense(W, S, R, t, need_msgs)
-        gather_inputs(R, xmap, X)
-        kernel(n, t, P, F, I, X, O, EP, EN, off, fam, R.msg_off, R.msg_src, R.msg_dist, R.msg_bear, err)
+        gather_inputs(HX, xmap, X)
+        kernel(n, t, P, F, I, X, O, EP, EN, off, fam, msg_off, msg_src, msg_dist, msg_bear, err)
         if err[3] != 0:
             return t
         EP[:, :] = EN
@@ -207,7 +217,7 @@ def _run(kernel, W, S, R, F, I, X, O, EP, EN, off, fam, P, xmap, omap, bmap, ev_
         if (t + 1) % sample_every == 0 and si < samples.shape[0]:
             record(W, S, R, t + 1, samples[si], state, n_states, O, omap)
             si += 1
-        if finished(S, R):
+        if finished(S, counters):
             if si < samples.shape[0]:
                 record(W, S, R, t + 1, samples[si], state, n_states, O, omap)
                 si += 1

@@ -41,12 +41,13 @@ def metrics_markdown() -> str:
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
-def record_point(W, S, R, px, py):
-    """Count a mapped point unless a counted one is within 15 cm (the Chapter 3 metric)."""
+def record_point(S, x0, y0, map_head, map_next, map_x, map_y, counters, px, py):
+    """Count a mapped point unless a counted one is within 15 cm (the Chapter 3 metric); the map
+    grid's origin (x0, y0) is ``W.bbox``'s corner, the arrays are R's ``map_*`` and ``counters``
+    (passed one by one: see :func:`sim.engine.sensing.messages`)."""
     nx, ny = S.mnx, S.mny
-    map_head, map_next, map_x, map_y, counters = R.map_head, R.map_next, R.map_x, R.map_y, R.counters
-    cx = int((px - W.bbox[0]) / MAP_CELL)
-    cy = int((py - W.bbox[1]) / MAP_CELL)
+    cx = int((px - x0) / MAP_CELL)
+    cy = int((py - y0) / MAP_CELL)
     for gy in range(max(cy - 1, 0), min(cy + 2, ny)):
         for gx in range(max(cx - 1, 0), min(cx + 2, nx)):
             q = map_head[gy * nx + gx]
@@ -107,9 +108,10 @@ def record(W, S, R, tick, out_row, state, n_states, O, omap):
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
-def finished(S, R):
+def finished(S, counters):
+    """Has the run met its stop rule (``counters``: ``R.counters``)?"""
     if S.stop == 1:
-        return R.counters[CT_DELIVERED] >= S.items_total and S.items_total > 0
+        return counters[CT_DELIVERED] >= S.items_total and S.items_total > 0
     if S.stop == 2:
-        return S.demand_t > 0 and R.counters[CT_DELIVERED] >= S.demand_t
+        return S.demand_t > 0 and counters[CT_DELIVERED] >= S.demand_t
     return False

@@ -23,9 +23,9 @@ def sense(W, S, R, tick, need_msgs):
     n = R.x.shape[0]
     r = S.radius
     rng, contact, cone, cam = S.avoid_range, S.contact_range, S.avoid_cone, S.camera
-    build_grid(W, R.x, R.y, R.active, S.fcell, S.fnx, S.fny, R.rcell_start, R.rcell_items)
+    build_grid(W.bbox[0], W.bbox[1], R.x, R.y, R.active, S.fcell, S.fnx, S.fny, R.rcell_start, R.rcell_items)
     if R.counters[CT_ITEMS_DIRTY]:
-        build_grid(W, R.item_x, R.item_y, R.item_state == 0, S.icell, S.inx, S.iny, R.icell_start, R.icell_items)
+        build_grid(W.bbox[0], W.bbox[1], R.item_x, R.item_y, R.item_state == 0, S.icell, S.inx, S.iny, R.icell_start, R.icell_items)
         R.counters[CT_ITEMS_DIRTY] = 0
     HX = R.HX
     t_s = max(tick * S.dt, S.dt)
@@ -41,6 +41,7 @@ def sense(W, S, R, tick, need_msgs):
     reach2 = (rng + 2 * r) ** 2
     reach = rng + r
     wbox = W.wall_box
+    los_walls = W.los_walls
     # arrays taken out of R once: an attribute of a tuple read inside a loop can cost an atomic
     # reference count per read (see the performance notes in sim/engine/__init__.py)
     r_HX = R.HX
@@ -145,10 +146,10 @@ def sense(W, S, R, tick, need_msgs):
             # the nearest item in range; line of sight is tested for it alone, and only if
             # that fails are all candidates tested (same answer, far fewer tests)
             best = nearest_item(r_icell_start, r_icell_items, r_item_x, r_item_y, r_item_state, walls, wall_on, wbox,
-                                icell, inx, iny, bx0, by0, xi, yi, cam, False)
-            if best >= 0 and not _clear_boxed(walls, wall_on, wbox, xi, yi, r_item_x[best], r_item_y[best]):
+                                los_walls, icell, inx, iny, bx0, by0, xi, yi, cam, False)
+            if best >= 0 and not _clear_boxed(walls, wall_on, wbox, los_walls, xi, yi, r_item_x[best], r_item_y[best]):
                 best = nearest_item(r_icell_start, r_icell_items, r_item_x, r_item_y, r_item_state, walls, wall_on, wbox,
-                                    icell, inx, iny, bx0, by0, xi, yi, cam, True)
+                                    los_walls, icell, inx, iny, bx0, by0, xi, yi, cam, True)
         r_vis_item[i] = best
         r_cam_x[i], r_cam_y[i], r_cam_ver[i] = xi, yi, items_ver
         area_reg = region_in(w_reg_rect, w_reg_kind, xi, yi, 1) if nareas > 0 else -1
@@ -166,11 +167,12 @@ def sense(W, S, R, tick, need_msgs):
         HX[I_OBSTACLE, i] = 1.0 if wd < rng else 0.0
         HX[I_SWARM_SIZE, i] = n_active
     if need_msgs:
-        messages(W, S, R)
+        messages(S, walls, wall_on, wbox, los_walls, W.bbox, xs, ys, ths, active, R.ccell_start, R.ccell_items,
+                 R.msg_off, R.msg_src, R.msg_dist, R.msg_bear, R.los_pair, counters)
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
-def nearest_item(istart, iitems, ix, iy, istate, walls, wall_on, wbox, icell, inx, iny, x0, y0, xi, yi, cam, need_los):
+def nearest_item(istart, iitems, ix, iy, istate, walls, wall_on, wbox, los_walls, icell, inx, iny, x0, y0, xi, yi, cam, need_los):
     """The nearest free item within ``cam`` of (xi, yi) (with line of sight if asked), or -1.
     (Arrays come as arguments, not in the world tuples: see :func:`messages`.)"""
     best, best_d2 = -1, cam * cam
@@ -195,7 +197,7 @@ def nearest_item(istart, iitems, ix, iy, istate, walls, wall_on, wbox, icell, in
                             continue
                         dx, dy = ix[it] - xi, iy[it] - yi
                         d2 = dx * dx + dy * dy
-                        if d2 < best_d2 and (not need_los or _clear_boxed(walls, wall_on, wbox, xi, yi, ix[it], iy[it])):
+                        if d2 < best_d2 and (not need_los or _clear_boxed(walls, wall_on, wbox, los_walls, xi, yi, ix[it], iy[it])):
                             best, best_d2 = it, d2
                 gx += 1 if (edge or k == 0) else 2 * k
     return best
@@ -210,24 +212,28 @@ def _clear(walls, wall_on, x1, y1, x2, y2):
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
-def messages(W, S, R):
+def messages(S, walls, wall_on, wbox, los_walls, bbox, xs, ys, ths, active, cstart, citems, msg_off, msg_src,
+             msg_dist, msg_bear, pair, counters):
     """Range-and-bearing: active robots within range with line of sight, as a CSR list; at
     most ``max_msgs`` per robot per tick (the host's max_neighbours), the rest counted.
 
-    Every array is taken out of the world tuples once, before the loops: an array read from a
-    tuple inside the pair loop costs an atomic reference-count increment and decrement per read,
-    which was half of a Chapter 3 tick (see the performance notes in sim/engine/__init__.py)."""
-    n = R.x.shape[0]
+    Line of sight is symmetric: robot i tests it for each j > i in range and keeps the answer in
+    ``R.los_pair[i, j]``, which j reads at its own turn (j's candidates and i's are found by the
+    same grid and the same distance, so the entry is always this tick's). Swarms too large for
+    an n x n table (``los_pair`` is 0 x 0) test every pair both ways.
+
+    The arrays come one by one (``R.x`` as ``xs``, ``W.walls`` as ``walls`` and so on), not in
+    the world tuples: a function entered with a tuple of arrays increments and later decrements
+    the reference count of every array in it, atomically (about 0.6 us for ``R``, every call),
+    and an array read from a tuple inside the pair loop costs the same per read (see the
+    performance notes in sim/engine/__init__.py)."""
+    n = xs.shape[0]
     rab = S.rab
-    walls, wall_on, wbox = W.walls, R.wall_on, W.wall_box
-    xs, ys, ths, active = R.x, R.y, R.th, R.active
-    cstart, citems = R.ccell_start, R.ccell_items
-    msg_off, msg_src, msg_dist, msg_bear = R.msg_off, R.msg_src, R.msg_dist, R.msg_bear
-    counters = R.counters
-    build_grid(W, xs, ys, active, S.ccell, S.cnx, S.cny, cstart, citems)
+    shared = pair.shape[0] >= n
+    x0, y0 = bbox[0], bbox[1]
+    build_grid(x0, y0, xs, ys, active, S.ccell, S.cnx, S.cny, cstart, citems)
     cell = S.ccell
     nx, ny = S.cnx, S.cny
-    x0, y0 = W.bbox[0], W.bbox[1]
     max_msgs = S.max_msgs
     cap = msg_src.shape[0]
     k = 0
@@ -248,7 +254,16 @@ def messages(W, S, R):
                             continue
                         xj, yj = xs[j], ys[j]
                         d = math.hypot(xj - xi, yj - yi)
-                        if d <= rab and _clear_boxed(walls, wall_on, wbox, xi, yi, xj, yj):
+                        if d > rab:
+                            continue
+                        if not shared:
+                            seen = _clear_boxed(walls, wall_on, wbox, los_walls, xi, yi, xj, yj)
+                        elif j > i:
+                            seen = _clear_boxed(walls, wall_on, wbox, los_walls, xi, yi, xj, yj)
+                            pair[i, j] = 1 if seen else 0
+                        else:
+                            seen = pair[j, i] == 1
+                        if seen:
                             if got >= max_msgs or k >= cap:
                                 dropped += 1
                                 continue
@@ -263,12 +278,14 @@ def messages(W, S, R):
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
-def _clear_boxed(walls, wall_on, wbox, x1, y1, x2, y2):
-    """Line of sight (:func:`core.line_of_sight`), skipping walls whose bounding box misses the
-    segment's (the same answer, fewer tests)."""
+def _clear_boxed(walls, wall_on, wbox, los_walls, x1, y1, x2, y2):
+    """Line of sight (:func:`core.line_of_sight`) between two points in the arena: the walls of
+    ``los_walls`` only, skipping those whose bounding box misses the segment's (the same answer,
+    fewer tests)."""
     lo_x, hi_x = min(x1, x2), max(x1, x2)
     lo_y, hi_y = min(y1, y2), max(y1, y2)
-    for k in range(walls.shape[0]):
+    for q in range(los_walls.shape[0]):
+        k = los_walls[q]
         if wbox[k, 2] < lo_x or wbox[k, 0] > hi_x or wbox[k, 3] < lo_y or wbox[k, 1] > hi_y:
             continue
         if wall_on[k] and segments_cross(x1, y1, x2, y2, walls[k, 0], walls[k, 1], walls[k, 2], walls[k, 3]):
@@ -277,6 +294,7 @@ def _clear_boxed(walls, wall_on, wbox, x1, y1, x2, y2):
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
-def gather_inputs(R, xmap, X):
+def gather_inputs(HX, xmap, X):
+    """The model's inputs: the rows ``xmap`` of the host inputs ``HX`` (``R.HX``)."""
     for q in range(xmap.shape[0]):
-        X[q, :] = R.HX[xmap[q], :]
+        X[q, :] = HX[xmap[q], :]
