@@ -228,7 +228,7 @@ def messages(S, walls, wall_on, wbox, los_walls, bbox, xs, ys, ths, active, csta
     and an array read from a tuple inside the pair loop costs the same per read (see the
     performance notes in sim/engine/__init__.py)."""
     n = xs.shape[0]
-    rab = S.rab
+    rab2 = S.rab * S.rab
     shared = pair.shape[0] >= n
     x0, y0 = bbox[0], bbox[1]
     build_grid(x0, y0, xs, ys, active, S.ccell, S.cnx, S.cny, cstart, citems)
@@ -253,9 +253,11 @@ def messages(S, walls, wall_on, wbox, los_walls, bbox, xs, ys, ths, active, csta
                         if j == i:
                             continue
                         xj, yj = xs[j], ys[j]
-                        d = math.hypot(xj - xi, yj - yi)
-                        if d > rab:
+                        ex, ey = xj - xi, yj - yi
+                        d2 = ex * ex + ey * ey
+                        if d2 > rab2:
                             continue
+                        d = math.sqrt(d2)
                         if not shared:
                             seen = _clear_boxed(walls, wall_on, wbox, los_walls, xi, yi, xj, yj)
                         elif j > i:
@@ -269,7 +271,7 @@ def messages(S, walls, wall_on, wbox, los_walls, bbox, xs, ys, ths, active, csta
                                 continue
                             msg_src[k] = j
                             msg_dist[k] = d * 100.0   # cm
-                            msg_bear[k] = wrap(math.atan2(yj - yi, xj - xi) - ths[i])
+                            msg_bear[k] = wrap(math.atan2(ey, ex) - ths[i])
                             k += 1
                             got += 1
         msg_off[i + 1] = k
