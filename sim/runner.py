@@ -219,7 +219,9 @@ class Simulation:
         vmax_tick = 0.01 * 0.1 * max([r.speed * float(ff.max())] + [60.0])
         fcell = max(s.avoid_range + 2 * r.radius, 2 * r.radius + 2 * vmax_tick)
         ccell = max(s.rab, fcell)
-        icell = max(s.camera / 4, 0.25)     # the camera searches rings of these cells outward
+        # the camera searches rings of these cells outward: half its range measured fastest (2026-12-17:
+        # Chapter 4-6 arenas, against a quarter and the whole range)
+        icell = max(s.camera / 2, 0.25)
         wx, wy = bbox[2] - bbox[0], bbox[3] - bbox[1]
         grid = lambda cell: (max(1, int(math.ceil(wx / cell))), max(1, int(math.ceil(wy / cell))))
         from .host import MAX_NEIGHBOURS
