@@ -78,6 +78,48 @@ def test_rab_blocked_by_walls(tmp_path):
     assert R.msg_off[2] == 0
 
 
+
+def _messages(R):
+    return [sorted((int(R.msg_src[k]), R.msg_dist[k], R.msg_bear[k]) for k in range(R.msg_off[i], R.msg_off[i + 1]))
+            for i in range(len(R.x))]
+
+
+def test_shared_line_of_sight_gives_the_messages_of_testing_both_ways(tmp_path):
+    # robots scattered among walls, so that many pairs are blocked: the messages found with the
+    # n x n table of lines of sight (each pair tested once) are those found testing every pair
+    # from both ends (the table left out, as for swarms too large for it)
+    text = 'model m host foraging_areas\nemit x = 1\n'
+    walls = [{"points": [[0.8, 0.4], [0.8, 2.0]]}, {"points": [[1.6, 1.0], [2.6, 1.0]]},
+             {"points": [[1.2, 2.4], [2.4, 2.6]]}]
+    sc = box_scenario(robots={"count": 25, "start": [0.1, 0.1, 2.9, 2.9]}, sensors={"rab": 2.0}, walls=walls)
+    sim = Simulation(controller(text, tmp_path), sc)
+    for k in range(3):
+        R, _, _ = sim._replicate_arrays(k, 5)
+        assert R.los_pair.shape == (25, 25)
+        E.sense(sim.W, sim.S, R, 0, True)
+        shared = _messages(R)
+        R2 = R._replace(los_pair=np.zeros((0, 0), np.uint8))
+        E.sense(sim.W, sim.S, R2, 0, True)
+        both = _messages(R2)
+        assert shared == both
+        heard = sum(len(m) for m in shared)
+        assert 0 < heard < 25 * 24            # some pairs hear each other, some are blocked
+
+
+def test_line_of_sight_skips_a_convex_boundary_only(tmp_path):
+    sim = Simulation(controller(IDLE, tmp_path), box_scenario(walls=[{"points": [[1.0, 1.0], [2.0, 1.0]]}]))
+    assert list(sim.W.wall_group[sim.W.los_walls]) == [-1]           # the rectangle's four edges are skipped
+    notch = {"polygon": [[0, 0], [3, 0], [3, 3], [1.5, 1.5], [0, 3]]}   # a notch: not convex
+    sim = Simulation(controller(IDLE, tmp_path), box_scenario(boundary=notch, regions=[], robots={
+        "count": 2, "start": [0.2, 0.2, 2.8, 1.0]}))
+    assert len(sim.W.los_walls) == len(sim.W.walls) == 5
+    R, _, _ = sim._replicate_arrays(0, 0)
+    from endocrine.sim.engine.sensing import _clear_boxed
+    W = sim.W
+    assert not _clear_boxed(W.walls, R.wall_on, W.wall_box, W.los_walls, 0.5, 2.2, 2.5, 2.2)   # across the notch
+    assert _clear_boxed(W.walls, R.wall_on, W.wall_box, W.los_walls, 0.5, 0.5, 2.5, 0.5)       # below it
+
+
 # ---- collisions --------------------------------------------------------------------------
 @pytest.mark.slow
 def test_bodies_never_overlap(tmp_path):
