@@ -167,7 +167,7 @@ def region_in(rr, rk, x, y, kind):
 
 
 # The nest lives in the settings (scalars), so that per-robot functions can take it without the
-# cost of passing arrays around (see sim/engine/__init__.py, "performance notes").
+# cost of passing arrays around (see docs/simulator.md, "The engine").
 @njit(cache=True, nogil=True, error_model='numpy')
 def in_nest(S, x, y):
     return S.has_nest and S.nest_x0 <= x <= S.nest_x1 and S.nest_y0 <= y <= S.nest_y1

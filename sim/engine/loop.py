@@ -36,7 +36,7 @@ def act(W, S, R, tick, O, omap, state, bmap):
         R.delivered_ev[i] = False
         R.picked_ev[i] = False
     n_st = R.state_ticks.shape[0]
-    # arrays taken out of R once (see the performance notes in sim/engine/__init__.py)
+    # arrays taken out of R once (see docs/simulator.md, "The engine")
     r_active = R.active
     r_area_floor = R.area_floor
     r_avoid_flag = R.avoid_flag
@@ -96,7 +96,7 @@ def act(W, S, R, tick, O, omap, state, bmap):
                 factor = w_floor_factor[r_typ[i], r_area_floor[w_reg_area[area_reg]]]
         v_max = cmd * factor * r_wear[i] * 0.01 * dt          # m per tick
         # the behaviour registry: behaviour id (the index in sim.host.BEHAVIOURS) -> its function
-        # (dispatched here, not in a function of its own: see the performance notes)
+        # (dispatched here, not in a function of its own: see docs/simulator.md, "The engine")
         if beh == B_RANDOM_WALK:
             mode, a, b, wants, action = random_walk(W, S, R, i, tick, v_max, O, omap)
         elif beh == B_APPROACH:

@@ -43,7 +43,7 @@ def sense(W, S, R, tick, need_msgs):
     wbox = W.wall_box
     los_walls = W.los_walls
     # arrays taken out of R once: an attribute of a tuple read inside a loop can cost an atomic
-    # reference count per read (see the performance notes in sim/engine/__init__.py)
+    # reference count per read (see docs/simulator.md, "The engine")
     r_HX = R.HX
     r_cam_x, r_cam_y, r_cam_ver = R.cam_x, R.cam_y, R.cam_ver
     items_ver = R.counters[CT_ITEMS_VERSION]
@@ -225,8 +225,8 @@ def messages(S, walls, wall_on, wbox, los_walls, bbox, xs, ys, ths, active, csta
     The arrays come one by one (``R.x`` as ``xs``, ``W.walls`` as ``walls`` and so on), not in
     the world tuples: a function entered with a tuple of arrays increments and later decrements
     the reference count of every array in it, atomically (about 0.6 us for ``R``, every call),
-    and an array read from a tuple inside the pair loop costs the same per read (see the
-    performance notes in sim/engine/__init__.py)."""
+    and an array read from a tuple inside the pair loop costs the same per read (see
+    "The engine" in docs/simulator.md)."""
     n = xs.shape[0]
     rab2 = S.rab * S.rab
     shared = pair.shape[0] >= n
