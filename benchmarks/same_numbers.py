@@ -9,6 +9,7 @@ two such files exactly.
 
 An engine change meant to be only faster should leave every array identical.
 """
+import resource
 import sys
 
 import numpy as np
@@ -34,7 +35,8 @@ def dump(path: str) -> None:
             out[key + "|jam"] = np.array([float(v) for v in r.jam.values() if not isinstance(v, dict)])
             out[key + "|counts"] = np.array([r.mapped, r.delivered, r.stop_tick])
     np.savez(path, **out)
-    print(f"{path}: {len(out)} arrays")
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"{path}: {len(out)} arrays (peak RSS {rss:.0f} MiB)")
 
 
 def compare(a: str, b: str) -> int:
