@@ -60,19 +60,23 @@ LOS_PAIR_MAX = 2048
 
 
 def _convex(poly) -> bool:
-    """Is the polygon convex (no segment between two points inside it crosses an edge)?
+    """Is the polygon convex (no segment between two points inside it crosses an edge)? Every
+    turn the same way, and once round in all: a star turns the same way but twice round.
 
     >>> _convex([(0, 0), (1, 0), (1, 1), (0, 1)]), _convex([(0, 0), (2, 0), (1, 0.5), (2, 1), (0, 1)])
     (True, False)
+    >>> _convex([(0, 3), (1.8, -2.4), (-2.9, 1), (2.9, 1), (-1.8, -2.4)])      # a pentagram
+    False
     """
     m = len(poly)
-    signs = set()
+    signs, turned = set(), 0.0
     for a in range(m):
         (x1, y1), (x2, y2), (x3, y3) = poly[a], poly[(a + 1) % m], poly[(a + 2) % m]
         c = (x2 - x1) * (y3 - y2) - (y2 - y1) * (x3 - x2)
         if c != 0:
             signs.add(c > 0)
-    return m >= 3 and len(signs) == 1
+        turned += math.atan2(c, (x2 - x1) * (x3 - x2) + (y2 - y1) * (y3 - y2))
+    return m >= 3 and len(signs) == 1 and abs(abs(turned) - 2 * math.pi) < 1e-6
 
 
 def _in_polygon(x, y, poly) -> bool:
@@ -246,11 +250,12 @@ class Simulation:
             icell=icell, inx=grid(icell)[0], iny=grid(icell)[1], mnx=grid(E.MAP_CELL)[0], mny=grid(E.MAP_CELL)[1],
             nareas=len(areas))
         self.S = E.Settings(**{k: (int(v) if k in E.INT_SETTINGS else float(v)) for k, v in settings.items()})
+        convex = _convex(pts)          # line of sight need not test a convex boundary's edges
         self.W = E.World(
             walls=np.asarray(walls, dtype=np.float64).reshape(-1, 4),
             wall_box=np.asarray([(min(a, c), min(b, d), max(a, c), max(b, d)) for a, b, c, d in walls],
                                 dtype=np.float64).reshape(-1, 4), wall_group=np.asarray(groups, dtype=np.int64),
-            los_walls=np.asarray([k for k, g in enumerate(groups) if g != -2 or not _convex(pts)], dtype=np.int64),
+            los_walls=np.asarray([k for k, g in enumerate(groups) if g != -2 or not convex], dtype=np.int64),
             reg_rect=np.asarray([x.rect for x in regs], dtype=np.float64).reshape(-1, 4),
             reg_kind=np.asarray([0 if x.kind == "nest" else 1 for x in regs], dtype=np.int64),
             reg_area=np.asarray([areas.index(x) if x.kind == "area" else -1 for x in regs], dtype=np.int64),

@@ -204,14 +204,6 @@ def nearest_item(istart, iitems, ix, iy, istate, walls, wall_on, wbox, los_walls
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
-def _clear(walls, wall_on, x1, y1, x2, y2):
-    for k in range(walls.shape[0]):
-        if wall_on[k] and segments_cross(x1, y1, x2, y2, walls[k, 0], walls[k, 1], walls[k, 2], walls[k, 3]):
-            return False
-    return True
-
-
-@njit(cache=True, nogil=True, error_model='numpy')
 def messages(S, walls, wall_on, wbox, los_walls, bbox, xs, ys, ths, active, cstart, citems, msg_off, msg_src,
              msg_dist, msg_bear, pair, counters):
     """Range-and-bearing: active robots within range with line of sight, as a CSR list; at
@@ -258,13 +250,12 @@ def messages(S, walls, wall_on, wbox, los_walls, bbox, xs, ys, ths, active, csta
                         if d2 > rab2:
                             continue
                         d = math.sqrt(d2)
-                        if not shared:
-                            seen = _clear_boxed(walls, wall_on, wbox, los_walls, xi, yi, xj, yj)
-                        elif j > i:
-                            seen = _clear_boxed(walls, wall_on, wbox, los_walls, xi, yi, xj, yj)
-                            pair[i, j] = 1 if seen else 0
+                        if shared and j < i:
+                            seen = pair[j, i] == 1          # found at j's turn
                         else:
-                            seen = pair[j, i] == 1
+                            seen = _clear_boxed(walls, wall_on, wbox, los_walls, xi, yi, xj, yj)
+                            if shared:
+                                pair[i, j] = 1 if seen else 0
                         if seen:
                             if got >= max_msgs or k >= cap:
                                 dropped += 1
