@@ -597,13 +597,14 @@ class ReproduceResult:
 
 def reproduce(chapter: str = "all", out="out/reproduce", quick: bool = False, replicates: int | None = None,
               workers: int = 1, scheduler: str | None = None, progress=None, wear: str = "run",
-              report_only: bool = False) -> ReproduceResult:
+              report_only: bool = False, readings: bool = False) -> ReproduceResult:
     """Run the thesis' protocols of a chapter (``"ch3"`` .. ``"ch6"``, or ``"all"``) and write
     ``report.md`` and ``results.json`` into ``out/<chapter>/`` (resumable). ``quick``: the
     small version for CI. ``progress``: a callback ``(n, total)`` (restarted for each study), or
     True for progress lines on stderr. ``wear``: ``"run"`` (Chapter 6's wear loss reached over the
     175 m a robot covers in a run) or ``"thesis"`` (over 1.75 km). ``report_only``: run nothing,
-    report what ``out`` holds now (a partial or still-running reproduction)."""
+    report what ``out`` holds now (a partial or still-running reproduction). ``readings``: also
+    run the key studies under every reading of ``models/<ch>/readings.toml`` (a Readings table)."""
     from .sim.experiment import ExperimentError, process_pool
     from .sim.reproduce import run_chapter
     if wear not in ("run", "thesis"):
@@ -625,7 +626,7 @@ def reproduce(chapter: str = "all", out="out/reproduce", quick: bool = False, re
                 cb = LineProgress(ch)
             try:
                 results[ch] = run_chapter(ch, Path(out), quick, replicates, workers, scheduler, cb or None,
-                                          wear=wear, pool=pool, report_only=report_only)
+                                          wear=wear, pool=pool, report_only=report_only, readings=readings)
             except ExperimentError as e:
                 raise EndocrineError(str(e)) from None
     finally:

@@ -549,9 +549,15 @@ class Controller:
             raise ValueError(f"model '{self.model.name}' has no family '{extra[0]}'")
         return sizes
 
+    def params_of_vector(self, P) -> dict[str, float]:
+        """The parameter values a parameter vector (:meth:`param_vector_for`) holds."""
+        return {name: float(P[i]) for i, name in enumerate(self.layout.params)}
+
     def init(self, n_robots: int, seed: int = 0, families: Mapping[str, int] | None = None,
-             replicates: int = 1) -> State:
-        """Fresh state for ``replicates`` x ``n_robots`` robots (replicates concatenated)."""
+             replicates: int = 1, params: Mapping[str, float] | None = None) -> State:
+        """Fresh state for ``replicates`` x ``n_robots`` robots (replicates concatenated).
+        ``params``: parameter values to use instead of the controller's for initial values that
+        depend on parameters (``init H_init``), as a run with a parameter vector needs."""
         if not isinstance(n_robots, (int, np.integer)) or n_robots < 1:
             raise ValueError(f"n_robots must be a whole number >= 1, got {n_robots!r}")
         if not isinstance(replicates, (int, np.integer)) or replicates < 1:
@@ -563,19 +569,20 @@ class Controller:
         I = np.zeros((ni, n), dtype=np.int64)
         hormones = {h.name: h for h in self.model.hormones}
         mems = {m.name: m for m in self.model.memories}
+        pv = {**self.params, **dict(params or {})}
         for s in self.layout.F:
             rows = slice(off[s.index], off[s.index] + (sizes[s.family] if s.family else 1))
             if s.kind == "hormone":
                 h = hormones[s.name]
-                v = const_value(h.init if h.init is not None else h.lo, self.params)
+                v = const_value(h.init if h.init is not None else h.lo, pv)
                 F[rows] = v
             elif s.kind == "memory":
-                F[rows] = const_value(mems[s.name].init, self.params)
+                F[rows] = const_value(mems[s.name].init, pv)
         for s in self.layout.I:
             if s.kind == "state":
                 I[off[s.index]] = self.layout.initial
             elif s.kind == "memory":
-                I[off[s.index]] = int(const_value(mems[s.name].init, self.params))
+                I[off[s.index]] = int(const_value(mems[s.name].init, pv))
             elif s.kind == "seed":
                 I[off[s.index]] = robot_seeds(int(seed), int(n_robots), int(replicates))
         EP = np.zeros((ne, n))

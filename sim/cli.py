@@ -398,8 +398,12 @@ def register(main: click.Group):
                                                       "1.75 km (default: 175 m, what a robot covers in a run)")
     @click.option("--report-only", is_flag=True, help="run nothing: report what OUT holds now (a partial or "
                                                       "still-running reproduction)")
+    @click.option("--readings", is_flag=True, help="also run the chapter's key studies under every reading of the "
+                                                   "thesis' open points (models/CH/readings.toml) and add a Readings "
+                                                   "table to the report")
     @_verbosity
-    def reproduce(chapter, out, quick, replicates, workers, scheduler, allow_degenerate, thesis_wear, report_only):
+    def reproduce(chapter, out, quick, replicates, workers, scheduler, allow_degenerate, thesis_wear, report_only,
+                  readings):
         """Run the thesis' protocols for a chapter (or all) and write report.md and results.json
         into OUT/<chapter>/. Resumable: running it again runs only what is missing."""
         from endocrine.api import EndocrineError, reproduce as run_reproduce
@@ -411,7 +415,8 @@ def register(main: click.Group):
             progress, stop = _progress(ch)
             try:
                 res = run_reproduce(ch, Path(out), quick, replicates, workers, scheduler, progress,
-                                    wear="thesis" if thesis_wear else "run", report_only=report_only).results[ch]
+                                    wear="thesis" if thesis_wear else "run", report_only=report_only,
+                                    readings=readings).results[ch]
             except EndocrineError as e:
                 raise _click_error(e) from None
             except RUNTIME_ERRORS as e:

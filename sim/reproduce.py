@@ -145,6 +145,7 @@ class Study:
     scalability: bool = False                              # a numeric table per swarm size
     #: further alarms, from the study's results: (the chapter's folder, its finals) -> flags
     checks: object = None
+    readings: bool = False   # run under every reading of models/<ch>/readings.toml (--readings)
 
 
 #: sweeps stop a point's replicates once its mean is consistent (Robinson's test, spec section 5):
@@ -197,18 +198,24 @@ def chapter3(quick: bool, reps: int | None) -> tuple[list[Study], list[str]]:
                     f"{env}: System 1 runs at the optimum Th_b = {best:g} of its sweep (highest median mapped points).")
         studies.append(Study(f"{env}", f"Mapping in {env} (System 1 at its optimum Th_b)", None, later=compared,
                              compare=[("system1", "random", "mapped_points", True), ("system2", "system1", "mapped_points", True)],
-                             boxes=["mapped_points"], series=["mapped_points"]))
+                             boxes=["mapped_points"], series=["mapped_points"], readings=True))
         dv = [0, 300, 600] if quick else Range.model_validate({"from": 0, "to": 600, "step": 10})
         studies.append(Study(f"{env}_d", f"D sweep in {env} (Eq. 3.1, fixed D)",
                              Experiment(name=f"ch3_{env}_d", replicates=R, seed=3, stop_when_consistent=stop, sweeps=[
                                  Sweep(name="D", model=M("ch3/fixed_d.endo"), scenario=f"ch3/{env}", param="D", values=dv,
                                        ticks=t)]), sweep=("D", "D", 300, "mapped_points")))
     sizes = [5, 15] if quick else list(range(5, 56, 5))
-    studies.append(Study("scalability", "System 2 scalability (obstacles, mapped points at tick 8000)",
-                         Experiment(name="ch3_scal", replicates=R, seed=3, stop_when_consistent=stop, conditions=[
-                             Condition(name="system2", model=M("ch3/system2.endo"), scenario="ch3/obstacles",
-                                       robots=sizes, ticks=_ticks(quick, 8000))]), boxes=["mapped_points"],
-                         scalability=True))
+    # methods.md 3.4.3: "the total area mapped at the 8000th time step for swarms of robots of
+    # various sizes. Every robot in these trials ran System 2 [...] across each of the four test
+    # environments"
+    for env, _ in envs:
+        studies.append(Study("scalability" if env == "obstacles" else f"scalability_{env}",
+                             f"System 2 scalability ({env}, mapped points at tick 8000)",
+                             Experiment(name="ch3_scal" if env == "obstacles" else f"ch3_scal_{env}", replicates=R,
+                                        seed=3, stop_when_consistent=stop, conditions=[
+                                 Condition(name="system2", model=M("ch3/system2.endo"), scenario=f"ch3/{env}",
+                                           robots=sizes, ticks=_ticks(quick, 8000))]), boxes=["mapped_points"],
+                             scalability=True))
     decisions = ["The Th_b and D sweeps run in every environment (the spec does not say which).",
                  "System 1 is compared with the random baseline, and System 2 with System 1, at the optimum Th_b "
                  "its sweep found in that environment (the value with the highest median mapped points)."]
@@ -415,11 +422,13 @@ def chapter6(quick: bool, reps: int | None, wear: str = "run") -> tuple[list[Stu
 
 
 def run_chapter(ch: str, out: Path, quick: bool, reps: int | None, workers: int, scheduler=None, progress=None,
-                wear: str = "run", pool=None, report_only: bool = False) -> dict:
+                wear: str = "run", pool=None, report_only: bool = False, readings: bool = False) -> dict:
     """Run (or resume) one chapter's studies and write its report.md and results.json.
     ``pool``: a process pool shared by every study (see :func:`endocrine.sim.experiment.process_pool`).
     ``report_only``: run nothing; report what the databases hold now (even while another
-    process is still writing them), naming the studies that have no results yet."""
+    process is still writing them), naming the studies that have no results yet.
+    ``readings``: also run the chapter's key studies under every reading of its
+    ``models/<ch>/readings.toml`` (see :mod:`endocrine.sim.readings`) and add a Readings table."""
     import time
     from endocrine import __version__
     t_start = time.perf_counter()
@@ -470,9 +479,15 @@ def run_chapter(ch: str, out: Path, quick: bool, reps: int | None, workers: int,
         sections.append(analyse(st, store, figdir, comparisons, study_flags))
         if st.checks is not None:
             study_flags.extend(st.checks(out, store.finals()))
+    reading_section, reading_dbs, reading_results = [], [], {}
+    if readings:
+        rt, secs, reading_section, reading_dbs, reading_results = run_readings(
+            ch, studies, comparisons, out, workers, scheduler, progress, pool, report_only, study_flags)
+        robot_ticks += rt
+        seconds += secs
     flags = sorted({f"{c['study']}: {c['a']} vs {c['b']} ({c['metric']}, {c['robots']} robots): {f}"
                     for c in comparisons for f in c.get("flags", [])}) + study_flags
-    stored = stored_totals([out / f"{st.name}.sqlite" for st in studies])
+    stored = stored_totals([out / f"{st.name}.sqlite" for st in studies] + reading_dbs)
     notes = {f: explain_flag(ch, f, quick) for f in flags}
     unexplained = [f for f in flags if notes[f] is None]
     wall = time.perf_counter() - t_start
@@ -480,7 +495,7 @@ def run_chapter(ch: str, out: Path, quick: bool, reps: int | None, workers: int,
               "comparisons": comparisons, "robot_ticks": robot_ticks, "seconds": seconds, "wall_seconds": wall,
               "workers": workers, "flags": flags, "replicates_run": replicates_run,
               "explained": {f: w for f, w in notes.items() if w}, "unexplained": unexplained, "stored": stored,
-              "not_run": missing, "report_only": report_only,
+              "not_run": missing, "report_only": report_only, "readings": reading_results,
               "degenerate": sum(1 for c in comparisons if any(f in DEGENERATE for f in c.get("flags", [])))}
     (out / "results.json").write_text(json.dumps(result, indent=2, default=_json))
     report = [f"# Reproduction of {ch}" + (" (quick)" if quick else "") + (" (partial)" if missing else ""), ""]
@@ -505,9 +520,76 @@ def run_chapter(ch: str, out: Path, quick: bool, reps: int | None, workers: int,
         report += [f"{len(unexplained)} of {len(flags)} flags are unexplained." if unexplained else
                    "Every flag has an explanation.", ""]
     from .engine.metrics import metrics_markdown
-    report += sections + ["## Metrics", "", metrics_markdown(), ""]
+    report += sections + reading_section + ["## Metrics", "", metrics_markdown(), ""]
     (out / "report.md").write_text("\n".join(report) + "\n")
     return result
+
+
+#: a reading's run of a study has at most this many replicates per condition (the protocol's
+#: count where it is smaller): enough for a rank test to tell the readings apart
+READING_REPLICATES = 50
+
+
+def run_readings(ch: str, studies: list, comparisons: list, out: Path, workers: int, scheduler, progress, pool,
+                 report_only: bool, study_flags: list) -> tuple:
+    """Run the key studies of a chapter under each of its readings that is not the default;
+    (robot-ticks, seconds, the report's Readings section, the databases, the results)."""
+    from dataclasses import replace
+
+    from . import readings as R
+    rs = R.of_chapter(ch)
+    key = [st for st in studies if st.readings and st.exp is not None]
+    lines = ["## Readings", ""]
+    if not rs or not key:
+        why = "the chapter has no readings file" if not rs else "no study of the chapter is marked for readings"
+        return 0, 0.0, lines + [f"No readings were run: {why}.", ""], [], {}
+    lines += [f"The points `methods.md` leaves open, each read in every way the text allows "
+              f"(`{R.readings_path(ch).relative_to(R.readings_path(ch).parents[2])}`); the key studies "
+              f"({', '.join(st.name for st in key)}) ran once more under each reading that is not the default, "
+              f"with at most {READING_REPLICATES} replicates per condition. The default is the reading the models "
+              "ship with, chosen by what the text says the dynamics are (docs/fidelity.md), not by its outcome.", "",
+              "| reading | about | the text | why |", "|---|---|---|---|"]
+    for r in rs:
+        cell = (lambda x: x.replace("|", "\\|").replace("\n", " "))
+        lines.append(f"| {'**' + r.name + '** (default)' if r.default else r.name} | {cell(r.about)} | "
+                     f"{cell(r.text)} | {cell(r.why)} |")
+    lines.append("")
+    folder = out / "readings"
+    rt, secs, dbs, by_reading, results = 0, 0.0, [], {}, {}
+    for r in rs:
+        if r.default:
+            continue
+        cmps: list = []
+        for st in key:
+            exp = R.applied(st.exp, r)
+            if exp is None:
+                continue
+            exp = exp.model_copy(update={"replicates": min(exp.replicates, READING_REPLICATES)})
+            db = folder / f"{st.name}@{r.name}.sqlite"
+            dbs.append(db)
+            if report_only and not db.exists():
+                continue
+            if not report_only:
+                if hasattr(progress, "section"):
+                    progress.section(f"{ch} {st.name} under {r.name}")
+                res = run_study(exp, Path("."), folder, workers, scheduler, progress, db_name=db.name, pool=pool)
+                rt += res["robot_ticks"]
+                secs += res["seconds"]
+            figdir = folder / f"figures-{r.name}"
+            figdir.mkdir(parents=True, exist_ok=True)
+            analyse(replace(st, exp=exp), Store(db, readonly=report_only), figdir, cmps, [])
+        by_reading[r.name] = cmps
+        results[r.name] = cmps
+        # a reading that moves nothing is a finding to question, as two identical conditions are
+        same = [c for c in cmps if not c.get("sweep") and any(
+            d["study"] == c["study"] and d["a"] == c["a"] and d["b"] == c["b"] and d["metric"] == c["metric"]
+            and d.get("robots") == c.get("robots") and d["median_a"] == c["median_a"] and d["median_b"] == c["median_b"]
+            and d["p"] == c["p"] for d in comparisons)]
+        if cmps and len(same) == len([c for c in cmps if not c.get("sweep")]):
+            study_flags.append(f"reading {r.name}: every comparison gives exactly the default's numbers")
+    lines += [R.table([c for c in comparisons if not c.get("sweep")],
+                      {k: [c for c in v if not c.get("sweep")] for k, v in by_reading.items()}, rs), ""]
+    return rt, secs, lines, dbs, results
 
 
 def stored_totals(dbs: list[Path]) -> dict:

@@ -464,6 +464,12 @@ class Simulation:
         L = ctl.layout
         kernel = runner_module(ctl)
         R, st, cap = self._replicate_arrays(k, seed)
+        if P is not None:
+            # initial values that depend on a parameter (``init H_init``) take the run's values
+            fresh = ctl.init(st.n, seed=0, families=self.families, params=ctl.params_of_vector(P))
+            seed_row = int(st.off[L.I[-1].index])
+            fresh.I[seed_row] = st.I[seed_row]
+            st = fresh
         items0 = np.stack([R.item_x.copy(), R.item_y.copy()], axis=1)
         n = st.n
         X = np.zeros((len(L.X), n))
