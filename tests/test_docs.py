@@ -104,3 +104,17 @@ def test_skipped_snippets_say_why():
             first = code.lstrip().split("\n", 1)[0]
             if first.startswith(SKIP):
                 assert len(first) > len(SKIP) + 5, f"{doc}: a skipped block must say why: {first!r}"
+
+
+def test_fidelity_page_is_assembled_from_its_chapter_sections():
+    """docs/fidelity.md is written by docs/fidelity/assemble.py from docs/fidelity/*.md; every
+    image it shows exists."""
+    import importlib.util
+    from conftest import ROOT
+    spec = importlib.util.spec_from_file_location("assemble", ROOT / "docs/fidelity/assemble.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    text = (ROOT / "docs/fidelity.md").read_text()
+    assert text == mod.assembled(), "run python docs/fidelity/assemble.py"
+    images = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", text)
+    assert images and all((ROOT / "docs" / im).is_file() for im in images)
