@@ -306,6 +306,17 @@ def walk(expr) -> "list":
     return out
 
 
+def reads_messages(m: Model) -> bool:
+    """Whether any expression of the model reduces over the messages it receives.
+
+    >>> import endocrine
+    >>> reads_messages(endocrine.load_model("models/ch5/hibas.endo")), reads_messages(endocrine.load_model("models/ch4/sleep.endo"))
+    (True, False)
+    """
+    return any(isinstance(e, Reduce) and e.source == "received"
+               for _, _, top in model_exprs(m) for e in walk(top))
+
+
 def model_exprs(m: Model):
     """(owner, role, expr) for every top-level expression in a model."""
     for p in m.params:

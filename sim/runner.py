@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from endocrine.ir import reads_messages
 from endocrine.runtime import Controller, _mix64
 from . import engine as E
 from .scenario import Scenario
@@ -126,7 +127,7 @@ class Simulation:
         for f in self.ctl.model.families:
             if f.members is not None:
                 self.families.pop(f.name, None)
-        self.uses_messages = bool(L.E) or "received" in self.ctl.model.model_dump_json()
+        self.uses_messages = bool(L.E) or reads_messages(self.ctl.model)
         self._static()
 
     # -- can this scenario serve the model? --
@@ -166,7 +167,7 @@ class Simulation:
             if f.members is None and (f.name != "area" or not sc.areas):
                 problems.append(f"family '{f.name}': scenario '{sc.name}' defines "
                                 + ("no foraging areas" if f.name == "area" else "only the family 'area'"))
-        if (L.E or "received" in m.model_dump_json()) and not sc.has_messages:
+        if (L.E or reads_messages(m)) and not sc.has_messages:
             problems.append(f"messages: scenario '{sc.name}' has no range-and-bearing ([sensors] rab = 0)")
         if problems:
             raise ScenarioMismatch(f"scenario '{sc.name}' cannot run model '{m.name}':\n  " + "\n  ".join(problems))

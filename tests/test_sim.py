@@ -328,3 +328,19 @@ def test_division_by_zero_while_running_is_a_message(tmp_path):
     assert endocrine.check_file(p).ok
     code, _, err = run_cli("run", p, "--scenario", "ch4/octagon", "--ticks", "50")
     assert code == 1 and "div.endo:3:15: division by zero" in err and "Traceback" not in err
+
+
+def test_a_model_that_only_mentions_received_in_a_doc_runs_without_range_and_bearing(tmp_path):
+    """Whether a model reads messages is asked of its IR, not found in its text: a doc string
+    saying "received" once made the runner refuse a scenario without range and bearing."""
+    text = WALKER.replace('host foraging', 'host foraging\nparam k = 1 "items received at the nest"')
+    ctl = controller(text, tmp_path)
+    sc = load("ch4/octagon")
+    assert not sc.has_messages
+    Simulation(ctl, sc, ticks=5).run_replicate(0, 0)          # no ScenarioMismatch
+    reader = controller("model r \"counts neighbours\" host mapping\nlet n = count(m in received)\n"
+                        "output left_wheel = if n > 0 then 1 else 0\nstates { go: hormone_steer }\ninitial go\n",
+                        tmp_path, "r.endo")
+    with pytest.raises(Exception, match="range-and-bearing"):
+        Simulation(reader, Scenario.model_validate({**load("ch3/obstacles").model_dump(),
+                                                    "sensors": {**load("ch3/obstacles").model_dump()["sensors"], "rab": 0.0}}))
