@@ -410,8 +410,8 @@ def _experiment_of(spec):
         try:
             return Experiment.model_validate(dict(spec)), Path.cwd(), None
         except ValidationError as e:
-            msgs = [f"experiment: {'.'.join(map(str, err['loc'])) or '(top)'}: {err['msg']}" for err in e.errors()]
-            raise EndocrineError("\n".join(msgs)) from None
+            from .sim.experiment import validation_message
+            raise EndocrineError(validation_message(e, "experiment")) from None
     if not isinstance(spec, (str, Path)):
         raise EndocrineError(f"an experiment is a TOML file or a dict, got {type(spec).__name__}", usage=True)
     if not Path(spec).is_file():
@@ -502,6 +502,17 @@ def load_results(db) -> Results:
         store = Store(Path(db), readonly=True)
     except ExperimentError as e:
         raise EndocrineError(str(e)) from None
+    try:
+        with store.reading():
+            return _read_results(store, pd)
+    except ExperimentError as e:
+        raise EndocrineError(str(e)) from None
+    finally:
+        store.close()
+
+
+def _read_results(store, pd) -> Results:
+    db = store.path
     con = store.db
     meta = dict(con.execute("SELECT key, value FROM meta").fetchall())
     rows = con.execute("SELECT job, condition, robots, params, replicate, seed, final, seconds FROM replicates "
@@ -521,7 +532,6 @@ def load_results(db) -> Results:
             for c, n, k, t, m in srows]
     smetrics = _metric_order(m for r in recs for m in r if m not in ("condition", "robots", "replicate", "tick", "time"))
     series = pd.DataFrame(recs, columns=["condition", "robots", "replicate", "tick", "time"] + smetrics)
-    con.close()
     return Results(Path(db), final, series, meta)
 
 

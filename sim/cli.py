@@ -457,15 +457,12 @@ def register(main: click.Group):
         if len(sweeps) == 2 and sweeps[0] == sweeps[1]:
             raise click.UsageError(f"--sweep {sweeps[0]} given twice; a heatmap needs two different parameters")
         check_output(output, [db], "-o")
+        from .experiment import check_metric
         try:
             store = Store(Path(db), readonly=True)
-        except ExperimentError as e:
-            raise click.ClickException(str(e))
-        rows = store.finals()
-        if not rows:
-            raise click.ClickException(f"{db} holds no results")
-        from .experiment import ExperimentError, check_metric
-        try:
+            rows = store.finals()
+            if not rows:
+                raise click.ClickException(f"{db} holds no results")
             check_metric(rows, metric, db)
         except ExperimentError as e:
             raise click.ClickException(str(e))
@@ -489,6 +486,8 @@ def register(main: click.Group):
                     box_plot(groups, metric, tmp, default_title, **labels)
         except PlotError as e:
             raise click.ClickException(f"{db}: {e}")
+        except ExperimentError as e:
+            raise click.ClickException(str(e))
         click.echo(f"wrote {output}", err=True)
 
     @main.command()

@@ -34,11 +34,14 @@ the same command skips what is stored and never duplicates a row.
 """
 from __future__ import annotations
 
+import contextlib
 import difflib
 import json
+import math
 import os
 import platform
 import sqlite3
+import tempfile
 import time
 import tomllib
 import urllib.parse
@@ -48,13 +51,23 @@ from pathlib import Path
 from typing import Annotated, Optional, Union
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import (BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError, field_validator,
+                      model_validator)
+from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from . import engine as E
 
 
+# ---- limits (each named in the message that refuses a value) ------------------------------
+MAX_SWEEP_POINTS = 10_000     # values of one sweep
+MAX_JOBS = 1_000_000          # replicates of an experiment in all (conditions x sizes x values x replicates)
+MAX_LIST = 1_000              # conditions, sweeps, swarm sizes of one condition, parameters, scenario keys
+MAX_SEED = 2 ** 63 - 1        # what SQLite's INTEGER holds
+
+
 class _S(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    # every float finite: NaN and infinities are refused where they are read, with the key
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class Range(_S):
@@ -62,38 +75,64 @@ class Range(_S):
     to: float
     step: float = Field(gt=0)
 
+    @model_validator(mode="after")
+    def _points(self):
+        if self.to < self.from_:
+            raise ValueError(f"to ({self.to:g}) is below from ({self.from_:g}); a range goes up")
+        n = (self.to - self.from_) / self.step
+        if not math.isfinite(n) or n + 1 > MAX_SWEEP_POINTS:
+            raise ValueError(f"from {self.from_:g} to {self.to:g} by {self.step:g} is "
+                             f"{'too many' if not math.isfinite(n) else f'{int(n) + 1:,}'} values; a sweep has at "
+                             f"most {MAX_SWEEP_POINTS:,}")
+        return self
+
     def values(self) -> list[float]:
         n = int(round((self.to - self.from_) / self.step))
         return [round(self.from_ + k * self.step, 12) for k in range(n + 1)]
 
 
-SetValue = Union[float, int, str, bool]
+def _kind(v) -> str:
+    return {bool: "bool", int: "int", float: "float", str: "str"}.get(type(v), "str")
+
+
+# a union whose branch is chosen by the value's type: an error names that branch only
+SetValue = Annotated[Union[Annotated[float, Tag("float")], Annotated[int, Tag("int")],
+                           Annotated[str, Field(max_length=1000), Tag("str")], Annotated[bool, Tag("bool")]],
+                     Discriminator(_kind)]
+UNION_TAGS = {"float", "int", "str", "bool", "list", "range"}
 
 
 RobotCount = Annotated[int, Field(ge=1, le=100_000)]
+Name = Annotated[str, Field(min_length=1, max_length=200)]
 
 
 class Condition(_S):
-    name: str
-    model: str
-    scenario: str
-    params: dict[str, float] = {}
-    robots: list[RobotCount] = Field(default_factory=list)
-    ticks: Optional[int] = Field(None, ge=1)
-    set: dict[str, SetValue] = Field(default_factory=dict, description="scenario keys to change, dotted: "
-                                     "{ 'demand.target_items' = 50 }")
+    name: Name
+    model: Name
+    scenario: Name
+    params: dict[str, float] = Field(default_factory=dict, max_length=MAX_LIST)
+    robots: list[RobotCount] = Field(default_factory=list, max_length=MAX_LIST)
+    ticks: Optional[int] = Field(None, ge=1, le=10_000_000)
+    set: dict[str, SetValue] = Field(default_factory=dict, max_length=MAX_LIST,
+                                     description="scenario keys to change, dotted: { 'demand.target_items' = 50 }")
 
 
 class Sweep(_S):
-    name: str
-    model: str
-    scenario: str
-    param: str = Field(description="a model parameter, or 'set.KEY' for a scenario key")
-    values: Union[list[float], Range]
-    params: dict[str, float] = {}
-    robots: list[RobotCount] = Field(default_factory=list)
-    ticks: Optional[int] = Field(None, ge=1)
-    set: dict[str, SetValue] = Field(default_factory=dict)
+    name: Name
+    model: Name
+    scenario: Name
+    param: Name = Field(description="a model parameter, or 'set.KEY' for a scenario key")
+    values: Annotated[Union[Annotated[list[float], Field(min_length=1, max_length=MAX_SWEEP_POINTS), Tag("list")],
+                            Annotated[Range, Tag("range")]],
+                      Discriminator(lambda v: "range" if isinstance(v, (dict, Range)) else "list")] = Field(
+        description="a list of values, or { from, to, step }")
+    params: dict[str, float] = Field(default_factory=dict, max_length=MAX_LIST)
+    robots: list[RobotCount] = Field(default_factory=list, max_length=MAX_LIST)
+    ticks: Optional[int] = Field(None, ge=1, le=10_000_000)
+    set: dict[str, SetValue] = Field(default_factory=dict, max_length=MAX_LIST)
+
+    def points(self) -> list[float]:
+        return self.values.values() if isinstance(self.values, Range) else list(self.values)
 
 
 class Stopping(_S):
@@ -104,28 +143,62 @@ class Stopping(_S):
     confidence interval's half-width is below ``threshold`` x |mean| (the thesis' consistency
     analysis, spec section 5). Which replicates run depends only on their results, never on the
     executor, so the numbers are the same for any number of workers."""
-    metric: str
-    min_replicates: int = Field(20, ge=3)
-    block: int = Field(10, ge=1)
+    metric: Name
+    min_replicates: int = Field(20, ge=3, le=100_000)
+    block: int = Field(10, ge=1, le=100_000)
     threshold: float = Field(0.05, gt=0, lt=1)
 
 
 class Experiment(_S):
-    name: str
+    name: str = Field(min_length=1, max_length=100, description="also the default results folder, out/<name>")
     replicates: int = Field(ge=1, le=100_000)
-    seed: int = Field(0, ge=0)
-    conditions: list[Condition] = []
-    sweeps: list[Sweep] = []
+    seed: int = Field(0, ge=0, le=MAX_SEED)
+    conditions: list[Condition] = Field(default_factory=list, max_length=MAX_LIST)
+    sweeps: list[Sweep] = Field(default_factory=list, max_length=MAX_LIST)
     record_samples: bool = True
     stop_when_consistent: Optional[Stopping] = None
 
+    @field_validator("name")
+    @classmethod
+    def _folder_name(cls, v):
+        if v in (".", "..") or v.startswith(".") or any(c in v for c in "/\\") or not v.isprintable():
+            raise ValueError("the name is also a folder name (out/<name>): no '/', '\\', leading '.' or control "
+                             "characters")
+        return v
+
     @model_validator(mode="after")
     def _names(self):
+        problems = []
         names = [c.name for c in self.conditions] + [s.name for s in self.sweeps]
-        if len(names) != len(set(names)):
-            raise ValueError("two conditions or sweeps share a name")
         if not names:
             raise ValueError("an experiment needs at least one condition or sweep")
+        seen: dict[str, tuple] = {}
+        for k, c in enumerate(self.conditions):
+            if c.name in seen:
+                problems.append((("conditions", k, "name"), f"two conditions or sweeps share the name '{c.name}'"))
+            seen.setdefault(c.name, ("conditions", k, "name"))
+        jobs = sum(len(c.robots) or 1 for c in self.conditions) * self.replicates
+        for k, sw in enumerate(self.sweeps):
+            if sw.name in seen:
+                problems.append((("sweeps", k, "name"), f"two conditions or sweeps share the name '{sw.name}'"))
+            seen.setdefault(sw.name, ("sweeps", k, "name"))
+            points = sw.points()
+            jobs += len(points) * (len(sw.robots) or 1) * self.replicates
+            for v in points:          # each value is a condition named NAME=VALUE (6 digits)
+                label = f"{sw.name}={v:g}"
+                if label in seen:
+                    problems.append((("sweeps", k, "values"), f"the value {v!r} makes the condition '{label}', "
+                                     "which another value or condition already is (values are named with 6 "
+                                     "significant digits)"))
+                    break
+                seen[label] = ("sweeps", k, "values")
+        if jobs > MAX_JOBS:
+            problems.append((("replicates",), f"{jobs:,} replicates in all (conditions x swarm sizes x sweep values "
+                             f"x replicates); an experiment runs at most {MAX_JOBS:,}"))
+        if problems:
+            raise ValidationError.from_exception_data("Experiment", [
+                InitErrorDetails(type=PydanticCustomError("experiment", msg), loc=loc, input=None)
+                for loc, msg in problems])
         return self
 
 
@@ -150,20 +223,34 @@ class ExperimentError(Exception):
 def load(path: str | Path) -> tuple[Experiment, Path]:
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, tomllib.TOMLDecodeError) as e:
+        text = path.read_text(encoding="utf-8")
+        data = tomllib.loads(text)
+    except UnicodeDecodeError as e:
+        raise ExperimentError(f"{path}: not UTF-8 text (byte {e.start})") from None
+    except OSError as e:
+        raise ExperimentError(f"{path}: {e.strerror or e}") from None
+    except tomllib.TOMLDecodeError as e:
         raise ExperimentError(f"{path}: {e}") from None
     try:
         return Experiment.model_validate(data), path.resolve().parent
     except ValidationError as e:
-        from .scenario import _line_of
-        text = path.read_text()
-        msgs = []
-        for err in e.errors():
-            loc = tuple(err["loc"])
-            line = _line_of(text, loc)
-            msgs.append(f"{path}{':' + str(line) if line else ''}: {'.'.join(map(str, loc))}: {err['msg']}")
-        raise ExperimentError("\n".join(msgs)) from None
+        raise ExperimentError(validation_message(e, path, text)) from None
+
+
+def validation_message(e: ValidationError, path, text: str | None = None) -> str:
+    """One line per problem: file, line (when found), the dotted key, what is wrong and the value."""
+    from .scenario import _line_of
+    msgs = []
+    for err in e.errors():
+        loc = tuple(k for k in err["loc"] if k not in UNION_TAGS)
+        line = _line_of(text, loc) if text else None
+        got = err.get("input")
+        shown = f" (got {repr(got)[:80]})" if err["type"] not in ("missing", "extra_forbidden", "experiment") and \
+            not isinstance(got, (dict, list)) else ""
+        detail = "unknown key" if err["type"] == "extra_forbidden" else err["msg"].removeprefix("Value error, ")
+        msgs.append(f"{path}{':' + str(line) if line else ''}: {'.'.join(map(str, loc)) or '(top level)'}: "
+                    f"{detail}{shown}")
+    return "\n".join(msgs)
 
 
 def jobs_of(exp: Experiment, base: Path) -> list[Job]:
@@ -172,8 +259,7 @@ def jobs_of(exp: Experiment, base: Path) -> list[Job]:
     for c in exp.conditions:
         units.append((c.name, c.model, c.scenario, dict(c.params), dict(c.set), c.robots or [None], c.ticks))
     for s in exp.sweeps:
-        vals = s.values.values() if isinstance(s.values, Range) else list(s.values)
-        for v in vals:
+        for v in s.points():
             if s.param.startswith("set."):
                 units.append((f"{s.name}={v:g}", s.model, s.scenario, dict(s.params), {**s.set, s.param[4:]: v},
                               s.robots or [None], s.ticks))
@@ -210,7 +296,10 @@ def scenario_with(name: str, sets: dict):
     try:
         return Scenario.model_validate(data)
     except ValidationError as e:
-        raise ScenarioError(f"scenario '{sc.name}' with {sets}: {e.errors()[0]['msg']}") from None
+        err = e.errors()[0]
+        key = ".".join(map(str, err["loc"])) or "(top level)"
+        raise ScenarioError(f"scenario '{sc.name}' with set {', '.join(f'{k} = {v!r}' for k, v in sets.items())}: "
+                            f"{key}: {err['msg'].removeprefix('Value error, ')}") from None
 
 
 def validate(exp: Experiment, base: Path) -> list[str]:
@@ -228,7 +317,7 @@ def validate(exp: Experiment, base: Path) -> list[str]:
                         f"; metrics: {', '.join(E.METRICS[1:])}"))
     entries = [(c.name, c.model, c.scenario, c.params, None, c.set) for c in exp.conditions] + \
               [(s.name, s.model, s.scenario, s.params, s.param if not s.param.startswith("set.") else None,
-                {**s.set, **({s.param[4:]: (s.values.values() if isinstance(s.values, Range) else s.values)[0]}
+                {**s.set, **({s.param[4:]: s.points()[0]}
                              if s.param.startswith("set.") else {})}) for s in exp.sweeps]
     for name, model, scenario, params, swept, sets in entries:
         path = (base / model) if not Path(model).is_absolute() else Path(model)
@@ -303,28 +392,166 @@ CREATE TABLE IF NOT EXISTS samples (
 """
 
 
+#: the marker of a results database written by endocrine: SQLite's application_id ("ENDO")
+#: and user_version (the schema's version). Any other SQLite file is refused, never written.
+APPLICATION_ID = 0x454E444F
+SCHEMA_VERSION = 1
+COLUMNS = {"meta": ["key", "value"],
+           "replicates": ["job", "condition", "robots", "params", "replicate", "seed", "final", "seconds",
+                          "robot_ticks", "finished"],
+           "samples": ["job", "sample", "tick", "metrics"]}
+SQLITE_MAGIC = b"SQLite format 3\x00"
+
+
+def db_error(path, e: BaseException, doing: str = "read") -> str:
+    """One line for an SQLite error on a results database: a full disk, a damaged file, another."""
+    text = str(e)
+    low = text.lower()
+    if "full" in low or getattr(e, "errno", None) == 28 or "no space" in low:
+        return (f"{path}: the disk is full ({text}); the replicates stored so far are intact: free some space and "
+                "run the same command again to resume")
+    if "malformed" in low or "not a database" in low or "corrupt" in low:
+        return (f"{path} is damaged ({text}) and cannot be {doing}; it was not changed (sqlite3 '{path}' .recover "
+                "may save its rows)")
+    if "disk i/o" in low:
+        return (f"{path}: the disk failed while the results were {doing + ('' if doing.endswith('n') else 'n')} "
+                f"({text}); the replicates stored so far are intact (a full disk or a file-size limit?)")
+    return f"{path}: {text}"
+
+
+def _describe_tables(found: dict, tables: set) -> str:
+    """What differs from endocrine's tables, briefly."""
+    if not tables:
+        return "no tables"
+    parts = []
+    missing = [t for t in COLUMNS if t not in found]
+    if missing:
+        parts.append(f"tables {', '.join(sorted(tables))[:120]}")
+    for t, cols in found.items():
+        if cols != COLUMNS[t]:
+            parts.append(f"table {t} has columns {', '.join(cols)[:120]}")
+    return "; ".join(parts) or f"tables {', '.join(sorted(tables))[:120]}"
+
+
 class Store:
     def __init__(self, path: str | Path, readonly: bool = False):
-        """The results database at ``path``; ``readonly`` (stats, plot) opens an existing one
-        without changing it, and refuses a file that is not a results database."""
+        """The results database at ``path``; ``readonly`` (stats, plot, export) opens an existing one
+        without changing it. Only a database endocrine wrote is opened (its application_id and
+        schema version, and the exact tables and columns); any other file is refused with a
+        one-line ExperimentError, and never written to."""
         self.path = Path(path)
+        self.db = None
         try:
             if readonly:
                 if not self.path.is_file():
                     raise ExperimentError(f"{path}: no such results database")
+                self._check_header()
                 uri = "file:" + urllib.parse.quote(str(self.path.resolve())) + "?mode=ro"
                 self.db = sqlite3.connect(uri, uri=True, isolation_level=None)
-                tables = {r[0] for r in self.db.execute("SELECT name FROM sqlite_master WHERE type='table'")}
-                if not {"meta", "replicates", "samples"} <= tables:
-                    raise ExperimentError(f"{path} is an SQLite database but not an experiment's results "
-                                          "(written by endocrine experiment)")
+                self._check_schema()
                 return
+            if not self.path.exists() and not self.path.is_symlink():
+                self._create()
+            elif not self.path.is_file():
+                raise ExperimentError(f"{path} is not a file; endocrine writes its results database there")
+            else:
+                self._check_header()
             self.db = sqlite3.connect(self.path, isolation_level=None)
+            legacy = self._check_schema()
             self.db.execute("PRAGMA journal_mode=WAL")
             self.db.execute("PRAGMA synchronous=FULL")
-            self.db.executescript(SCHEMA)
-        except sqlite3.DatabaseError as e:
-            raise ExperimentError(f"{path} is not a results database ({e})") from None
+            if legacy:             # a results database of an endocrine before the marker: marked now
+                self.db.execute(f"PRAGMA application_id = {APPLICATION_ID}")
+                self.db.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
+        except ExperimentError:
+            self.close()
+            raise
+        except sqlite3.Error as e:
+            self.close()
+            raise ExperimentError(db_error(path, e, "read" if readonly else "opened")) from None
+        except OSError as e:
+            self.close()
+            raise ExperimentError(f"{path}: {e.strerror or e}") from None
+
+    def close(self):
+        if self.db is not None:
+            try:
+                self.db.close()
+            except sqlite3.Error:
+                pass
+            self.db = None
+
+    def _check_header(self):
+        with open(self.path, "rb") as fh:
+            head = fh.read(100)
+        if not head:
+            raise ExperimentError(f"{self.path} is an empty file, not a results database written by endocrine; "
+                                  "refusing to use it (remove it, or give another --out)")
+        if not head.startswith(SQLITE_MAGIC):
+            raise ExperimentError(f"{self.path} is not an SQLite database, so not a results database written by "
+                                  "endocrine; refusing to use it")
+
+    def _check_schema(self) -> bool:
+        """Is this endocrine's database (True: one written before the marker existed)? Else an
+        ExperimentError saying what it is."""
+        db = self.db
+        app = db.execute("PRAGMA application_id").fetchone()[0]
+        version = db.execute("PRAGMA user_version").fetchone()[0]
+        tables = {r[0] for r in db.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+        found = {t: [r[1] for r in db.execute(f"PRAGMA table_info({t})")] for t in COLUMNS if t in tables}
+        same = found == COLUMNS
+        legacy = False
+        if app == APPLICATION_ID:
+            if version > SCHEMA_VERSION:
+                raise ExperimentError(f"{self.path} was written by a newer endocrine (results schema {version}; this "
+                                      f"one reads {SCHEMA_VERSION}); use that version, or another --out")
+            if not same:
+                raise ExperimentError(f"{self.path} carries endocrine's marker but not its tables and columns "
+                                      f"({_describe_tables(found, tables)}); refusing to use it")
+        else:
+            # before the marker: exactly the three tables and their columns, and the versions
+            # endocrine records in meta
+            legacy = app == 0 and same and tables <= set(COLUMNS) | {"sqlite_sequence"} and \
+                db.execute("SELECT count(*) FROM meta WHERE key = 'endocrine'").fetchone()[0] == 1
+            if not legacy:
+                what = "another program's SQLite database" if not same else "an SQLite database endocrine did not mark"
+                raise ExperimentError(f"{self.path} is {what} ({_describe_tables(found, tables)}"
+                                      f"{f', application_id {app:#x}' if app else ''}), not a results database "
+                                      "written by endocrine; refusing to use it")
+        ok = db.execute("PRAGMA quick_check(1)").fetchone()[0]
+        if ok != "ok":
+            raise ExperimentError(f"{self.path} is damaged ({ok[:200]}) and cannot be used; it was not changed "
+                                  f"(sqlite3 '{self.path}' .recover may save its rows)")
+        return legacy
+
+    def _create(self):
+        """A new database, written whole under a temporary name and then linked into place: the
+        file at ``path`` is never one endocrine did not create, and never half made."""
+        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".new", dir=self.path.parent)
+        os.close(fd)
+        try:
+            con = sqlite3.connect(tmp, isolation_level=None)
+            try:
+                con.execute(f"PRAGMA application_id = {APPLICATION_ID}")
+                con.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
+                con.executescript(SCHEMA)
+            finally:
+                con.close()
+            try:
+                os.link(tmp, self.path)          # fails if a file appeared there meanwhile
+            except FileExistsError:
+                raise ExperimentError(f"{self.path} appeared while endocrine was creating it; run again") from None
+            except OSError:
+                if self.path.exists():
+                    raise
+                os.replace(tmp, self.path)       # a file system without hard links
+        except sqlite3.Error as e:
+            raise ExperimentError(db_error(self.path, e, "created")) from None
+        except OSError as e:
+            raise ExperimentError(f"cannot create {self.path}: {e.strerror or e}") from None
+        finally:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
 
     def set_meta(self, exp: Experiment, base: Path):
         import numba
@@ -340,8 +567,20 @@ class Store:
             for k, v in meta.items():
                 self.db.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)", (k, v))
 
+    @contextlib.contextmanager
+    def reading(self):
+        """Reading rows: a damaged page or a row endocrine did not write is an ExperimentError."""
+        try:
+            yield
+        except sqlite3.Error as e:
+            raise ExperimentError(db_error(self.path, e)) from None
+        except (ValueError, TypeError) as e:       # a stored value that is not endocrine's JSON
+            raise ExperimentError(f"{self.path} holds a row endocrine did not write ({e}); refusing to "
+                                  "use it") from None
+
     def done(self) -> set[str]:
-        return {r[0] for r in self.db.execute("SELECT job FROM replicates")}
+        with self.reading():
+            return {r[0] for r in self.db.execute("SELECT job FROM replicates")}
 
     def write(self, job: Job, res: dict, samples: bool = True):
         """One replicate and its samples, in one transaction."""
@@ -359,22 +598,29 @@ class Store:
                     for i, row in enumerate(res["samples"])])
             self.db.execute("COMMIT")
         except BaseException:
-            self.db.execute("ROLLBACK")
+            # SQLite may have rolled back itself (a full disk): only an open transaction is undone
+            with contextlib.suppress(sqlite3.Error):
+                if self.db.in_transaction:
+                    self.db.execute("ROLLBACK")
             raise
 
     def series(self) -> dict:
         """{(condition, robots): [[{tick, metric: value, ...} per sample] per replicate]}"""
         out: dict = {}
-        rows = self.db.execute("SELECT r.condition, r.robots, r.replicate, s.sample, s.tick, s.metrics FROM samples s "
-                               "JOIN replicates r ON r.job = s.job ORDER BY r.condition, r.robots, r.replicate, s.sample")
-        for c, n, k, i, t, m in rows:
-            reps = out.setdefault((c, n), {})
-            reps.setdefault(k, []).append({"tick": t, **json.loads(m)})
+        with self.reading():
+            rows = self.db.execute("SELECT r.condition, r.robots, r.replicate, s.sample, s.tick, s.metrics FROM samples "
+                                   "s JOIN replicates r ON r.job = s.job ORDER BY r.condition, r.robots, r.replicate, "
+                                   "s.sample")
+            for c, n, k, i, t, m in rows:
+                reps = out.setdefault((c, n), {})
+                reps.setdefault(k, []).append({"tick": t, **json.loads(m)})
         return {key: [reps[k] for k in sorted(reps)] for key, reps in out.items()}
 
     def finals(self) -> list[dict]:
-        rows = self.db.execute("SELECT condition, robots, replicate, final FROM replicates ORDER BY condition, robots, replicate")
-        return [{"condition": c, "robots": n, "replicate": k, **json.loads(f)} for c, n, k, f in rows]
+        with self.reading():
+            rows = self.db.execute("SELECT condition, robots, replicate, final FROM replicates "
+                                   "ORDER BY condition, robots, replicate").fetchall()
+            return [{"condition": c, "robots": n, "replicate": k, **json.loads(f)} for c, n, k, f in rows]
 
 
 def batches(todo: list[Job], workers: int, most: int = 16) -> list[list[Job]]:
@@ -422,8 +668,8 @@ def _results(todo: list[Job], workers: int, scheduler: str | None, pool=None):
             for fut in done_in_order([pool.submit(run_jobs, b) for b in batches(todo, workers)]):
                 yield from fut.result()
         finally:
-            if own:
-                pool.shutdown()
+            if own:       # stopping early (an error): the queued batches are cancelled, not run
+                pool.shutdown(cancel_futures=True)
 
 
 def run_experiment(path, out: Path, workers: int = 1, scheduler: str | None = None, progress=None) -> dict:
@@ -441,11 +687,27 @@ def run_study(exp: Experiment, base: Path, out: Path, workers: int = 1, schedule
         out.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise ExperimentError(f"cannot create the results folder '{out}': {e.strerror or e}") from None
-    lock = _claim(out / (db_name + ".lock"))
+    lock_path = out / (db_name + ".lock")
+    had_lock = lock_path.exists()
+    lock = _claim(lock_path)
+    refused = False
     try:
         return _run_locked(exp, base, out, workers, scheduler, progress, db_name, pool)
+    except StoreRefused:
+        refused = True
+        raise
+    except sqlite3.Error as e:
+        raise ExperimentError(db_error(out / db_name, e, "written")) from None
+    except OSError as e:
+        if e.errno == 28:
+            raise ExperimentError(f"{e.filename or out}: the disk is full; the replicates stored so far are intact: "
+                                  "free some space and run the same command again to resume") from None
+        raise
     finally:
         lock.close()
+        if refused and not had_lock:       # leave nothing behind in a folder that is not ours
+            with contextlib.suppress(OSError):
+                lock_path.unlink()
 
 
 def _claim(path: Path):
@@ -474,8 +736,15 @@ def _claim(path: Path):
     return fh
 
 
+class StoreRefused(ExperimentError):
+    """The results file is not a database endocrine wrote (or is damaged)."""
+
+
 def _run_locked(exp, base, out, workers, scheduler, progress, db_name, pool=None) -> dict:
-    store = Store(out / db_name)
+    try:
+        store = Store(out / db_name)
+    except ExperimentError as e:
+        raise StoreRefused(str(e)) from None
     store.set_meta(exp, base)
     jobs = jobs_of(exp, base)
     done = store.done()
@@ -501,6 +770,8 @@ def _run_locked(exp, base, out, workers, scheduler, progress, db_name, pool=None
             progress(sum(planned.values()) - len(todo), sum(planned.values()))
         for res in _results(todo, workers, scheduler, pool):
             j = by_key[res["key"]]
+            if j.key in done:          # a task that ran twice (a lost worker's, rerun elsewhere): stored once
+                continue
             store.write(j, res, exp.record_samples)
             done.add(j.key)
             robot_ticks += res["robot_ticks"]
@@ -512,7 +783,7 @@ def _run_locked(exp, base, out, workers, scheduler, progress, db_name, pool=None
         # by the job's own unit: a condition without explicit swarm sizes is stored with the
         # scenario's robot count, but its unit key says None
         finals: dict = {}
-        for key, final in store.db.execute("SELECT job, final FROM replicates"):
+        for key, final in store.db.execute("SELECT job, final FROM replicates").fetchall():
             j = by_key.get(key)
             if j is not None:
                 finals.setdefault((j.condition, j.robots), {})[j.replicate] = json.loads(final).get(rule.metric)

@@ -155,10 +155,11 @@ def sweep_rows(store) -> list[dict]:
     """Every replicate of a results database with its parameter values:
     [{condition, robots, replicate, params: {...}, final: {...}}]. A swept parameter is in
     ``params`` under its name (``set.KEY`` for a scenario key); ``robots`` is a dimension too."""
-    rows = store.db.execute("SELECT condition, robots, replicate, params, final FROM replicates "
-                            "ORDER BY condition, robots, replicate")
-    return [{"condition": c, "robots": n, "replicate": k, "params": json.loads(p), "final": json.loads(f)}
-            for c, n, k, p, f in rows]
+    with store.reading():
+        rows = store.db.execute("SELECT condition, robots, replicate, params, final FROM replicates "
+                                "ORDER BY condition, robots, replicate").fetchall()
+        return [{"condition": c, "robots": n, "replicate": k, "params": json.loads(p), "final": json.loads(f)}
+                for c, n, k, p, f in rows]
 
 
 def _value(row: dict, param: str):

@@ -277,6 +277,10 @@ class Simulation:
         ev = np.asarray(ev, dtype=np.int64).reshape(-1, 4)
         self.events = (ev[:, 0].copy(), ev[:, 1].copy(), ev[:, 2].copy(), ev[:, 3].copy())
         self.extra_robots = sum(e.add_robots or 0 for e in sc.events)
+        from .scenario import MAX_ROBOTS
+        if self.n_robots + self.extra_robots > MAX_ROBOTS:
+            raise ValueError(f"scenario '{sc.name}': {self.n_robots:,} robots and {self.extra_robots:,} added by its "
+                             f"events make {self.n_robots + self.extra_robots:,}; a run holds at most {MAX_ROBOTS:,}")
         self.start_rect, self.start_sites = self._start_region(self.n_robots)
 
     def _open_sides(self, rect, inner_walls):
