@@ -40,6 +40,7 @@ import json
 import math
 import os
 import platform
+import shutil
 import sqlite3
 import tempfile
 import time
@@ -405,7 +406,7 @@ SQLITE_MAGIC = b"SQLite format 3\x00"
 
 def db_error(path, e: BaseException, doing: str = "read") -> str:
     """One line for an SQLite error on a results database: a full disk, a damaged file, another."""
-    text = str(e)
+    text = " ".join(str(e).split())
     low = text.lower()
     if "full" in low or getattr(e, "errno", None) == 28 or "no space" in low:
         return (f"{path}: the disk is full ({text}); the replicates stored so far are intact: free some space and "
@@ -414,8 +415,17 @@ def db_error(path, e: BaseException, doing: str = "read") -> str:
         return (f"{path} is damaged ({text}) and cannot be {doing}; it was not changed (sqlite3 '{path}' .recover "
                 "may save its rows)")
     if "disk i/o" in low:
-        return (f"{path}: the disk failed while the results were {doing + ('' if doing.endswith('n') else 'n')} "
-                f"({text}); the replicates stored so far are intact (a full disk or a file-size limit?)")
+        why = "the disk failed"
+        with contextlib.suppress(OSError):
+            if shutil.disk_usage(Path(path).parent).free < 1 << 20:
+                why = "the disk is full"
+        with contextlib.suppress(ImportError, OSError, ValueError):
+            import resource
+            soft = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
+            if soft != resource.RLIM_INFINITY and why != "the disk is full":
+                why = f"a file reached this process's file-size limit (ulimit -f: {soft:,} bytes)"
+        return (f"{path}: {why} ({text}); the replicates stored so far are intact: make room and run the same "
+                "command again to resume")
     return f"{path}: {text}"
 
 
@@ -520,6 +530,7 @@ class Store:
                                       "written by endocrine; refusing to use it")
         ok = db.execute("PRAGMA quick_check(1)").fetchone()[0]
         if ok != "ok":
+            ok = " ".join(str(ok).split())
             raise ExperimentError(f"{self.path} is damaged ({ok[:200]}) and cannot be used; it was not changed "
                                   f"(sqlite3 '{self.path}' .recover may save its rows)")
         return legacy
@@ -529,6 +540,9 @@ class Store:
         file at ``path`` is never one endocrine did not create, and never half made."""
         fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".new", dir=self.path.parent)
         os.close(fd)
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)          # what sqlite3.connect would have created
         try:
             con = sqlite3.connect(tmp, isolation_level=None)
             try:

@@ -215,3 +215,264 @@ def test_a_set_value_the_scenario_refuses_names_the_key(tmp_path):
     exp, base = X.load(p)
     problems = X.validate(exp, base)
     assert problems and "robots.count" in problems[0] and "100000" in problems[0], problems
+
+
+# ---- results databases: endocrine's own or refused ---------------------------------------------
+SMALL = """
+name = "small"
+replicates = {reps}
+seed = 3
+[[conditions]]
+name = "hormone"
+model = "{model}"
+scenario = "ch4/octagon"
+robots = [4]
+ticks = 300
+[[conditions]]
+name = "other"
+model = "{model}"
+scenario = "ch4/octagon"
+params = {{ gamma_A = 0.4 }}
+robots = [4]
+ticks = 300
+"""
+
+
+def small_experiment(folder, reps=3):
+    folder.mkdir(parents=True, exist_ok=True)
+    p = folder / "small.toml"
+    p.write_text(SMALL.format(reps=reps, model=SLEEP))
+    return p
+
+
+def content(db):
+    con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
+    try:
+        reps = con.execute("SELECT job, condition, robots, params, replicate, seed, final FROM replicates "
+                           "ORDER BY job").fetchall()
+        samples = con.execute("SELECT job, sample, tick, metrics FROM samples ORDER BY job, sample").fetchall()
+    finally:
+        con.close()
+    return reps, samples
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory):
+    """A real results database (2 conditions x 3 replicates) and its experiment file."""
+    d = tmp_path_factory.mktemp("results")
+    exp = small_experiment(d)
+    code, out, err = run_cli("experiment", exp, "--out", d / "out", "-q")
+    assert code == 0, err
+    return exp, d / "out" / "results.sqlite"
+
+
+def readers(db, tmp_path):
+    """Every command that reads a results database, and its exit, stdout and stderr."""
+    return {
+        "stats": run_cli("stats", db),
+        "stats --consistency": run_cli("stats", db, "--consistency"),
+        "plot": run_cli("plot", db, "-o", tmp_path / "p.png"),
+        "plot --over-time": run_cli("plot", db, "--over-time", "-o", tmp_path / "p.png"),
+        "export": run_cli("export", db, "-o", tmp_path / "e.csv"),
+        "export series": run_cli("export", db, "--table", "series", "-o", tmp_path / "s.csv"),
+    }
+
+
+def refused_by_every_reader(db, tmp_path, says):
+    before = db.read_bytes()
+    for what, (code, out, err) in readers(db, tmp_path).items():
+        assert code == 1, (what, code, out, err)
+        lines = [l for l in err.strip().splitlines() if l]
+        assert len(lines) == 1 and "Traceback" not in err, (what, err)
+        assert str(db) in lines[0] and says in lines[0], (what, lines[0])
+    assert db.read_bytes() == before
+    assert not (tmp_path / "p.png").exists() and not (tmp_path / "e.csv").exists()
+
+
+def test_the_database_carries_endocrines_marker(results):
+    _, db = results
+    con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
+    assert con.execute("PRAGMA application_id").fetchone()[0] == X.APPLICATION_ID
+    assert con.execute("PRAGMA user_version").fetchone()[0] == X.SCHEMA_VERSION
+    con.close()
+    assert not list(db.parent.glob(".results.sqlite.*"))     # the temporary file it was made as is gone
+
+
+def test_readers_work_on_endocrines_database(results, tmp_path):
+    _, db = results
+    for what, (code, out, err) in readers(db, tmp_path).items():
+        assert code == 0, (what, err)
+
+
+def test_another_programs_sqlite_file_is_refused(tmp_path):
+    db = tmp_path / "other.sqlite"
+    con = sqlite3.connect(db)
+    con.execute("CREATE TABLE contacts (name TEXT, phone TEXT)")
+    con.execute("INSERT INTO contacts VALUES ('a', '1')")
+    con.commit()
+    con.close()
+    refused_by_every_reader(db, tmp_path, "not a results database written by endocrine")
+
+
+def test_right_table_names_with_other_columns_are_refused(tmp_path):
+    db = tmp_path / "lookalike.sqlite"
+    con = sqlite3.connect(db)
+    con.executescript("CREATE TABLE meta (k TEXT, v TEXT); CREATE TABLE replicates (job TEXT, value REAL);"
+                      "CREATE TABLE samples (job TEXT, t INTEGER); INSERT INTO replicates VALUES ('x', 1.0);")
+    con.close()
+    refused_by_every_reader(db, tmp_path, "table replicates has columns job, value")
+
+
+def test_endocrines_marker_on_other_columns_is_refused(tmp_path):
+    db = tmp_path / "forged.sqlite"
+    con = sqlite3.connect(db)
+    con.execute(f"PRAGMA application_id = {X.APPLICATION_ID}")
+    con.executescript("CREATE TABLE meta (key TEXT, value TEXT); CREATE TABLE replicates (job TEXT);"
+                      "CREATE TABLE samples (job TEXT);")
+    con.close()
+    refused_by_every_reader(db, tmp_path, "carries endocrine's marker but not its tables")
+
+
+def test_a_newer_schema_is_refused(results, tmp_path):
+    _, db = results
+    newer = tmp_path / "newer.sqlite"
+    shutil.copy(db, newer)
+    con = sqlite3.connect(newer)
+    con.execute(f"PRAGMA user_version = {X.SCHEMA_VERSION + 1}")
+    con.close()
+    refused_by_every_reader(newer, tmp_path, "written by a newer endocrine")
+
+
+@pytest.mark.parametrize("content_bytes, says", [
+    (b"", "empty file"),
+    (b"not a database\n" * 50, "not an SQLite database"),
+    (b"SQLite format 3\x00" + os.urandom(8000), "damaged"),
+])
+def test_empty_text_and_garbage_files_are_refused(tmp_path, content_bytes, says):
+    db = tmp_path / "x.sqlite"
+    db.write_bytes(content_bytes)
+    refused_by_every_reader(db, tmp_path, says)
+
+
+@pytest.mark.parametrize("first_page", [1, 2, -3])
+def test_a_database_with_corrupt_pages_is_refused(results, tmp_path, first_page):
+    """Real corruption: pages of endocrine's own database overwritten with random bytes (its
+    header page kept: SQLite opens it and finds the damage)."""
+    _, db = results
+    bad = tmp_path / "corrupt.sqlite"
+    data = bytearray(db.read_bytes())
+    page = int.from_bytes(data[16:18], "big")
+    pages = len(data) // page
+    start = (first_page if first_page > 0 else pages + first_page) * page
+    rng = __import__("random").Random(first_page)
+    for k in range(start, min(len(data), start + 2 * page)):
+        data[k] = rng.randrange(256)
+    bad.write_bytes(bytes(data))
+    refused_by_every_reader(bad, tmp_path, "damaged")
+
+
+def test_a_database_from_before_the_marker_is_still_read_and_then_marked(results, tmp_path):
+    exp, db = results
+    old = tmp_path / "out"
+    old.mkdir()
+    shutil.copy(db, old / "results.sqlite")
+    con = sqlite3.connect(old / "results.sqlite")
+    con.execute("PRAGMA application_id = 0")
+    con.execute("PRAGMA user_version = 0")
+    con.close()
+    code, out, err = run_cli("stats", old / "results.sqlite")
+    assert code == 0, err
+    code, out, err = run_cli("experiment", exp, "--out", old, "-q")
+    assert code == 0 and "0 replicates run, 6 already stored" in out, (out, err)
+    con = sqlite3.connect(old / "results.sqlite")
+    assert con.execute("PRAGMA application_id").fetchone()[0] == X.APPLICATION_ID
+    con.close()
+
+
+@pytest.mark.parametrize("kind", ["foreign", "lookalike", "text", "empty"])
+def test_experiment_never_writes_into_a_file_it_did_not_create(results, tmp_path, kind):
+    exp, _ = results
+    out = tmp_path / "out"
+    out.mkdir()
+    db = out / "results.sqlite"
+    if kind == "text":
+        db.write_text("my notes\n")
+    elif kind == "empty":
+        db.write_bytes(b"")
+    else:
+        con = sqlite3.connect(db)
+        con.executescript("CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);" if kind == "lookalike" else
+                          "CREATE TABLE invoices (id INTEGER, total REAL); INSERT INTO invoices VALUES (1, 9.5);")
+        con.close()
+    before = db.read_bytes()
+    code, out_text, err = run_cli("experiment", exp, "--out", out, "-q")
+    assert code == 1, (out_text, err)
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and str(db) in lines[0] and "refusing to use it" in lines[0], err
+    assert db.read_bytes() == before
+    assert sorted(p.name for p in out.iterdir()) == ["results.sqlite"]      # no tables, no lock, no WAL added
+
+
+# ---- a full disk: one line, the stored rows intact, resumable -------------------------------------
+def _limited(limit):
+    import resource
+
+    def set_limit():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+    return set_limit
+
+
+def _assert_full_then_resumes(results, tmp_path, out, code, err):
+    exp, db = results
+    lines = [l for l in err.strip().splitlines() if l.startswith("Error")]
+    assert code == 1 and len(lines) == 1 and "Traceback" not in err, err
+    assert "stored so far are intact" in lines[0] and "run the same command again" in lines[0], lines[0]
+    stored = out / "results.sqlite"
+    con = sqlite3.connect(f"file:{stored}?mode=ro", uri=True)
+    assert con.execute("PRAGMA quick_check").fetchone()[0] == "ok"
+    kept = con.execute("SELECT count(*) FROM replicates").fetchone()[0]
+    con.close()
+    assert 0 < kept < 6, kept          # it stopped part way, with whole replicates stored
+    return kept
+
+
+def test_a_file_size_limit_ends_in_one_line_and_the_run_resumes(results, tmp_path):
+    """RLIMIT_FSIZE (ulimit -f) in a subprocess: SQLite's writes fail for real (EFBIG)."""
+    exp, db = results
+    out = tmp_path / "out"
+    env = {**os.environ, "PYTHONWARNINGS": "ignore"}
+    r = subprocess.run([sys.executable, "-m", "endocrine", "experiment", str(exp), "--out", str(out), "-q"],
+                       preexec_fn=_limited(40_000), capture_output=True, text=True, env=env, timeout=600)
+    _assert_full_then_resumes(results, tmp_path, out, r.returncode, r.stderr)
+    assert "file-size limit" in r.stderr
+    code, text, err = run_cli("experiment", exp, "--out", out, "-q")
+    assert code == 0, err
+    assert content(out / "results.sqlite") == content(db)       # nothing lost, nothing twice
+
+
+def _tmpfs(path, size):
+    path.mkdir()
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(path)], capture_output=True)
+    return r.returncode == 0
+
+
+@pytest.mark.skipif(not hasattr(os, "geteuid") or os.geteuid() != 0, reason="mounting a small tmpfs needs root")
+def test_a_full_disk_ends_in_one_line_and_the_run_resumes(results, tmp_path):
+    """A 100 KiB tmpfs: the disk really fills (ENOSPC) part way through the experiment."""
+    exp, db = results
+    mnt = tmp_path / "small-disk"
+    if not _tmpfs(mnt, "100k"):
+        pytest.skip("cannot mount a tmpfs here")
+    try:
+        out = mnt / "out"
+        code, text, err = run_cli("experiment", exp, "--out", out, "-q")
+        _assert_full_then_resumes(results, tmp_path, out, code, err)
+        assert "the disk is full" in err
+        code, text, err = run_cli("experiment", exp, "--out", out, "-q")      # still full: the same one line
+        assert code == 1 and len(err.strip().splitlines()) == 1, err
+        subprocess.run(["mount", "-o", "remount,size=20m", str(mnt)], check=True)
+        code, text, err = run_cli("experiment", exp, "--out", out, "-q")
+        assert code == 0, err
+        assert content(out / "results.sqlite") == content(db)
+    finally:
+        subprocess.run(["umount", str(mnt)], capture_output=True)
