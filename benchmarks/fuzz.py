@@ -493,13 +493,480 @@ def _write(out: Path, camp: Campaign, n_inputs: int, seed: int, seconds: float, 
     return result
 
 
+# ---- past the front end: scenario and experiment files ------------------------------------
+# Each case is a TOML document built from a shipped scenario or a small valid experiment by
+# structured mutations (a key set to a hostile value, removed, or added; generated polygons,
+# walls, events, item groups, sweep ranges; then, for some, the text itself damaged). Every case
+# runs in a worker process forked from the warmed-up campaign process, under an RLIMIT_CPU the
+# worker sets before each case (the kernel stops it with SIGXCPU) and a wall-clock guard in the
+# campaign process: a case that is killed is a hang, an exception or a traceback a failure.
+#
+# The values a valid case can take are small (swarms of a few robots, runs of a few ticks, a few
+# replicates), so that every case the tools accept finishes well under the CPU limit; the
+# hostile values lie outside what is accepted (NaN, infinities, 1e21, 2^63, negative, empty,
+# lists of 2,000 points, 10,001 events, ...), so what they test is the refusal.
+import contextlib  # noqa: E402
+import math  # noqa: E402
+import select  # noqa: E402
+import signal  # noqa: E402
+import tomllib  # noqa: E402
+
+HOSTILE_NUMBERS = [float("nan"), float("inf"), float("-inf"), 0, -1, -0.0, 1e21, 1e308, 5e-324, 2 ** 63, 2 ** 64,
+                   -2 ** 63, 100_001, 50_000_000, 10_000_001, 1e-300, 0.5, 1, 2, 3, 10, 1.7976931348623157e308]
+HOSTILE_STRINGS = ["", "x" * 2000, "\x00", "nest", "area", "default", "../../etc/passwd", "\u202e", "ch4/octagon",
+                   "nope", "rect"]
+SCENARIO_KEYS = [
+    "ticks", "sample_every", "stop", "name", "doc", "boundary", "boundary.rect", "boundary.octagon", "boundary.polygon",
+    "walls", "regions", "items", "items.count", "items.place", "items.groups", "items.per_region", "items.value",
+    "items.respawn", "items.pickup_distance", "robots", "robots.count", "robots.start", "robots.radius", "robots.speed",
+    "robots.turn_rate", "robots.axle", "robots.types", "robots.wear_zeta", "sensors.avoid_range",
+    "sensors.contact_range", "sensors.avoid_cone", "sensors.camera", "sensors.rab", "sensors.proximity",
+    "energy.model", "energy.forward", "energy.coefficients", "demand.target_items", "demand.allotted_s",
+    "random_walk.turn_probability", "random_walk.max_turn", "avoidance.no_turn", "avoidance.soft_turn",
+    "avoidance.hard_turn", "avoidance.delta", "avoidance.goal_weight", "nest.home_depth", "nest.rest_depth",
+    "nest.settle_ticks", "events", "unknown_key", "robots.unknown"]
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return "nan" if v != v else ("inf" if v == float("inf") else "-inf" if v == float("-inf") else repr(v))
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{json.dumps(str(k))} = {_toml_value(x)}" for k, x in v.items()) + " }"
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    return json.dumps(str(v))
+
+
+def toml_text(doc: dict) -> str:
+    """A TOML document of top-level keys with inline values (any nesting)."""
+    return "".join(f"{json.dumps(str(k))} = {_toml_value(v)}\n" for k, v in doc.items())
+
+
+hostile_number = st.sampled_from(HOSTILE_NUMBERS)
+coordinate = st.one_of(st.sampled_from([0.0, 1.0, -1.0, 2.5, 4.0, -4.0, 8.0, float("nan"), float("inf"), 1e21,
+                                        1e-300, 100_001.0]), st.floats(-10, 10, allow_nan=False))
+point = st.lists(coordinate, min_size=2, max_size=2)
+polygon = st.one_of(st.lists(point, min_size=0, max_size=12),
+                    st.integers(3, 64).map(lambda n: [[4 * math.cos(2.399 * k), 4 * math.sin(2.399 * k)]
+                                                      for k in range(n)]),
+                    st.integers(3, 64).map(lambda n: [[4 * math.cos(2 * math.pi * k / n), 4 * math.sin(
+                        2 * math.pi * k / n)] for k in range(n)]),
+                    st.just([[0, 0]] * 3), st.just([[0.0, float(k % 2)] for k in range(2000)]),
+                    st.just([[-4, -4], [4, 4], [4, -4], [-4, 4]]))
+rect = st.one_of(st.lists(coordinate, min_size=4, max_size=4), st.lists(coordinate, min_size=0, max_size=6),
+                 st.just([-1.0, -1.0, 1.0, 1.0]), st.just([10.0, 10.0, 12.0, 12.0]))
+hostile = st.one_of(
+    hostile_number, st.sampled_from(HOSTILE_STRINGS), st.booleans(), st.just([]), st.just({}), rect, polygon,
+    st.lists(hostile_number, max_size=4),
+    st.dictionaries(st.sampled_from(["count", "rect", "x", "name", "kind"]), hostile_number, max_size=3))
+wall = st.fixed_dictionaries({"points": polygon}, optional={"name": st.sampled_from(["door", "", "w" * 300]),
+                                                            "closed": st.booleans()})
+event = st.fixed_dictionaries({"at": st.one_of(st.integers(0, 30), hostile_number)}, optional={
+    "add_robots": st.one_of(st.integers(1, 5), hostile_number),
+    "remove_robots": st.one_of(st.integers(1, 5), hostile_number),
+    "remove_wall": st.sampled_from(["door", "nope", ""]),
+    "swap_floors": st.lists(st.sampled_from(["nest", "slow", "fast", "x"]), max_size=3)})
+group = st.fixed_dictionaries({"count": st.one_of(st.integers(0, 20), hostile_number)},
+                              optional={"rects": st.lists(rect, max_size=3), "polygon": polygon})
+region = st.fixed_dictionaries({"name": st.sampled_from(["nest", "a", "b", ""]), "kind": st.sampled_from(
+    ["nest", "area", "x"]), "rect": rect}, optional={"floor": st.sampled_from(["nest", "slow", "fast"])})
+SCENARIO_SPECIAL = {
+    "boundary.polygon": polygon, "boundary.rect": rect, "robots.start": rect, "walls": st.lists(wall, max_size=4),
+    "events": st.one_of(st.lists(event, max_size=4), st.just([{"at": 1, "remove_robots": 1}] * 10_001)),
+    "items.groups": st.lists(group, max_size=3), "regions": st.lists(region, max_size=3),
+    "items.place": st.lists(rect, max_size=3), "robots.count": st.one_of(st.integers(1, 8), hostile_number),
+    "robots.types": st.dictionaries(st.sampled_from(["a", "b"]), st.fixed_dictionaries(
+        {"count": st.one_of(st.integers(0, 4), hostile_number)}, optional={"floor_speed": st.dictionaries(
+            st.sampled_from(["nest", "slow", "x"]), hostile_number, max_size=2)}), max_size=2)}
+
+
+def _set_path(doc: dict, path: str, value, delete: bool = False):
+    parts = path.split(".")
+    node = doc
+    for p in parts[:-1]:
+        if not isinstance(node.get(p), dict):
+            node[p] = {}
+        node = node[p]
+    if delete:
+        node.pop(parts[-1], None)
+    else:
+        node[parts[-1]] = value
+
+
+_BASE_SCENARIOS: list = []
+
+
+def scenario_case():
+    """A hostile scenario: a shipped one (a few robots) with 0-4 mutations, as TOML text, and for
+    some the text damaged (truncated, a key twice, a NUL, an invalid UTF-8 byte, a stray bracket)."""
+    if not _BASE_SCENARIOS:
+        _BASE_SCENARIOS.extend(tomllib.loads(p.read_text()) for p in sorted((ROOT / "models").glob("*/scenarios/*.toml")))
+    mutation = st.tuples(st.sampled_from(SCENARIO_KEYS), st.sampled_from(["set", "special", "special", "delete"]),
+                         hostile)
+
+    @st.composite
+    def build(draw):
+        import copy
+        doc = copy.deepcopy(draw(st.sampled_from(_BASE_SCENARIOS)))
+        doc["robots"]["count"] = draw(st.integers(1, 6))
+        for key, how, value in draw(st.lists(mutation, max_size=4)):
+            if how == "delete":
+                _set_path(doc, key, None, delete=True)
+            elif how == "special" and key in SCENARIO_SPECIAL:
+                _set_path(doc, key, draw(SCENARIO_SPECIAL[key]))
+            else:
+                _set_path(doc, key, value)
+        text = toml_text(doc)
+        damage = draw(st.sampled_from([None] * 12 + ["truncate", "dup", "bytes"]))
+        if damage == "truncate":
+            text = text[: draw(st.integers(0, len(text)))]
+        elif damage == "dup":
+            text = text + text.split("\n", 1)[0] + "\n"
+        elif damage == "bytes":
+            i = draw(st.integers(0, len(text)))
+            text = text[:i] + draw(st.sampled_from(["\x00", "\udcff", "[[", "= =", "\r", '"""'])) + text[i:]
+        return text
+    return build()
+
+
+EXP_MODELS = [str(ROOT / "models/ch4/sleep.endo"), str(ROOT / "models/ch5/hibas.endo"), "nope.endo", "",
+              "/etc/passwd", str(ROOT / "models"), "../../../../etc/passwd"]
+EXP_SCENARIOS = ["ch4/octagon", "ch5/two_area", "nope", "", "/etc/passwd", "{hostile_scenario}",
+                 str(ROOT / "models/ch4/scenarios/octagon.toml")]
+EXP_PARAMS = ["gamma_A", "Th_A", "nope", "set.robots.count", "set.ticks", "set.items.count", "set.nope",
+              "set.boundary.octagon", "set.robots.speed", ""]
+
+
+EXP_KEYS = ["name", "replicates", "seed", "record_samples", "conditions", "sweeps", "stop_when_consistent",
+            "unknown", "conditions.0.name", "conditions.0.model", "conditions.0.scenario", "conditions.0.robots",
+            "conditions.0.ticks", "conditions.0.params", "conditions.0.set", "conditions.0.unknown",
+            "sweeps.0.name", "sweeps.0.model", "sweeps.0.scenario", "sweeps.0.param", "sweeps.0.values",
+            "sweeps.0.values.from", "sweeps.0.values.to", "sweeps.0.values.step", "sweeps.0.robots", "sweeps.0.ticks",
+            "sweeps.0.params", "sweeps.0.set"]
+
+
+def _set_exp(doc: dict, path: str, value, delete: bool = False):
+    """Like _set_path, with list indices (``conditions.0.robots``)."""
+    parts = path.split(".")
+    node = doc
+    for p in parts[:-1]:
+        if p.isdigit():
+            if not isinstance(node, list) or not node:
+                return
+            node = node[0]
+        else:
+            if not isinstance(node, dict):
+                return
+            if not isinstance(node.get(p), (dict, list)):
+                node[p] = {}
+            node = node[p]
+    if not isinstance(node, dict):
+        return
+    if delete:
+        node.pop(parts[-1], None)
+    else:
+        node[parts[-1]] = value
+
+
+def experiment_case():
+    """A hostile experiment file: a small valid one (a condition and a sweep, 1-2 replicates of a
+    few ticks, 2 robots) with 0-3 mutations: keys set to hostile values or removed, sweeps with
+    hostile ranges and values, hostile models, scenarios (one a hostile scenario file of its
+    own), parameters and set keys; for some, the text truncated."""
+    rng_value = st.fixed_dictionaries({
+        "from": st.one_of(st.just(0.0), hostile_number),
+        "to": st.one_of(st.sampled_from([0.5, 1.0, 2.0, 1e4, 1e21, float("inf"), float("nan"), -1.0]), hostile_number),
+        "step": st.one_of(st.sampled_from([0.5, 1.0, 0.0, -1.0, 1e-300, 1e-9, float("nan")]), hostile_number)},
+        optional={"x": hostile_number})
+    special = {
+        "sweeps.0.values": st.one_of(rng_value, st.lists(st.one_of(st.sampled_from([0.1, 0.2, 0.5]), hostile_number),
+                                                         max_size=3), st.just([]), st.just([1.0000001, 1.0000002])),
+        "conditions.0.model": st.sampled_from(EXP_MODELS), "sweeps.0.model": st.sampled_from(EXP_MODELS),
+        "conditions.0.scenario": st.sampled_from(EXP_SCENARIOS), "sweeps.0.scenario": st.sampled_from(EXP_SCENARIOS),
+        "sweeps.0.param": st.sampled_from(EXP_PARAMS),
+        "conditions.0.robots": st.lists(st.one_of(st.integers(1, 3), hostile_number), max_size=3),
+        "conditions.0.params": st.dictionaries(st.sampled_from(EXP_PARAMS[:3]), st.one_of(st.just(0.3), hostile_number),
+                                               max_size=2),
+        "conditions.0.set": st.dictionaries(st.sampled_from([p[4:] for p in EXP_PARAMS if p.startswith("set.")]),
+                                            st.one_of(st.just(3), hostile), max_size=2),
+        "conditions.0.name": st.sampled_from(["d", "g=0.1", "", "x" * 300]),
+        "sweeps.0.name": st.sampled_from(["c", "g", "", "x" * 300]),
+        "stop_when_consistent": st.fixed_dictionaries({
+            "metric": st.sampled_from(["energy", "nope", ""]), "min_replicates": st.one_of(st.just(3), hostile_number),
+            "threshold": hostile_number}),
+        "name": st.sampled_from(["../x", "", ".hidden", "a/b", "x" * 200, "e\x01"]),
+        "replicates": st.one_of(st.integers(1, 3), hostile_number),
+    }
+    mutation = st.tuples(st.sampled_from(EXP_KEYS), st.sampled_from(["set", "special", "special", "delete"]), hostile)
+
+    @st.composite
+    def build(draw):
+        model = draw(st.sampled_from(EXP_MODELS[:2]))
+        scenario = "ch4/octagon" if "sleep" in model else "ch5/two_area"
+        doc = {"name": "e", "replicates": draw(st.sampled_from([1, 1, 1, 2])), "seed": draw(st.integers(0, 5))}
+        cond = {"name": "c", "model": model, "scenario": scenario, "robots": [2], "ticks": draw(st.integers(1, 8))}
+        sweep = {"name": "g", "model": model, "scenario": scenario, "param": "gamma_A" if "sleep" in model else
+                 draw(st.sampled_from(["set.robots.speed", "set.sensors.camera"])),
+                 "values": draw(st.sampled_from([[0.1], [0.1, 0.3], {"from": 0.5, "to": 1.0, "step": 0.5}])),
+                 "robots": [2], "ticks": draw(st.integers(1, 8))}
+        which = draw(st.sampled_from(["conditions", "conditions", "sweeps", "sweeps", "both"]))
+        if which in ("conditions", "both"):
+            doc["conditions"] = [cond]
+        if which in ("sweeps", "both"):
+            doc["sweeps"] = [sweep]
+        for key, how, value in draw(st.lists(mutation, min_size=draw(st.sampled_from([0, 1, 1, 1, 1, 2])),
+                                             max_size=3)):
+            if how == "delete":
+                _set_exp(doc, key, None, delete=True)
+            elif how == "special" and key in special:
+                _set_exp(doc, key, draw(special[key]))
+            else:
+                _set_exp(doc, key, value)
+        text = toml_text(doc)
+        if draw(st.sampled_from([False] * 15 + [True])):
+            text = text[: draw(st.integers(0, len(text)))]
+        return text
+    return build()
+
+
+def _warm_up():
+    """Import, compile and load everything the cases use, once, in the parent (the children are
+    forked from it and find it all in memory)."""
+    import endocrine
+    from endocrine.cli import main as cli_main  # noqa: F401
+    for m in ("models/ch4/sleep.endo", "models/ch5/hibas.endo"):
+        endocrine.compile_model(str(ROOT / m))
+        endocrine.compile_model(str(ROOT / m), checked=True)       # what an experiment's replicates use
+    endocrine.run(str(ROOT / "models/ch4/sleep.endo"), "ch4/octagon", robots=2, ticks=5)
+    endocrine.run(str(ROOT / "models/ch5/hibas.endo"), "ch5/two_area", robots=2, ticks=5)
+
+
+def _case_in_child(fmt: str, case_dir: Path) -> dict:
+    """What one case does (in the forked child): the command a user would run on the file."""
+    from click.testing import CliRunner
+    from endocrine.cli import main as cli_main
+    f = case_dir / "case.toml"
+    if fmt == "selftest-spin":          # the harness's own check: a case that never ends
+        while True:
+            pass
+    if fmt == "scenario":
+        model = str(ROOT / ("models/ch5/hibas.endo" if "area" in f.read_text(errors="replace") else
+                            "models/ch4/sleep.endo"))
+        argv = ["run", model, "--scenario", str(f), "--ticks", "20", "-q"]
+    else:
+        argv = ["experiment", str(f), "--out", str(case_dir / "out"), "-q"]
+    res = CliRunner().invoke(cli_main, argv, catch_exceptions=True)
+    out = {"exit": res.exit_code}
+    exc = res.exception
+    if exc is not None and not isinstance(exc, SystemExit):
+        out["traceback"] = "".join(traceback.format_exception(type(exc), exc, res.exc_info[2]))[-3000:]
+    elif "Traceback" in res.output or "Traceback" in (res.stderr or ""):
+        out["traceback"] = (res.stderr or res.output)[-3000:]
+    elif res.exit_code not in (0, 1, 2):
+        out["traceback"] = f"exit status {res.exit_code}: {(res.stderr or '')[-1000:]}"
+    elif res.exit_code == 1 and fmt == "scenario" and not any(s in (res.stderr or "") for s in (str(f), "scenario '")):
+        out["unnamed"] = (res.stderr or "")[-600:]          # a refusal that names neither file nor scenario
+    if fmt == "experiment" and res.exit_code == 0:          # what it stored reads back
+        db = case_dir / "out" / "results.sqlite"
+        for extra in (["stats", str(db)], ["export", str(db), "-o", str(case_dir / "e.csv")]):
+            r = CliRunner().invoke(cli_main, extra, catch_exceptions=True)
+            if (r.exception is not None and not isinstance(r.exception, SystemExit)) or r.exit_code not in (0, 1):
+                out["traceback"] = f"{extra[0]} after the run: exit {r.exit_code} {r.exception!r}"
+    return out
+
+
+class Worker:
+    """A child forked from the warmed-up campaign process that runs cases one after another.
+    Before each case it sets its own RLIMIT_CPU soft limit to the CPU it has used so far plus
+    the case's allowance, so the kernel stops (SIGXCPU) a case that runs past it; this process
+    keeps a wall-clock limit too (a case that sleeps, or one that catches SIGXCPU). A killed
+    worker is a hang of the case it was running; the next case gets a fresh worker. Workers
+    are replaced every ``recycle`` cases, so that no case sees much of another's leftovers."""
+
+    def __init__(self, fmt: str, cpu_limit: float, wall_limit: float, recycle: int = 100):
+        self.fmt, self.cpu_limit, self.wall_limit, self.recycle = fmt, cpu_limit, wall_limit, recycle
+        self.pid = None
+        self.used = 0
+
+    def _start(self):
+        c_read, p_write = os.pipe()         # cases: this process -> the worker
+        p_read, c_write = os.pipe()         # results: the worker -> this process
+        pid = os.fork()
+        if pid == 0:
+            os.close(p_write)
+            os.close(p_read)
+            self._serve(c_read, c_write)
+            os._exit(0)
+        os.close(c_read)
+        os.close(c_write)
+        self.pid, self.tx, self.rx, self.used, self.buf = pid, p_write, p_read, 0, b""
+
+    def _serve(self, rx: int, tx: int):
+        import resource
+        inp = os.fdopen(rx, "r")
+        try:
+            for line in inp:
+                case_dir = Path(line.strip())
+                r = resource.getrusage(resource.RUSAGE_SELF)
+                used = r.ru_utime + r.ru_stime
+                soft = int(used + self.cpu_limit) + 1
+                resource.setrlimit(resource.RLIMIT_CPU, (soft, resource.getrlimit(resource.RLIMIT_CPU)[1]))
+                try:
+                    res = _case_in_child(self.fmt, case_dir)
+                except BaseException as e:          # noqa: BLE001 - the harness itself failed
+                    res = {"exit": -1, "traceback": "".join(traceback.format_exception(e))[-3000:]}
+                os.write(tx, (json.dumps(res) + "\n").encode())
+        finally:
+            os._exit(0)
+
+    def stop(self):
+        if self.pid is not None:
+            with contextlib.suppress(OSError):
+                os.close(self.tx)
+            with contextlib.suppress(OSError):
+                os.kill(self.pid, signal.SIGKILL)
+            with contextlib.suppress(OSError):
+                os.waitpid(self.pid, 0)
+            with contextlib.suppress(OSError):
+                os.close(self.rx)
+            self.pid = None
+
+    def run(self, case_dir: Path) -> dict:
+        if self.pid is None or self.used >= self.recycle:
+            self.stop()
+            self._start()
+        self.used += 1
+        os.write(self.tx, (str(case_dir) + "\n").encode())
+        t0 = time.monotonic()
+        while b"\n" not in self.buf:
+            ready, _, _ = select.select([self.rx], [], [], 0.5)
+            if ready:
+                chunk = os.read(self.rx, 1 << 16)
+                if chunk:
+                    self.buf += chunk
+                    continue
+            done, status = os.waitpid(self.pid, os.WNOHANG)
+            if done:                                   # the worker died on this case
+                self.pid = None
+                os.close(self.tx)
+                os.close(self.rx)
+                if os.WIFSIGNALED(status):
+                    sig = os.WTERMSIG(status)
+                    if sig in (signal.SIGXCPU, signal.SIGKILL):
+                        return {"hang": f"killed by {signal.Signals(sig).name} after {self.cpu_limit:g} s of CPU"}
+                    return {"traceback": f"the process died of {signal.Signals(sig).name}"}
+                return {"traceback": f"the process exited {os.WEXITSTATUS(status)} in the middle of the case"}
+            if time.monotonic() - t0 > self.wall_limit:
+                self.stop()
+                return {"hang": f"still running after {self.wall_limit:.0f} s of wall time (killed)"}
+        line, self.buf = self.buf.split(b"\n", 1)
+        return json.loads(line.decode())
+
+
+def run_formats(fmt: str, n_inputs: int, seed: int, out: Path, cpu_limit: float = 20.0, wall_limit: float = 300.0,
+                progress_every: int = 500, max_seconds: float | None = None) -> dict:
+    """The campaign for one file format, ``scenario`` (``endocrine run MODEL --scenario FILE``)
+    or ``experiment`` (``endocrine experiment FILE``, then ``stats`` and ``export`` of what it
+    stored)."""
+    tmp = Path(tempfile.mkdtemp(prefix=f"endocrine-fuzz-{fmt}-"))
+    _warm_up()                      # (the user's kernel cache: the two models' kernels, compiled once)
+    counts = {"inputs": 0, "hangs": 0, "tracebacks": 0, "unnamed": 0}
+    outcomes: dict[str, int] = {}
+    examples: list[dict] = []
+    kinds: dict[str, int] = {}
+    t0 = time.perf_counter()
+    hostile_scenario = tmp / "hostile_scenario.toml"
+    strategy = scenario_case() if fmt == "scenario" else experiment_case()
+    others = scenario_case()
+    cfg = dict(deadline=None, database=None, phases=[Phase.generate], suppress_health_check=list(HealthCheck))
+
+    def record(text: str, res: dict):
+        counts["inputs"] += 1
+        for what, count in (("hang", "hangs"), ("traceback", "tracebacks"), ("unnamed", "unnamed")):
+            if what in res:
+                counts[count] += 1
+                lines = str(res[what]).strip().splitlines()
+                key = f"{what}: {lines[-1][:200] if lines else ''}"
+                kinds[key] = kinds.get(key, 0) + 1
+                if kinds[key] <= 2 and len(examples) < 40:
+                    examples.append({"what": what, "input": text[:4000], "detail": str(res[what])[-3000:]})
+                return
+        outcomes[f"exit {res['exit']}"] = outcomes.get(f"exit {res['exit']}", 0) + 1
+
+    def report(force=False):
+        if force or counts["inputs"] % progress_every == 0:
+            rate = counts["inputs"] / max(1e-9, time.perf_counter() - t0)
+            print(f"{fmt}: {counts['inputs']:>6} inputs  {outcomes}  hangs {counts['hangs']}  tracebacks "
+                  f"{counts['tracebacks']}  unnamed {counts['unnamed']}  {rate:.1f}/s", flush=True)
+            _write_formats(out, fmt, counts, outcomes, kinds, examples, n_inputs, seed, time.perf_counter() - t0,
+                           cpu_limit, done=False)
+
+    worker = Worker(fmt, cpu_limit, wall_limit)
+    k = 0
+    stopped = False
+    while counts["inputs"] < n_inputs and not stopped:
+        @hseed(seed * 1_000_039 + k + (0 if fmt == "scenario" else 7_777_777))
+        @settings(max_examples=min(200, n_inputs - counts["inputs"]), **cfg)
+        @given(strategy, others)
+        def body(text, other):
+            case_dir = tmp / "case"
+            if case_dir.exists():
+                shutil.rmtree(case_dir)
+            case_dir.mkdir()
+            hostile_scenario.write_bytes(other.encode("utf-8", "surrogateescape"))
+            text = text.replace("{hostile_scenario}", str(hostile_scenario))
+            (case_dir / "case.toml").write_bytes(text.encode("utf-8", "surrogateescape"))
+            record(text, worker.run(case_dir))
+            report()
+        body()
+        k += 1
+        if max_seconds is not None and time.perf_counter() - t0 > max_seconds:
+            print(f"stopping: the time limit of {max_seconds:.0f} s is reached", flush=True)
+            stopped = True
+    worker.stop()
+    report(force=True)
+    result = _write_formats(out, fmt, counts, outcomes, kinds, examples, n_inputs, seed, time.perf_counter() - t0,
+                            cpu_limit, done=not stopped)
+    shutil.rmtree(tmp, ignore_errors=True)
+    return result
+
+
+def _write_formats(out, fmt, counts, outcomes, kinds, examples, n_inputs, seed, seconds, cpu_limit, done) -> dict:
+    import hypothesis
+    result = {"format": fmt, "done": done, "requested": n_inputs, **counts,
+              "failures": counts["hangs"] + counts["tracebacks"] + counts["unnamed"],
+              "outcomes": dict(sorted(outcomes.items())), "failure_kinds": kinds, "examples": examples,
+              "seed": seed, "cpu_limit_s": cpu_limit, "seconds": round(seconds, 1),
+              "hypothesis": hypothesis.__version__, "python": platform.python_version(),
+              "machine": f"{platform.machine()}, {os.cpu_count()} cores"}
+    out.write_text(json.dumps(result, indent=2) + "\n")
+    return result
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--inputs", type=int, default=100_000)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "fuzz-result.json")
     ap.add_argument("--max-seconds", type=float, default=None, help="stop (and say so) after this long")
+    ap.add_argument("--format", choices=["models", "scenario", "experiment"], default="models",
+                    help="models: the front-end campaign (grammar, mutants, command lines); scenario / experiment: "
+                         "hostile TOML files, each case in a forked child under RLIMIT_CPU")
+    ap.add_argument("--cpu-limit", type=float, default=20.0, help="--format scenario/experiment: CPU seconds per case")
     a = ap.parse_args(argv)
+    if a.format != "models":
+        out = a.out if a.out != ROOT / "benchmarks" / "fuzz-result.json" else \
+            ROOT / "benchmarks" / f"fuzz-{a.format}-result.json"
+        res = run_formats(a.format, a.inputs, a.seed, out, cpu_limit=a.cpu_limit, max_seconds=a.max_seconds)
+        print(json.dumps({k: res[k] for k in ("inputs", "outcomes", "hangs", "tracebacks", "unnamed", "seconds")},
+                         indent=2))
+        return 0 if res["failures"] == 0 else 1
     res = run(a.inputs, a.seed, a.out, max_seconds=a.max_seconds)
     print(json.dumps({k: res[k] for k in ("inputs", "by_kind", "outcomes", "failures", "seconds")}, indent=2))
     return 0 if res["failures"] == 0 else 1

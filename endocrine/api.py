@@ -115,6 +115,17 @@ def _controller(model, params, checked):
     return ctl, [str(model)] + [f for f in res.model.files if f]
 
 
+def _scenario_files(scenario) -> list[str]:
+    """The scenario's file (a name such as ch4/octagon is its file under models/), if any."""
+    from .sim.scenario import Scenario, ScenarioError, find
+    if isinstance(scenario, Scenario):
+        return []
+    try:
+        return [str(find(str(scenario)))]
+    except (ScenarioError, OSError):
+        return [str(scenario)] if str(scenario).endswith(".toml") else []
+
+
 def prepare(model, scenario, params: Mapping[str, float] | None = None, robots: int | None = None,
             ticks: int | None = None, checked: bool = True):
     """(controller, simulation) ready to run: the model checked and compiled (or a compiled
@@ -131,7 +142,7 @@ def prepare(model, scenario, params: Mapping[str, float] | None = None, robots: 
     if ctl.target != "numba":
         raise EndocrineError(f"the simulator runs compiled (numba) controllers; got target '{ctl.target}' "
                              "(compile_model(..., target='numba'))", usage=True)
-    ctl.input_files = files + ([str(scenario)] if str(scenario).endswith(".toml") else [])
+    ctl.input_files = files + _scenario_files(scenario)
     try:
         sim = Simulation(ctl, sc, robots=robots, ticks=ticks)
     except (ScenarioMismatch, ValueError) as e:
@@ -369,6 +380,8 @@ class RunResult:
     def to_csv(self, path, table: str = "final") -> Path:
         """Write ``final`` (default), ``series`` or ``trace`` (the :attr:`trace_frame`) as CSV,
         atomically, never onto the model or scenario file. Returns the path."""
+        import click
+
         from .outputs import OutputError, atomic_output
         frames = {"final": lambda: self.final, "series": lambda: self.series, "trace": lambda: self.trace_frame}
         if table not in frames:
@@ -377,8 +390,8 @@ class RunResult:
         try:
             with atomic_output(path, getattr(self.sim.ctl, "input_files", [])) as tmp:
                 df.to_csv(tmp, index=False)
-        except OutputError as e:
-            raise EndocrineError(str(e), usage=True) from None
+        except click.ClickException as e:           # an OutputError, or a full disk
+            raise EndocrineError(e.format_message(), usage=isinstance(e, OutputError)) from None
         return Path(path)
 
     def _summary(self) -> str:

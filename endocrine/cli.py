@@ -9,6 +9,7 @@ import click
 
 from . import __version__
 from .backend import registry
+from .outputs import OutputPath, force_option
 from .diagnostics import render
 
 EXIT_OK, EXIT_ERRORS, EXIT_USAGE = 0, 1, 2
@@ -133,12 +134,13 @@ def check(files, fmt, explain, color, search):
 @click.argument("file", type=click.Path())
 @click.option("--format", "fmt", type=click.Choice(["dot", "json", "svg", "png"]), default=None,
               help="default: from the extension of -o, else dot")
-@click.option("-o", "--output", type=click.Path(), default=None, help="where to write (default: stdout for dot/json)")
+@click.option("-o", "--output", type=OutputPath(), default=None, help="where to write (default: stdout for dot/json)")
 @click.option("--params", is_flag=True, help="also draw the parameters")
 @click.option("--title", default=None, help="svg/png: the picture's title (default: the model's name and doc)")
 @click.option("--style", default=None, metavar="NAME|FILE", help="svg/png: a matplotlib style or .mplstyle file")
 @PATH_OPTION
-def graph(file, fmt, output, params, title, style, search):
+@force_option
+def graph(file, fmt, output, params, title, style, search, force=False):
     """Draw the hormone network: inputs, derived values, hormones, memories, states, outputs.
 
     Stimulus edges are green, inhibitor edges red with a bar, previous-tick edges dashed;
@@ -151,14 +153,14 @@ def graph(file, fmt, output, params, title, style, search):
     except StyleError as e:
         raise click.UsageError(str(e))
     if fmt is None:
-        fmt = Path(output).suffix.lstrip(".").lower() if output else "dot"
+        fmt = Path(output).suffix.lstrip(".").lower() if output is not None else "dot"
         if fmt not in ("dot", "json", "svg", "png"):
             raise click.UsageError(f"cannot tell the format from '{output}'; give --format dot|json|svg|png")
-    if fmt in ("svg", "png") and not output:
+    if fmt in ("svg", "png") and output is None:
         raise click.UsageError(f"--format {fmt} needs -o FILE")
     from .outputs import atomic_output, atomic_write, check_output
-    if output:
-        check_output(output, [file], "-o")
+    if output is not None:
+        check_output(output, [file], "-o", force=force)
     res = _need_model(file, search)
     from .drawing import draw, to_dot
     from .graph import to_json
@@ -167,13 +169,13 @@ def graph(file, fmt, output, params, title, style, search):
     elif fmt == "json":
         text = json.dumps(to_json(res.graph), indent=2)
     else:
-        with atomic_output(output, _inputs(file, res), "-o") as tmp:
+        with atomic_output(output, _inputs(file, res), "-o", force) as tmp:
             draw(res.graph, tmp, fmt, params, model=res.model, sources=res.sources, style=style,
                  title=title if title is not None else f"{res.model.name}: {res.model.doc or ''}".strip(": "))
         click.echo(f"wrote {output}", err=True)
         return
-    if output:
-        atomic_write(output, text, _inputs(file, res), "-o")
+    if output is not None:
+        atomic_write(output, text, _inputs(file, res), "-o", force)
         click.echo(f"wrote {output}", err=True)
     else:
         click.echo(text, nl=False)
@@ -186,7 +188,7 @@ def graph(file, fmt, output, params, title, style, search):
               help="ir: the validated IR as JSON; " + "; ".join(f"{n}: {registry.get(n).description}"
                                                            for n in registry.with_source())
                    + "; argos: an ARGoS foot-bot plugin's sources")
-@click.option("-o", "--output", type=click.Path(), default=None,
+@click.option("-o", "--output", type=OutputPath(), default=None,
               help="a file (default stdout), or a directory for a target that writes a module (numba, argos)")
 @click.option("--checked", is_flag=True, help="numba: the variant that traps NaN and infinities")
 @click.option("--report", is_flag=True, help="print the resources: bytes of state per robot and per message, "
@@ -194,12 +196,13 @@ def graph(file, fmt, output, params, title, style, search):
 @click.option("--family", "families", multiple=True, metavar="NAME=K",
               help="--report: size of a family the host defines (default 3)")
 @PATH_OPTION
-def compile(file, target, output, checked, report, families, search):
+@force_option
+def compile(file, target, output, checked, report, families, search, force=False):
     """Compile a model to a target."""
     from .outputs import OutputError, atomic_write, check_output
-    if output:
+    if output is not None:
         check_output(output, [file], "-o", folder=target == "argos" or (
-            target != "ir" and registry.get(target).output == "dir"))
+            target != "ir" and registry.get(target).output == "dir"), force=force)
     res = _need_model(file, search)
     if report:
         from .target_c import format_report, resource_report
@@ -239,7 +242,7 @@ def compile(file, target, output, checked, report, families, search):
                 raise OutputError(f"-o: cannot create the folder '{output}': {e.strerror or e}") from None
             output = out / f"{res.model.name}{t.suffix}"
     if output:
-        atomic_write(output, text, _inputs(file, res), "-o")
+        atomic_write(output, text, _inputs(file, res), "-o", force)
         click.echo(f"wrote {output}", err=True)
     else:
         click.echo(text, nl=False)
@@ -290,14 +293,15 @@ def verify(file, target, robots, ticks, seed, families, search):
 
 
 @main.command()
-@click.option("-o", "--output", type=click.Path(), default=None)
-def schema(output):
+@click.option("-o", "--output", type=OutputPath(), default=None)
+@force_option
+def schema(output, force=False):
     """Print the JSON schema of the IR that `compile --target ir` writes."""
     from .ir import json_schema
     text = json.dumps(json_schema(), indent=2)
-    if output:
+    if output is not None:
         from .outputs import atomic_write
-        atomic_write(output, text + "\n", (), "-o")
+        atomic_write(output, text + "\n", (), "-o", force)
     else:
         click.echo(text)
 

@@ -36,6 +36,41 @@ class OutputError(click.UsageError):
     """An output path that cannot be used (exit status 2, a one-line message)."""
 
 
+class OutputPath(click.Path):
+    """A click path for an output: an empty one is a usage error (not "write to stdout")."""
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, (str, bytes)) and not str(value).strip():
+            self.fail("an empty path names no file; give a file name", param, ctx)
+        return super().convert(value, param, ctx)
+
+
+def force_option(f):
+    """``--force``: let an output replace an existing model, TOML or database file."""
+    return click.option("--force", is_flag=True, help="let an output replace an existing .endo, .toml or "
+                        "database file (never one of the command's own inputs)")(f)
+
+
+SQLITE_MAGIC = b"SQLite format 3\x00"
+PRECIOUS = {".endo": "a model", ".toml": "a TOML file (a scenario, an experiment or parameters)",
+            ".sqlite": "a database", ".sqlite3": "a database", ".db": "a database"}
+
+
+def precious(p: Path) -> str | None:
+    """What an existing file is, when an output must not replace it without --force: a model,
+    a TOML file or a database (by its name, or an SQLite file by its first bytes)."""
+    try:
+        if not p.is_file():
+            return None
+        what = PRECIOUS.get(p.suffix.lower())
+        if what:
+            return what
+        with open(p, "rb") as fh:
+            return "an SQLite database" if fh.read(16) == SQLITE_MAGIC else None
+    except OSError:
+        return None
+
+
 def _same(a: Path, b: Path) -> bool:
     try:
         if a.exists() and b.exists():
@@ -45,9 +80,11 @@ def _same(a: Path, b: Path) -> bool:
     return os.path.realpath(a) == os.path.realpath(b)
 
 
-def check_output(path, inputs: Iterable = (), option: str | None = None, folder: bool = False) -> Path:
+def check_output(path, inputs: Iterable = (), option: str | None = None, folder: bool = False,
+                 force: bool = False) -> Path:
     """The output path, or :class:`OutputError` saying why it cannot be written: its folder is
-    missing, it is a folder (or, with ``folder=True``, a file), or it is one of ``inputs``."""
+    missing, it is a folder (or, with ``folder=True``, a file), it is one of ``inputs`` (even
+    with ``force``), or it is an existing model, TOML or database file (unless ``force``)."""
     p = Path(path)
     who = f"{option}: " if option else ""
     try:
@@ -62,6 +99,9 @@ def check_output(path, inputs: Iterable = (), option: str | None = None, folder:
             return p
         if p.is_dir():
             raise OutputError(f"{who}'{path}' is a folder; give a file name")
+        what = None if force else precious(p)
+        if what:
+            raise OutputError(f"{who}'{path}' exists and is {what}; refusing to replace it (--force replaces it)")
         parent = p.parent if str(p.parent) else Path(".")
         if not parent.is_dir():
             raise OutputError(f"{who}the folder '{parent}' does not exist")
@@ -73,11 +113,11 @@ def check_output(path, inputs: Iterable = (), option: str | None = None, folder:
 
 
 @contextlib.contextmanager
-def atomic_output(path, inputs: Iterable = (), option: str | None = None) -> Iterator[Path]:
+def atomic_output(path, inputs: Iterable = (), option: str | None = None, force: bool = False) -> Iterator[Path]:
     """A temporary path next to ``path`` (same suffix, so writers that go by the extension
     work) to write to; renamed onto ``path`` when the block ends without an exception,
     removed otherwise. A device or pipe (``/dev/null``, ``/dev/stdout``) is written directly."""
-    p = check_output(path, inputs, option)
+    p = check_output(path, inputs, option, force=force)
     if p.exists() and not p.is_file():
         # a device, pipe or socket (/dev/null, /dev/stdout): written in place, never replaced
         yield p
@@ -90,15 +130,19 @@ def atomic_output(path, inputs: Iterable = (), option: str | None = None) -> Ite
     try:
         yield tmp
         os.replace(tmp, p)
-    except BaseException:
+    except BaseException as e:
         with contextlib.suppress(OSError):
             tmp.unlink()
+        if isinstance(e, OSError) and e.errno is not None:     # a full disk, a file-size limit, ...
+            raise click.ClickException(f"{option + ': ' if option else ''}cannot write '{path}': "
+                                       f"{e.strerror or e}; nothing was written") from None
         raise
 
 
-def atomic_write(path, data: str | bytes, inputs: Iterable = (), option: str | None = None) -> None:
+def atomic_write(path, data: str | bytes, inputs: Iterable = (), option: str | None = None,
+                 force: bool = False) -> None:
     """Write text or bytes to ``path`` atomically (see :func:`atomic_output`)."""
-    with atomic_output(path, inputs, option) as tmp:
+    with atomic_output(path, inputs, option, force) as tmp:
         if isinstance(data, bytes):
             tmp.write_bytes(data)
         else:

@@ -12,6 +12,7 @@ from pathlib import Path
 import click
 import numpy as np
 
+from endocrine.outputs import OutputPath, force_option
 from endocrine.runtime import KernelError
 
 from . import engine as E
@@ -151,17 +152,18 @@ def register(main: click.Group):
     @click.option("--ticks", type=click.IntRange(1, 10_000_000), default=None, help="default: the scenario's")
     @click.option("--workers", type=click.IntRange(1, 256), default=1, show_default=True, help="threads over replicates")
     @click.option("--json", "as_json", is_flag=True, help="one JSON object: config and every metric per replicate")
-    @click.option("--trace", type=click.Path(), default=None, help="CSV of chosen robots' values every tick (replicate 0)")
+    @click.option("--trace", type=OutputPath(), default=None, help="CSV of chosen robots' values every tick (replicate 0)")
     @click.option("--trace-robots", default="0", show_default=True, help="robots to trace, e.g. 0,1,2")
-    @click.option("--render", type=click.Path(), default=None, help="picture (.png/.svg) or animation (.gif) of replicate 0")
+    @click.option("--render", type=OutputPath(), default=None, help="picture (.png/.svg) or animation (.gif) of replicate 0")
     @click.option("--render-every", type=click.IntRange(1, 10_000_000), default=None, metavar="TICKS",
                   help="--render .gif: ticks between frames (default: at most 200 frames, at least 10 ticks apart)")
     @click.option("--unchecked", is_flag=True, help="do not stop when a value becomes NaN or infinite (faster)")
-    @click.option("--csv", "csv_out", type=click.Path(), default=None,
+    @click.option("--csv", "csv_out", type=OutputPath(), default=None,
                   help="write the final metrics, one row per replicate and one column per metric, as CSV")
+    @force_option
     @_verbosity
     def run(model, scenario, robots, trials, seed, params, params_file, ticks, workers, as_json, trace, trace_robots,
-            render, unchecked, csv_out, render_every=None):
+            render, unchecked, csv_out, render_every=None, force=False):
         """Run a model in a scenario of the simulator and print the metrics. A value becoming
         NaN or infinite stops the run with the robot, tick, value and .endo line (exit 1).
         The Python API does the same: ``endocrine.run(model, scenario, ...)`` (docs/python-api.md)."""
@@ -178,7 +180,7 @@ def register(main: click.Group):
         early = [model, scenario, params_file]
         outs = [(opt, path) for opt, path in (("--trace", trace), ("--render", render), ("--csv", csv_out)) if path]
         for opt, path in outs:
-            check_output(path, early, opt)
+            check_output(path, early, opt, force=force)
         for i, (opt_a, a) in enumerate(outs):
             for opt_b, b in outs[i + 1:]:
                 if check_output(a).resolve() == check_output(b).resolve():
@@ -186,7 +188,7 @@ def register(main: click.Group):
         ctl, sim = load_everything(model, scenario, values, robots, ticks, checked=not unchecked)
         inputs = ctl.input_files + [params_file]
         for opt, path in outs:
-            check_output(path, inputs, opt)
+            check_output(path, inputs, opt, force=force)
         try:
             tids = [int(x) for x in trace_robots.split(",") if x.strip()] if trace else []
         except ValueError:
@@ -208,16 +210,16 @@ def register(main: click.Group):
             raise _click_error(e) from None
         results = result.replicates
         if trace:
-            with atomic_output(trace, inputs, "--trace") as tmp:
+            with atomic_output(trace, inputs, "--trace", force) as tmp:
                 write_trace(sim, results[0], tids, tmp)
             _say(f"wrote {trace}")
         if render:
             from .render import render_run
-            with atomic_output(render, inputs, "--render") as tmp:
+            with atomic_output(render, inputs, "--render", force) as tmp:
                 _render_with_progress(render_run, sim, results[0], tmp, seed, path_every)
             _say(f"wrote {render}")
         if csv_out:
-            with atomic_output(csv_out, inputs, "--csv") as tmp:
+            with atomic_output(csv_out, inputs, "--csv", force) as tmp:
                 result.final.to_csv(tmp, index=False)
             _say(f"wrote {csv_out}")
         doc = result.to_json()
@@ -256,11 +258,12 @@ def register(main: click.Group):
     @click.option("--ticks", type=click.IntRange(1, 10_000_000), default=None)
     @click.option("--workers", type=click.IntRange(1, 256), default=1, show_default=True)
     @click.option("--elite", type=click.IntRange(0, 1000), default=1, show_default=True, help="individuals kept unchanged")
-    @click.option("-o", "--output", type=click.Path(), default=None, help="write the best values for `run --params-file`")
+    @click.option("-o", "--output", type=OutputPath(), default=None, help="write the best values for `run --params-file`")
     @click.option("--json", "as_json", is_flag=True, help="print the result and history as JSON")
+    @force_option
     @_verbosity
     def tune(model, scenario, ranges, population, generations, trials, seed, objective, minimize, robots, ticks,
-             workers, elite, output, as_json):
+             workers, elite, output, as_json, force=False):
         """Tune parameters with an elitist genetic algorithm (DEAP; roulette-wheel selection),
         evaluating each individual by simulation; prints the best values and the history."""
         from .tune import params_file_text, tune as run_tune
@@ -278,8 +281,8 @@ def register(main: click.Group):
         if elite >= population:
             raise click.UsageError("--elite must be smaller than --population")
         from endocrine.outputs import atomic_write, check_output
-        if output:
-            check_output(output, [model, scenario], "-o")
+        if output is not None:
+            check_output(output, [model, scenario], "-o", force=force)
         ctl, sim = load_everything(model, scenario, {}, robots, ticks)
         try:
             ctl.param_vector_for({k: v[0] for k, v in bounds.items()})
@@ -298,7 +301,7 @@ def register(main: click.Group):
                   f"population {population}, {generations} generations, {trials} trials, seed {seed}, "
                   f"objective {'-' if minimize else ''}{objective}")
         if output:
-            atomic_write(output, params_file_text(res, header), ctl.input_files, "-o")
+            atomic_write(output, params_file_text(res, header), ctl.input_files, "-o", force)
             _say(f"wrote {output}")
         if as_json:
             from endocrine import __version__
@@ -314,7 +317,7 @@ def register(main: click.Group):
 
     @main.command()
     @click.argument("file", type=click.Path(exists=True, dir_okay=False))
-    @click.option("--out", "out", type=click.Path(file_okay=False), default=None,
+    @click.option("--out", "out", type=OutputPath(file_okay=False), default=None,
                   help="results folder (default: out/<experiment name>)")
     @click.option("--workers", type=click.IntRange(1, 256), default=1, show_default=True, help="local processes")
     @click.option("--scheduler", default=None, metavar="tcp://HOST:PORT", help="run on a Dask distributed cluster")
@@ -387,7 +390,7 @@ def register(main: click.Group):
 
     @main.command()
     @click.argument("chapter", type=click.Choice(["ch3", "ch4", "ch5", "ch6", "all"]))
-    @click.option("--out", type=click.Path(file_okay=False), default="out/reproduce", show_default=True)
+    @click.option("--out", type=OutputPath(file_okay=False), default="out/reproduce", show_default=True)
     @click.option("--quick", is_flag=True, help="a small version for CI: few replicates, short runs, coarse sweeps")
     @click.option("--replicates", type=click.IntRange(1, 100_000), default=None, help="override every replicate count")
     @click.option("--workers", type=click.IntRange(1, 256), default=1, show_default=True)
@@ -435,7 +438,7 @@ def register(main: click.Group):
     @main.command()
     @click.argument("db", type=click.Path(exists=True, dir_okay=False))
     @click.option("--metric", default="energy_efficiency", show_default=True)
-    @click.option("-o", "--output", type=click.Path(), required=True, help="PNG or SVG; a box plot per condition and size")
+    @click.option("-o", "--output", type=OutputPath(), required=True, help="PNG or SVG; a box plot per condition and size")
     @click.option("--over-time", is_flag=True, help="the metric over time, mean and 95% band, instead")
     @click.option("--sweep", "sweeps", multiple=True, metavar="PARAM",
                   help="a parameter sweep instead: once for the median with its IQR band over PARAM, twice for a "
@@ -443,7 +446,8 @@ def register(main: click.Group):
     @click.option("--robots", type=click.IntRange(1, 100_000), default=None,
                   help="--sweep with two parameters: the swarm size to show")
     @PLOT_OPTIONS
-    def plot(db, metric, output, over_time, sweeps, robots, title, xlabel, ylabel, style):
+    @force_option
+    def plot(db, metric, output, over_time, sweeps, robots, title, xlabel, ylabel, style, force=False):
         """Plot a results database without rerunning anything: box plots per condition (default),
         the metric over time (--over-time), or a parameter sweep (--sweep)."""
         from .experiment import ExperimentError, Store
@@ -456,7 +460,7 @@ def register(main: click.Group):
             raise click.UsageError("--sweep and --over-time draw different figures; choose one")
         if len(sweeps) == 2 and sweeps[0] == sweeps[1]:
             raise click.UsageError(f"--sweep {sweeps[0]} given twice; a heatmap needs two different parameters")
-        check_output(output, [db], "-o")
+        check_output(output, [db], "-o", force=force)
         from .experiment import check_metric
         try:
             store = Store(Path(db), readonly=True)
@@ -469,7 +473,7 @@ def register(main: click.Group):
         default_title = Path(db).stem if title is None else title
         labels = {"xlabel": xlabel, "ylabel": ylabel, "style": style}
         try:
-            with atomic_output(output, [db], "-o") as tmp:
+            with atomic_output(output, [db], "-o", force) as tmp:
                 if sweeps:
                     srows = sweep_rows(store)
                     if len(sweeps) == 1:
@@ -492,12 +496,13 @@ def register(main: click.Group):
 
     @main.command()
     @click.argument("db", type=click.Path(exists=True, dir_okay=False))
-    @click.option("-o", "--output", type=click.Path(), required=True, help="the file to write (.csv or .parquet)")
+    @click.option("-o", "--output", type=OutputPath(), required=True, help="the file to write (.csv or .parquet)")
     @click.option("--format", "fmt", type=click.Choice(["csv", "parquet"]), default=None,
                   help="default: from the extension of -o")
     @click.option("--table", type=click.Choice(["final", "series"]), default="final", show_default=True,
                   help="final: one row per replicate; series: one row per stored sample")
-    def export(db, output, fmt, table):
+    @force_option
+    def export(db, output, fmt, table, force=False):
         """Export a results database as a table with one column per metric: the final values
         (one row per replicate, with condition, robots, replicate, seed and the parameters a
         condition set) or the stored samples. Parquet needs pyarrow (pip install "endocrine[data]").
@@ -508,7 +513,7 @@ def register(main: click.Group):
             fmt = Path(output).suffix.lstrip(".").lower()
             if fmt not in ("csv", "parquet"):
                 raise click.UsageError(f"cannot tell the format from '{output}'; give --format csv|parquet")
-        check_output(output, [db], "-o")
+        check_output(output, [db], "-o", force=force)
         if fmt == "parquet":
             try:
                 import pyarrow  # noqa: F401
@@ -522,7 +527,7 @@ def register(main: click.Group):
         df = res.final if table == "final" else res.series
         if df.empty:
             raise click.ClickException(f"{db} holds no {'results' if table == 'final' else 'samples'}")
-        with atomic_output(output, [db], "-o") as tmp:
+        with atomic_output(output, [db], "-o", force) as tmp:
             if fmt == "csv":
                 df.to_csv(tmp, index=False)
             else:
@@ -531,12 +536,13 @@ def register(main: click.Group):
 
     @main.command("plot-trace")
     @click.argument("trace", type=click.Path(exists=True, dir_okay=False))
-    @click.option("-o", "--output", type=click.Path(), required=True, help="PNG or SVG")
+    @click.option("-o", "--output", type=OutputPath(), required=True, help="PNG or SVG")
     @click.option("--model", "model", type=click.Path(exists=True, dir_okay=False), default=None,
                   help="the traced model: its state order fixes the state colours (as in graph and --render) "
                        "and its host gives the units")
     @PLOT_OPTIONS
-    def plot_trace(trace, output, model, title, xlabel, ylabel, style):
+    @force_option
+    def plot_trace(trace, output, model, title, xlabel, ylabel, style, force=False):
         """Draw a trace CSV written by `endocrine run --trace`: hormones over time, states shaded,
         outputs with their units in a panel of their own."""
         from .render import plot_trace_file
@@ -550,7 +556,7 @@ def register(main: click.Group):
                 raise click.ClickException(f"{model} has errors; run `endocrine check {model}`")
             states, profile = [s.name for s in res.model.states], res.profile
         try:
-            with atomic_output(output, [trace] + ([model] if model else []), "-o") as tmp:
+            with atomic_output(output, [trace] + ([model] if model else []), "-o", force) as tmp:
                 plot_trace_file(trace, tmp, states=states, profile=profile, title=title, xlabel=xlabel,
                                 ylabel=ylabel, style=style)
         except ValueError as e:

@@ -759,6 +759,13 @@ def _run_locked(exp, base, out, workers, scheduler, progress, db_name, pool=None
         store = Store(out / db_name)
     except ExperimentError as e:
         raise StoreRefused(str(e)) from None
+    try:
+        return _run_stored(store, exp, base, out, workers, scheduler, progress, db_name, pool)
+    finally:
+        store.close()          # also when a write failed: the file is not held open by a traceback
+
+
+def _run_stored(store, exp, base, out, workers, scheduler, progress, db_name, pool=None) -> dict:
     store.set_meta(exp, base)
     jobs = jobs_of(exp, base)
     done = store.done()

@@ -18,3 +18,25 @@ def test_fuzz_sample(tmp_path):
     assert res["inputs"] >= 200 and min(res["by_kind"].values()) > 0
     assert res["failures"] == 0, res["examples"][:3]
     assert res["outcomes"].get("checked", 0) > 0 and res["outcomes"].get("refused with diagnostics", 0) > 0
+
+
+def test_fuzz_sample_of_scenario_and_experiment_files(tmp_path):
+    """A sample of the campaign past the front end (docs/fuzzing.md): hostile scenario and
+    experiment files, each case in a worker under RLIMIT_CPU: no traceback, no hang."""
+    fuzz = _fuzz()
+    for fmt, n in (("scenario", 40), ("experiment", 20)):
+        res = fuzz.run_formats(fmt, n, seed=2026, out=tmp_path / f"{fmt}.json", cpu_limit=60, progress_every=10 ** 9)
+        assert res["inputs"] == n and res["done"]
+        assert res["hangs"] == 0 and res["tracebacks"] == 0 and res["unnamed"] == 0, res["examples"][:2]
+        assert res["outcomes"].get("exit 1", 0) > 0          # refusals ...
+        assert res["outcomes"].get("exit 0", 0) > 0          # ... and cases that ran
+
+
+def test_the_fuzz_harness_catches_a_hang(tmp_path):
+    """The CPU limit is the kernel's: a case that spins is stopped and counted as a hang."""
+    w = _fuzz().Worker("selftest-spin", cpu_limit=1, wall_limit=120)
+    try:
+        res = w.run(tmp_path)
+    finally:
+        w.stop()
+    assert "hang" in res and "SIGXCPU" in res["hang"], res

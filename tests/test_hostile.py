@@ -196,7 +196,10 @@ def test_compile_onto_its_own_model_is_refused(tmp_path):
 
 def test_compile_onto_an_imported_module_is_refused(tmp_path):
     code, _, err = run_cli("compile", ROOT / "models/ch6/speed_sleep.endo", "-o", ROOT / "models/ch6/speed.endo")
-    assert code == 2 and "input of this command" in err
+    assert code == 2 and "refusing to replace it" in err          # a model: not without --force (issue 22)
+    code, _, err = run_cli("compile", ROOT / "models/ch6/speed_sleep.endo", "-o", ROOT / "models/ch6/speed.endo",
+                           "--force")
+    assert code == 2 and "input of this command" in err           # and an input: not even with it
 
 
 @pytest.mark.parametrize("args", [

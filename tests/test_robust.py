@@ -475,4 +475,103 @@ def test_a_full_disk_ends_in_one_line_and_the_run_resumes(results, tmp_path):
         assert code == 0, err
         assert content(out / "results.sqlite") == content(db)
     finally:
-        subprocess.run(["umount", str(mnt)], capture_output=True)
+        if subprocess.run(["umount", str(mnt)], capture_output=True).returncode != 0:
+            subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
+            pytest.fail("the small disk was still in use after the runs (a file left open)")
+
+
+# ---- outputs: never an empty path, never a model, TOML or database file without --force ---------
+EMPTY_OUTPUTS = [
+    ["graph", SLEEP, "-o", ""],
+    ["compile", SLEEP, "-o", ""],
+    ["compile", SLEEP, "--target", "c", "-o", ""],
+    ["schema", "-o", ""],
+    ["schema", "-o", "  "],
+    ["run", SLEEP, "--scenario", "ch4/octagon", "--ticks", "5", "--trace", ""],
+    ["run", SLEEP, "--scenario", "ch4/octagon", "--ticks", "5", "--render", ""],
+    ["run", SLEEP, "--scenario", "ch4/octagon", "--ticks", "5", "--csv", ""],
+    ["tune", SLEEP, "--scenario", "ch4/octagon", "--param", "gamma_A=0..1", "-o", ""],
+    ["plot", "{db}", "-o", ""],
+    ["export", "{db}", "-o", ""],
+    ["plot-trace", "{trace}", "-o", ""],
+    ["experiment", "{exp}", "--out", ""],
+    ["reproduce", "ch3", "--out", ""],
+]
+
+
+@pytest.mark.parametrize("argv", EMPTY_OUTPUTS, ids=lambda a: f"{a[0]}-{a[-2]}")
+def test_an_empty_output_path_is_a_usage_error(results, tmp_path, argv):
+    exp, db = results
+    trace = tmp_path / "t.csv"
+    trace.write_text("tick,robot,h,state\n0,0,1.0,s\n")
+    argv = [str(a).format(db=db, trace=trace, exp=exp) if isinstance(a, str) else a for a in argv]
+    code, out, err = run_cli(*argv)
+    assert code == 2 and "empty path" in err and out == "", (argv, code, out, err)
+
+
+def _precious_files(tmp_path, db):
+    files = {"model": tmp_path / "other.endo", "toml": tmp_path / "other.toml",
+             "database": tmp_path / "other.sqlite", "sqlite by its bytes": tmp_path / "looks.csv"}
+    files["model"].write_text(SLEEP.read_text())
+    files["toml"].write_text(OCTAGON)
+    shutil.copy(db, files["database"])
+    shutil.copy(db, files["sqlite by its bytes"])
+    return files
+
+
+OUTPUT_COMMANDS = {
+    "graph": lambda out: ["graph", SLEEP, "--format", "dot", "-o", out],
+    "compile": lambda out: ["compile", SLEEP, "-o", out],
+    "compile c": lambda out: ["compile", SLEEP, "--target", "c", "-o", out],
+    "schema": lambda out: ["schema", "-o", out],
+    "run --trace": lambda out: ["run", SLEEP, "--scenario", "ch4/octagon", "--robots", "2", "--ticks", "5", "--trace", out],
+    "run --csv": lambda out: ["run", SLEEP, "--scenario", "ch4/octagon", "--robots", "2", "--ticks", "5", "--csv", out],
+    "run --render": lambda out: ["run", SLEEP, "--scenario", "ch4/octagon", "--robots", "2", "--ticks", "5",
+                                 "--render", out],
+    "export": lambda out: ["export", "{db}", "--format", "csv", "-o", out],
+    "plot": lambda out: ["plot", "{db}", "-o", out],
+}
+
+
+@pytest.mark.parametrize("command", sorted(OUTPUT_COMMANDS))
+def test_no_output_replaces_a_model_toml_or_database_without_force(results, tmp_path, command):
+    exp, db = results
+    for what, target in _precious_files(tmp_path, db).items():
+        if command in ("run --render", "plot") and target.suffix not in (".png", ".svg", ".gif", ".pdf"):
+            target = target.with_suffix(".png")          # the format is checked first: same rule, own suffix
+            shutil.copy(db, target)
+        before = target.read_bytes()
+        argv = [str(a).format(db=db) for a in OUTPUT_COMMANDS[command](target)]
+        code, out, err = run_cli(*argv)
+        assert code == 2 and "refusing to replace it (--force replaces it)" in err, (command, what, err)
+        assert target.read_bytes() == before
+    # --force replaces a file that is not one of the command's inputs
+    target = tmp_path / ("forced.png" if command in ("run --render", "plot") else "forced.toml")
+    shutil.copy(db, target)
+    code, out, err = run_cli(*[str(a).format(db=db) for a in OUTPUT_COMMANDS[command](target)], "--force")
+    assert code == 0, (command, err)
+    assert target.read_bytes() != db.read_bytes()
+
+
+@pytest.mark.parametrize("option", ["--trace", "--csv"])
+def test_run_never_overwrites_its_own_inputs_even_with_force(tmp_path, option):
+    model = tmp_path / "m.endo"
+    model.write_text(SLEEP.read_text())
+    sc = tmp_path / "sc.toml"
+    sc.write_text(OCTAGON)
+    shipped = ROOT / "models" / "ch4" / "scenarios" / "octagon.toml"
+    for scenario, target in ((sc, sc), (sc, model), ("ch4/octagon", shipped)):
+        before = target.read_bytes()
+        code, out, err = run_cli("run", model, "--scenario", scenario, "--robots", "2", "--ticks", "5", option, target,
+                                 "--force")
+        assert code == 2 and "is an input of this command" in err, (target, err)
+        assert target.read_bytes() == before
+
+
+def test_tune_output_does_not_replace_a_toml_file_without_force(tmp_path):
+    best = tmp_path / "best.toml"
+    best.write_text("[params]\ngamma_A = 0.5\n")
+    code, out, err = run_cli("tune", SLEEP, "--scenario", "ch4/octagon", "--param", "gamma_A=0..1", "--population",
+                             "2", "--generations", "0", "--trials", "1", "--ticks", "10", "--robots", "2", "-o", best)
+    assert code == 2 and "refusing to replace it" in err
+    assert best.read_text() == "[params]\ngamma_A = 0.5\n"
