@@ -115,6 +115,17 @@ def _controller(model, params, checked):
     return ctl, [str(model)] + [f for f in res.model.files if f]
 
 
+def _scenario_files(scenario) -> list[str]:
+    """The scenario's file (a name such as ch4/octagon is its file under models/), if any."""
+    from .sim.scenario import Scenario, ScenarioError, find
+    if isinstance(scenario, Scenario):
+        return []
+    try:
+        return [str(find(str(scenario)))]
+    except (ScenarioError, OSError):
+        return [str(scenario)] if str(scenario).endswith(".toml") else []
+
+
 def prepare(model, scenario, params: Mapping[str, float] | None = None, robots: int | None = None,
             ticks: int | None = None, checked: bool = True):
     """(controller, simulation) ready to run: the model checked and compiled (or a compiled
@@ -131,7 +142,7 @@ def prepare(model, scenario, params: Mapping[str, float] | None = None, robots: 
     if ctl.target != "numba":
         raise EndocrineError(f"the simulator runs compiled (numba) controllers; got target '{ctl.target}' "
                              "(compile_model(..., target='numba'))", usage=True)
-    ctl.input_files = files + ([str(scenario)] if str(scenario).endswith(".toml") else [])
+    ctl.input_files = files + _scenario_files(scenario)
     try:
         sim = Simulation(ctl, sc, robots=robots, ticks=ticks)
     except (ScenarioMismatch, ValueError) as e:
@@ -369,6 +380,8 @@ class RunResult:
     def to_csv(self, path, table: str = "final") -> Path:
         """Write ``final`` (default), ``series`` or ``trace`` (the :attr:`trace_frame`) as CSV,
         atomically, never onto the model or scenario file. Returns the path."""
+        import click
+
         from .outputs import OutputError, atomic_output
         frames = {"final": lambda: self.final, "series": lambda: self.series, "trace": lambda: self.trace_frame}
         if table not in frames:
@@ -377,8 +390,8 @@ class RunResult:
         try:
             with atomic_output(path, getattr(self.sim.ctl, "input_files", [])) as tmp:
                 df.to_csv(tmp, index=False)
-        except OutputError as e:
-            raise EndocrineError(str(e), usage=True) from None
+        except click.ClickException as e:           # an OutputError, or a full disk
+            raise EndocrineError(e.format_message(), usage=isinstance(e, OutputError)) from None
         return Path(path)
 
     def _summary(self) -> str:
@@ -410,8 +423,8 @@ def _experiment_of(spec):
         try:
             return Experiment.model_validate(dict(spec)), Path.cwd(), None
         except ValidationError as e:
-            msgs = [f"experiment: {'.'.join(map(str, err['loc'])) or '(top)'}: {err['msg']}" for err in e.errors()]
-            raise EndocrineError("\n".join(msgs)) from None
+            from .sim.experiment import validation_message
+            raise EndocrineError(validation_message(e, "experiment")) from None
     if not isinstance(spec, (str, Path)):
         raise EndocrineError(f"an experiment is a TOML file or a dict, got {type(spec).__name__}", usage=True)
     if not Path(spec).is_file():
@@ -502,6 +515,17 @@ def load_results(db) -> Results:
         store = Store(Path(db), readonly=True)
     except ExperimentError as e:
         raise EndocrineError(str(e)) from None
+    try:
+        with store.reading():
+            return _read_results(store, pd)
+    except ExperimentError as e:
+        raise EndocrineError(str(e)) from None
+    finally:
+        store.close()
+
+
+def _read_results(store, pd) -> Results:
+    db = store.path
     con = store.db
     meta = dict(con.execute("SELECT key, value FROM meta").fetchall())
     rows = con.execute("SELECT job, condition, robots, params, replicate, seed, final, seconds FROM replicates "
@@ -521,7 +545,6 @@ def load_results(db) -> Results:
             for c, n, k, t, m in srows]
     smetrics = _metric_order(m for r in recs for m in r if m not in ("condition", "robots", "replicate", "tick", "time"))
     series = pd.DataFrame(recs, columns=["condition", "robots", "replicate", "tick", "time"] + smetrics)
-    con.close()
     return Results(Path(db), final, series, meta)
 
 
