@@ -49,14 +49,19 @@ TICK_SECONDS = 0.1
 
 class EndocrineError(ValueError):
     """Bad input (a missing file, a model with errors, a scenario that cannot serve a model, a
-    bad parameter): ``str(e)`` is the message; ``e.details`` the rendered diagnostics of a model
-    with errors (else ""); ``e.usage`` is True for a mistake in the call itself (exit 2 in the
-    CLI)."""
+    bad parameter): ``str(e)`` is the message followed by ``e.details``, the rendered diagnostics
+    of a model with errors (else ""); ``e.args[0]`` is the message alone; ``e.usage`` is True
+    for a mistake in the call itself (exit 2 in the CLI)."""
 
     def __init__(self, message: str, details: str = "", usage: bool = False):
         super().__init__(message)
         self.details = details
         self.usage = usage
+
+    def __str__(self) -> str:
+        # a notebook or a log shows str(e): the diagnostics belong in it, not only in e.details
+        message = super().__str__()
+        return f"{message}\n{self.details}" if self.details else message
 
 
 # ---- loading ------------------------------------------------------------------------------

@@ -7,7 +7,7 @@ Each rule's docstring shows a model fragment it rejects; each rule has a fixture
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable
 
 import networkx as nx
@@ -26,6 +26,8 @@ class CheckContext:
     profile: Profile | None
     profile_error: str | None
     analysis: Analysis
+    # where each state's behaviour is written (the IR keeps only the state's own span)
+    behaviour_spans: dict[str, Span] = field(default_factory=dict)
 
 
 Rule = Callable[[CheckContext], list[Diagnostic]]
@@ -163,7 +165,8 @@ def behaviours_provided(c: CheckContext) -> list[Diagnostic]:
     p = c.profile
     if p is None:
         return []
-    return [D("E405", f"the host '{p.name}' has no behaviour '{s.behaviour}'", s.span,
+    return [D("E405", f"the host '{p.name}' has no behaviour '{s.behaviour}'",
+              c.behaviour_spans.get(s.name, s.span),
               hint=did_you_mean(s.behaviour, p.behaviours) or f"its behaviours are: {', '.join(sorted(p.behaviours))}")
             for s in c.model.states if s.behaviour not in p.behaviours]
 

@@ -125,7 +125,9 @@ def _finish(name: str, loader: Loader, merged) -> CheckResult:
             except ProfileError as e:
                 perr = str(e)
         analysis = analyse(model, profile)
-        diags += run_checks(CheckContext(model, graph, profile, perr, analysis))
+        spans = {n: d.decl.behaviour_span for n, d in merged.states.items()
+                 if getattr(d.decl, "behaviour_span", None) is not None}
+        diags += run_checks(CheckContext(model, graph, profile, perr, analysis, spans))
     except RecursionError:
         diags.append(too_deep(_file_span(name)))
         return CheckResult(name, None, sort_diagnostics(diags), loader.sources)

@@ -4,11 +4,13 @@ Lark stays inside this module and :mod:`endocrine.lower`.
 """
 from __future__ import annotations
 
+import bisect
 import re
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
 from lark import Lark, Token, Tree
+from lark.tree import Meta
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
 from ._resources import grammar_path
@@ -40,9 +42,12 @@ _TERMINAL_NAMES = {
 def parser() -> Lark:
     """The LALR parser. Building its tables takes about a second, so Lark caches them (in the
     system's temporary folder, under a name that includes the grammar's hash and Lark's version);
-    a cache that cannot be written or read only costs that second."""
+    a cache that cannot be written or read only costs that second. Besides the whole file
+    (``start``) it parses one header (``model_header``) or one item (``item``) alone: the
+    recovery after a syntax error parses the items one by one."""
     text = grammar_path().read_text(encoding="utf-8")
-    kw = dict(parser="lalr", lexer="contextual", propagate_positions=True, maybe_placeholders=True, start="start")
+    kw = dict(parser="lalr", lexer="contextual", propagate_positions=True, maybe_placeholders=True,
+              start=["start", "model_header", "item"])
     try:
         return Lark(text, cache=True, **kw)
     except (OSError, EOFError, ValueError):
@@ -121,7 +126,6 @@ class ParseResult:
 
 
 MAX_SYNTAX_ERRORS = 100
-MAX_REPARSED_CHARS = 20_000_000   # bounds the work of recovery on a large file
 
 # An item starts (outside strings and comments) at one of these words, at 'on enter NAME {', or
 # at 'NAME ->'. None of them can occur inside another item, so they are where a parse re-syncs.
@@ -133,15 +137,21 @@ _DECL = re.compile(r"(?:override\s+)?(param|input|hormone|let|memory|emit|output
                    r"import)\b\s*([A-Za-z_][A-Za-z0-9_]*)?")
 
 
-def item_starts(text: str) -> list[int]:
+def tokens(text: str) -> list[tuple[str, int, str]]:
+    """(kind, offset, text) of every token outside whitespace and comments, by :data:`_LEX`
+    (kinds: string, name, arrow, other; an unterminated string runs to the end of its line)."""
+    return [(m.lastgroup, m.start(), m.group()) for m in _LEX.finditer(text)
+            if m.lastgroup not in ("ws", "comment")]
+
+
+def item_starts(text: str, toks: list | None = None) -> list[int]:
     r"""Offsets where top-level items begin (the first is the model header, at its first token).
 
     >>> t = 'model m\nparam a = 1\nx -> y when a > 1 on enter x { m = 1 }'
     >>> [t[i:i + 5] for i in item_starts(t)]
     ['model', 'param', 'x -> ', 'on en']
     """
-    toks = [(m.lastgroup, m.start(), m.group()) for m in _LEX.finditer(text)
-            if m.lastgroup not in ("ws", "comment")]
+    toks = tokens(text) if toks is None else toks
     starts: list[int] = [toks[0][1]] if toks else []
     prev_override = False
     for i, (kind, pos, word) in enumerate(toks):
@@ -162,24 +172,61 @@ def item_starts(text: str) -> list[int]:
     return starts
 
 
-def _blank(text: str, lo: int, hi: int) -> str:
-    return text[:lo] + "".join(c if c == "\n" else " " for c in text[lo:hi]) + text[hi:]
+class _Lines:
+    """Offsets to 1-based (line, column), by a binary search over the line starts."""
+
+    def __init__(self, text: str):
+        self.starts = [0] + [m.end() for m in re.finditer("\n", text)]
+
+    def at(self, offset: int) -> tuple[int, int]:
+        i = bisect.bisect_right(self.starts, offset) - 1
+        return i + 1, offset - self.starts[i] + 1
 
 
-def _error_offset(text: str, e: UnexpectedInput) -> int:
-    if isinstance(e, UnexpectedToken) and e.token.type != "$END":
-        return e.token.start_pos if e.token.start_pos is not None else len(text)
-    if isinstance(e, UnexpectedCharacters):
-        return e.pos_in_stream
-    return len(text)
+def _shift(tree: Tree, lo: int, line: int, col: int) -> None:
+    """Move the positions of a tree parsed from text[lo:] (which starts at line, col) to those
+    of the whole text: an iterative walk over every token and every node's meta."""
+    dl, dc = line - 1, col - 1
+
+    def move(x):
+        if getattr(x, "line", None) is None:
+            return
+        if x.line == 1:
+            x.column += dc
+        if getattr(x, "end_line", None) == 1 and x.end_column is not None:
+            x.end_column += dc
+        x.line += dl
+        if getattr(x, "end_line", None) is not None:
+            x.end_line += dl
+        if getattr(x, "start_pos", None) is not None:
+            x.start_pos += lo
+        if getattr(x, "end_pos", None) is not None:
+            x.end_pos += lo
+
+    stack = [tree]
+    while stack:
+        node = stack.pop()
+        if not node.meta.empty:
+            move(node.meta)
+        for ch in node.children:
+            if isinstance(ch, Tree):
+                stack.append(ch)
+            elif isinstance(ch, Token):
+                move(ch)
+
+
+def _states_names(toks: list) -> list[str]:
+    """The state names a (broken) states block declares: every name followed by ':'."""
+    return [w for (k, _, w), nxt in zip(toks, toks[1:]) if k == "name" and nxt[2] == ":"]
 
 
 def parse_recovering(src: Source) -> ParseResult:
     """Parse one source; report every syntax error (one per broken item) and parse the rest.
 
-    After an error the item it lies in (or, when the error is the first token of an item, the
-    unfinished item before it) is blanked out, keeping every offset, and the file is parsed
-    again, until it parses or only the model header is left broken.
+    The whole file is parsed first; after a syntax error, each item (see :func:`item_starts`)
+    is parsed on its own, so an unfinished item (a half-typed ``input`` line, a guard that ends
+    in ``and``) is one diagnostic, the items after it parse as they are, and every character
+    is parsed at most twice (the work stays linear in the size of the file).
     """
     if not src.text.strip() or all(l.strip().startswith("#") or not l.strip() for l in src.text.split("\n")):
         return ParseResult(None, [Diagnostic.make(
@@ -189,44 +236,67 @@ def parse_recovering(src: Source) -> ParseResult:
     if deep:
         return ParseResult(None, [deep])
     text = src.text
-    starts = item_starts(text)
-    diags: list[Diagnostic] = []
-    res = ParseResult(None, diags)
-    for attempt in range(MAX_SYNTAX_ERRORS):
-        if attempt and attempt * len(text) > MAX_REPARSED_CHARS:
-            return _stopped(res)    # a huge file with many errors: report those found so far
+    try:
+        tree = parser().parse(text, start="start")
+    except UnexpectedInput:
+        return _parse_items(src)
+    deep = _expression_depth(src, tree)
+    return ParseResult(None, [deep]) if deep else ParseResult(tree, [])
+
+
+def _parse_items(src: Source) -> ParseResult:
+    text = src.text
+    toks = tokens(text)
+    starts = item_starts(text, toks)
+    bounds = list(zip(starts, starts[1:] + [len(text)]))
+    bounds[0] = (0, bounds[0][1])
+    lines = _Lines(text)
+    res = ParseResult(None, [])
+    trees: list[Tree] = []
+    header_ok = False
+    t = 0                                       # index into toks: the first token of the item
+    for k, (lo, hi) in enumerate(bounds):
+        first = t
+        while t < len(toks) and toks[t][1] < hi:
+            t += 1
+        item_toks = toks[first:t]
+        chunk = text[lo:hi]
+        line, col = lines.at(lo)
         try:
-            res.tree = parser().parse(text)
-            deep = _expression_depth(src, res.tree)
-            if deep:
-                return ParseResult(None, diags + [deep])
-            return res
+            tree = parser().parse(chunk, start="model_header" if k == 0 else "item")
         except UnexpectedInput as e:
-            diags.append(_syntax_diagnostic(src, e, text))
-            at = _error_offset(text, e)
-            k = max((i for i, s in enumerate(starts) if s <= at), default=0)
-            if k > 0 and starts[k] == at and not isinstance(e, UnexpectedCharacters):
-                k -= 1          # the item before this one is unfinished
-                d = diags[-1]
-                diags[-1] = replace(d, hint=f"{d.hint}; the definition before it is unfinished "
-                                             "(is a '}' or ')' missing?)")
-            if k == 0:
-                return res      # the model header itself is broken: nothing to go on with
-            lo, hi = starts[k], starts[k + 1] if k + 1 < len(starts) else len(text)
-            if (lo, hi) in res.broken:
-                return res
+            res.diagnostics.append(_item_diagnostic(src, e, lo, hi, item_toks, k + 1 == len(bounds), lines, k == 0))
             res.broken.append((lo, hi))
-            m = _DECL.match(text, lo)
-            if m:
+            m = _DECL.match(text, starts[k])
+            if k == 0:
+                pass
+            elif m:
                 res.broken_kinds.add(m.group(1))
                 if m.group(1) == "states":
-                    res.broken_names.update(re.findall(r"([A-Za-z_][A-Za-z0-9_]*)\s*:", text[lo:hi]))
+                    res.broken_names.update(_states_names(item_toks))
                 elif m.group(2) and m.group(1) not in ("initial", "import"):
                     res.broken_names.add(m.group(2))
             else:
-                res.broken_kinds.add("transition" if "->" in text[lo:hi] else "entry")
-            text = _blank(text, lo, hi)
-    return _stopped(res)
+                res.broken_kinds.add("transition" if any(x[0] == "arrow" for x in item_toks) else "entry")
+            if len(res.diagnostics) >= MAX_SYNTAX_ERRORS and k + 1 < len(bounds):
+                return _stopped(res)    # a file with very many errors: report those found so far
+            continue
+        _shift(tree, lo, line, col)
+        if k == 0:
+            header_ok = True
+        trees.append(tree)
+    if not header_ok:
+        return res                      # the model header itself is broken: nothing to go on with
+    meta = Meta()
+    first, last = trees[0].meta, trees[-1].meta
+    meta.empty = False
+    meta.line, meta.column, meta.start_pos = first.line, first.column, first.start_pos
+    meta.end_line, meta.end_column, meta.end_pos = last.end_line, last.end_column, last.end_pos
+    res.tree = Tree("start", trees, meta)
+    deep = _expression_depth(src, res.tree)
+    if deep:
+        return ParseResult(None, res.diagnostics + [deep])
+    return res
 
 
 def _expression_depth(src: Source, tree: Tree) -> Diagnostic | None:
@@ -257,41 +327,48 @@ def _stopped(res: ParseResult) -> ParseResult:
     return res
 
 
-def _end_lines(src: Source, text: str | None) -> list[str]:
-    # the original text keeps its trailing spaces; a text with blanked items ends at its last token
-    return (src.text.rstrip("\n") if text is None or text == src.text else text.rstrip()).split("\n")
-
-
-def _syntax_diagnostic(src: Source, e: UnexpectedInput, text: str | None = None) -> Diagnostic:
-    if isinstance(e, UnexpectedEOF):
-        lines = _end_lines(src, text)
-        line = len(lines)
-        col = len(lines[-1]) + 1
-        return Diagnostic.make("E003", "the file ends in the middle of a definition",
-                               span_at(src.path, line, col),
-                               hint=f"expected {_expected(e.expected)}; is a '}}' or ')' missing?")
+def _item_diagnostic(src: Source, e: UnexpectedInput, lo: int, hi: int, toks: list, at_end: bool,
+                     lines: _Lines, header: bool) -> Diagnostic:
+    """The diagnostic of one item (text[lo:hi], its tokens toks) that does not parse alone."""
     if isinstance(e, UnexpectedCharacters):
-        ch = src.text[e.pos_in_stream] if 0 <= e.pos_in_stream < len(src.text) else "?"
+        off = lo + e.pos_in_stream
+        ch = src.text[off] if 0 <= off < len(src.text) else "?"
         shown = ch if ch.isprintable() else f"U+{ord(ch):04X}"
         hint = None
         if ch == "'":
             hint = "strings use double quotes"
         elif ch == ".":
             hint = "write decimals with a leading digit, e.g. 0.5"
-        elif ch == "=" :
+        elif ch == "=":
             hint = "compare with '==', define with '='"
-        return Diagnostic.make("E002", f"unexpected character '{shown}'",
-                               span_at(src.path, e.line, e.column), hint=hint)
-    assert isinstance(e, UnexpectedToken)
-    tok: Token = e.token
-    if tok.type == "$END":
-        lines = _end_lines(src, text)
-        return Diagnostic.make("E003", "the file ends in the middle of a definition",
-                               span_at(src.path, len(lines), len(lines[-1]) + 1),
-                               hint=f"expected {_expected(e.expected)}; is a '}}' or ')' missing?")
+        elif ch == '"':
+            hint = "a string ends on its own line with '\"'"
+        line, col = lines.at(off)
+        return Diagnostic.make("E002", f"unexpected character '{shown}'", span_at(src.path, line, col), hint=hint)
+    tok = getattr(e, "token", None)
+    if isinstance(e, UnexpectedEOF) or tok is None or tok.type == "$END":
+        expected = _expected(e.expected)
+        missing = "; is a '}' or ')' missing?" if ("RBRACE" in e.expected or "RPAR" in e.expected
+                                                  or "RSQB" in e.expected) else ""
+        if not toks:
+            return Diagnostic.make("E003", "the file ends in the middle of a definition", span_at(src.path, *lines.at(lo)),
+                                   hint=f"expected {expected}")
+        _, off, word = toks[-1]
+        line, col = lines.at(off)
+        if at_end:      # right after the last token of the file
+            return Diagnostic.make("E003", "the file ends in the middle of a definition",
+                                   span_at(src.path, line, col + len(word)), hint=f"expected {expected}{missing}")
+        nxt_line, _ = lines.at(hi)
+        shown = word if len(word) <= 20 else word[:17] + "..."
+        return Diagnostic.make(
+            "E001", f"the {'model header' if header else 'definition'} is unfinished: nothing follows '{shown}'",
+            span_at(src.path, line, col, max(1, min(len(word), 200))),
+            hint=f"expected {expected} before the next definition (line {nxt_line}){missing}")
+    off = lo + (tok.start_pos or 0)
+    line, col = lines.at(off)
     text = str(tok)
     width = max(1, len(text))
-    span = Span(file=src.path, line=tok.line, col=tok.column, end_line=tok.line, end_col=tok.column + width)
+    span = Span(file=src.path, line=line, col=col, end_line=line, end_col=col + width)
     what = f"'{text}'" if text else tok.type
     hint = f"expected {_expected(e.expected)}"
     if text == "=" and "COMP_OP" in e.expected:

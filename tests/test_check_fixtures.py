@@ -77,7 +77,9 @@ def test_every_syntax_error_of_a_file_and_the_rest_checked():
 def test_unclosed_block_blames_the_definition_before():
     res = check_file(FIXTURES / "check" / "invalid" / "unclosed_block_then_more.endo")
     first = res.diagnostics[0]
-    assert first.code == "E001" and "unfinished" in first.hint
+    # reported where the unfinished hormone stops (line 7), not at the next one (line 8)
+    assert first.code == "E001" and "unfinished" in first.message and first.span.line == 7
+    assert "is a '}' or ')' missing?" in first.hint
     # 'a' is defined only by the broken hormone: no echo 'undefined name a' for its readers
     assert [d.message for d in res.diagnostics if d.code == "E104"] == [
         "undefined name 'avoidng'", "undefined name 'nothing_here'"]
@@ -91,6 +93,6 @@ def test_syntax_errors_in_an_imported_module(tmp_path):
     res = check_file(tmp_path / "main.endo")
     got = [(d.code, d.span.file.rsplit("/", 1)[-1], d.span.line) for d in res.diagnostics]
     assert ("E001", "main.endo", 4) in got
-    assert ("E001", "part.endo", 4) in got            # the unclosed '(' of p, seen at 'param q'
+    assert ("E001", "part.endo", 3) in got            # the unclosed '(' of p, where p stops
     assert ("E104", "part.endo", 5) in got            # the rest of the module is still checked
     assert not any(c == "E104" and f == "main.endo" for c, f, _ in got)   # 'p' is broken, not undefined
