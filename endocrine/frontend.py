@@ -144,8 +144,11 @@ _ABSENCE = {"W601", "W602", "W603", "W604", "W605", "E506"}
 _NAME_CODES = {"E104", "E106", "E107", "E108"}
 
 
-def _span_text(sources: dict[str, str], span: Span) -> str:
-    lines = sources.get(span.file, "").split("\n")
+def _span_text(sources: dict[str, str], span: Span, split: dict | None = None) -> str:
+    split = {} if split is None else split
+    if span.file not in split:          # one split per file, not one per diagnostic
+        split[span.file] = sources.get(span.file, "").split("\n")
+    lines = split[span.file]
     if span.line != span.end_line or not 1 <= span.line <= len(lines):
         return ""
     return lines[span.line - 1][span.col - 1:span.end_col - 1]
@@ -153,11 +156,11 @@ def _span_text(sources: dict[str, str], span: Span) -> str:
 
 def _without_cascades(diags: list[Diagnostic], loader) -> list[Diagnostic]:
     names = set().union(*(p.broken_names for p in loader.broken.values()))
-    out = []
+    out, split = [], {}
     for d in diags:
         if d.code in _ABSENCE:
             continue
-        if d.code in _NAME_CODES and d.span is not None and _span_text(loader.sources, d.span) in names:
+        if d.code in _NAME_CODES and d.span is not None and _span_text(loader.sources, d.span, split) in names:
             continue
         out.append(d)
     return out

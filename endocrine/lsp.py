@@ -25,6 +25,7 @@ from __future__ import annotations
 import os
 import re
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 
 from . import syntax as S
@@ -59,6 +60,8 @@ SIGNATURES: dict[str, tuple[str, str]] = {
     "random_index": ("random_index(FAMILY)", "a uniform member of FAMILY"),
 }
 RENAMABLE = {"hormone", "param", "let", "memory", "state"}
+DEBOUNCE_S = 0.3        # diagnostics wait for a pause this long in the edits
+UINTEGER_MAX = 2 ** 31 - 1
 KIND_WORD = {"let": "derived value", "param": "parameter"}
 
 
@@ -67,9 +70,15 @@ def _utf16(s: str) -> int:
     return len(s.encode("utf-16-le")) // 2
 
 
+@lru_cache(maxsize=16)
+def _lines(text: str) -> list[str]:
+    # one split per text, not one per position (a file with thousands of diagnostics)
+    return text.split("\n")
+
+
 def to_lsp(text: str, line: int, col: int) -> tuple[int, int]:
     """1-based (line, code-point column) -> 0-based (line, UTF-16 character)."""
-    lines = text.split("\n")
+    lines = _lines(text)
     if not 1 <= line <= len(lines):
         return max(0, line - 1), 0
     return line - 1, _utf16(lines[line - 1][:max(0, col - 1)])
@@ -77,7 +86,7 @@ def to_lsp(text: str, line: int, col: int) -> tuple[int, int]:
 
 def from_lsp(text: str, line: int, character: int) -> tuple[int, int]:
     """0-based (line, UTF-16 character) -> 1-based (line, code-point column)."""
-    lines = text.split("\n")
+    lines = _lines(text)
     if not 0 <= line < len(lines):
         return line + 1, 1
     s, n = lines[line], 0
@@ -335,6 +344,106 @@ def analyse_document(path: str, text: str, overlay: dict[str, str]) -> Analysed:
     return Analysed(path, text, res, loader, merged)
 
 
+# ---- what can stand at the cursor ------------------------------------------------------------
+_ITEM_KEYWORDS = {"import", "family", "param", "input", "hormone", "let", "memory", "emit", "output", "states",
+                  "initial", "override", "on", "tick"}
+_OPERAND_WORDS = {"if", "not", "true", "false"}
+_AFTER_OPERAND = {"and", "or", "then", "else", "in", "unless"}
+_CLAUSE_KEYWORDS = {"base", "decay", "init", "stimulus", "inhibitor", "when", "unless", "over"}
+_EXPR_BEFORE = {"=", "when", "unless", "stimulus", "inhibitor", "base", "decay", "init", "over", "(", ",", "[",
+                "and", "or", "not", "if", "then", "else", "+", "-", "*", "/", "<", ">", "!", "..", ":", "where",
+                "every", "on", "in", "**"}
+
+
+def completion_context(text: str, offset: int) -> str:
+    """What can stand at ``offset``, for completion: ``none`` (in a comment or a string, or
+    where a new name is being defined), ``header``, ``host``, ``item`` (a new definition or a
+    transition), ``field`` (after ``m.``), ``type``, ``input`` (after ``input``), ``behaviour``,
+    ``state``, ``when``, ``operand`` / ``operand-in-call`` (a value inside an expression),
+    ``operator`` (after a value: what continues the expression) or ``clause`` (in a hormone's
+    body).
+
+    >>> completion_context("model m host foraging\ninput ", 28)
+    'input'
+    >>> completion_context("model m host foraging\na -> b when x and ", 40)
+    'operand'
+    """
+    from .parse import _LEX, item_starts, tokens
+    head = text[:offset]
+    line_head = head[head.rfind("\n") + 1:]
+    last = None
+    for last in _LEX.finditer(line_head):
+        pass
+    if last is not None and last.end() == len(line_head):
+        if last.lastgroup == "comment":
+            return "none"
+        if last.lastgroup == "string" and not re.fullmatch(r'"([^"\\\n]|\\.)*"', last.group()):
+            return "none"
+    if re.search(r"\b[A-Za-z_]\w*\.\w*$", line_head):
+        return "field"
+    toks = tokens(head)
+    if toks and toks[-1][0] == "name" and toks[-1][1] + len(toks[-1][2]) == offset:
+        toks = toks[:-1]                # the word being typed: the editor filters by it
+    if not toks:
+        return "header"
+    tail = [w for _, _, w in toks[-2:]]
+    if tail in (["on", "enter"], ["in_state", "("]):
+        return "state"
+    starts = item_starts(head, toks)
+    if toks[0][2] != "model":
+        return "none"
+    if len(starts) <= 1:                # still in the model header: model NAME ["doc"] host NAME
+        words = [w for _, _, w in toks]
+        if "host" in words:
+            return "none" if words[-1] == "host" else "item"
+        return "host" if len(words) >= 2 else "none"
+    item = [t for t in toks if t[1] >= starts[-1]]
+    if item and item[0][2] == "override":
+        item = item[1:]
+    words = [w for _, _, w in item]
+    new_line = line_head.strip() == "" or (toks[-1][1] < offset - len(line_head))
+    if not words:
+        return "item"
+    first, last_w = words[0], words[-1]
+    opened = words.count("{") - words.count("}")
+    if "{" in words and opened <= 0:
+        return "item"                   # a block that is closed: what follows is a new item
+    if first in ("param", "input", "hormone", "let", "memory", "emit", "output", "family") and len(words) == 1:
+        return "input" if first == "input" else "none"
+    if first in ("input", "memory") and len(words) == 3 and last_w == ":":
+        return "type"
+    if first == "input":
+        return "item" if new_line else "none"
+    if first == "states":
+        return "behaviour" if last_w == ":" and opened > 0 else "none"
+    if first == "initial":
+        return "state" if len(words) == 1 else "item"
+    if first in ("import", "tick"):
+        return "item" if len(words) >= 2 and new_line else "none"
+    if first == "on" and len(words) >= 2 and words[1] == "enter":
+        if len(words) == 2:
+            return "state"
+        if opened <= 0:
+            return "none"
+        if last_w in ("{",) or (new_line and last_w not in _EXPR_BEFORE):
+            return "operand"            # an assignment: 'NAME = ...'
+    elif len(item) >= 2 and item[0][0] == "name" and item[1][0] == "arrow":
+        if len(words) == 2:
+            return "state"
+        if len(words) == 3:
+            return "when"
+    elif first == "hormone" and opened > 0 and (last_w == "{" or new_line and last_w not in _EXPR_BEFORE):
+        return "clause"
+    elif first == "memory" and opened > 0 and (last_w == "{" or new_line and last_w not in _EXPR_BEFORE):
+        return "clause"
+    if last_w in _EXPR_BEFORE or last_w in ("<=", ">=", "==", "!="):
+        depth = sum(1 if w == "(" else -1 if w == ")" else 0 for w in words)
+        return "operand-in-call" if depth > 0 else "operand"
+    if new_line and opened <= 0:
+        return "item"
+    return "operator"
+
+
 class Workspace:
     """The open documents and the folders they live in; every feature, without the protocol."""
 
@@ -457,11 +566,34 @@ class Workspace:
                 spans.append(x.span)
         return spans
 
+    def hidden(self, name: str) -> list[tuple[str, int]]:
+        """(file, line) of every mention of ``name`` inside a definition that does not parse, in
+        the files the index holds: occurrences that references and rename cannot see."""
+        from .parse import tokens
+        loader = self.index().loader
+        out = []
+        for display, parsed in loader.broken.items():
+            text = loader.sources.get(display, "")
+            for lo, hi in parsed.broken:
+                for kind, off, word in tokens(text[lo:hi]):
+                    if kind == "name" and word == name:
+                        out.append((display, text.count("\n", 0, lo + off) + 1))
+        return sorted(set(out))
+
+    def _refuse_if_hidden(self, name: str, what: str):
+        hidden = self.hidden(name)
+        if hidden:
+            where = ", ".join(f"{Path(f).name}:{ln}" for f, ln in hidden[:5]) + (" ..." if len(hidden) > 5 else "")
+            raise ValueError(f"cannot {what} '{name}' while a syntax error hides some of its occurrences "
+                             f"({where}); fix the syntax error first")
+
     def references(self, path: str, line: int, col: int, include_declaration: bool = True) -> list[Span]:
+        """Every occurrence; ValueError when a definition that does not parse mentions the name."""
         idx = self.index()
         hit = idx.at(path, line, col)
         if hit is None or hit[0].ns in ("func", "import"):
             return []
+        self._refuse_if_hidden(hit[0].name, "list the references of")
         return sorted({x.span for x, _ in idx.symbol(*hit) if include_declaration or not x.is_def},
                       key=lambda s: (s.file, s.line, s.col))
 
@@ -481,6 +613,7 @@ class Workspace:
         if kind not in RENAMABLE:
             raise ValueError(f"a {KIND_WORD.get(kind, kind)} is named by the host profile and cannot be renamed"
                              if kind in ("input", "output", "family") else f"cannot rename a {kind}")
+        self._refuse_if_hidden(o.name, "rename")
         occs = idx.symbol(o, target)
         # 'emit NAME' (no expression) sends the value as field NAME: its readers (m.NAME) follow
         for x, _ in list(occs):
@@ -530,16 +663,25 @@ class Workspace:
 
     # -- completion --
     def completions(self, path: str, line: int, col: int) -> list[dict]:
-        """Items as dicts: label, kind, detail, documentation, insert."""
+        """Items as dicts: label, kind, detail, documentation, insert; by what can stand at the
+        cursor (see :func:`completion_context`)."""
         text = self.text_of(path)
         lines = text.split("\n")
         before = lines[line - 1][:col - 1] if 1 <= line <= len(lines) else ""
+        offset = sum(len(l) + 1 for l in lines[:max(0, line - 1)]) + len(before)
+        ctx = completion_context(text, offset)
+        if ctx == "none":
+            return []
         a = self.analysed(path)
         m, prof = a.merged, a.result.profile
-        if prof is None and m is not None and m.host:
+        host = m.host if m is not None else None
+        if host is None:
+            hm = re.match(r"\s*(?:#[^\n]*\n\s*)*model\s+\w+(?:\s+\"(?:[^\"\\\n]|\\.)*\")?\s+host\s+(\w+)", text)
+            host = hm.group(1) if hm else None
+        if prof is None and host:
             try:
                 from .profiles import load_profile
-                prof = load_profile(m.host)
+                prof = load_profile(host)
             except Exception:
                 prof = None
         items: list[dict] = []
@@ -548,45 +690,73 @@ class Workspace:
             items.append({"label": label, "kind": kind, "detail": detail, "documentation": doc,
                           "insert": insert or label})
 
-        if re.search(r"\b[A-Za-z_]\w*\.\w*$", before):
+        def keywords(words):
+            for k in sorted(words):
+                add(k, "keyword", "keyword")
+
+        def states():
+            for n, d in (m.states.items() if m else ()):
+                add(n, "state", f"state: {d.decl.behaviour}", d.decl.doc or "")
+
+        if ctx == "field":
             for name in sorted(m.emits if m else ()):
                 add(name, "field", "message field (emitted by the sender)")
             add("distance", "field", "message: distance to the sender (cm)")
             add("bearing", "field", "message: bearing of the sender (radians, positive = left)")
             return items
-        if re.match(r"^\s*(input|memory)\s+\w+\s*:\s*\w*$", before):
+        if ctx == "type":
             for t in ("bool", "int", "float"):
                 add(t, "type", "type")
             for n, d in (m.names.items() if m else ()):
                 if d.kind == "family":
                     add(n, "type", "a member of family " + n)
             return items
-        if re.match(r"^\s*input\s+\w*$", before) and prof is not None:
-            for n, spec in prof.inputs.items():
+        if ctx == "input":
+            for n, spec in (prof.inputs.items() if prof is not None else ()):
                 if m is None or n not in m.names:
                     add(n, "input", f"host input: {spec.type}{' (' + spec.unit + ')' if spec.unit else ''}",
                         spec.doc, f"{n}: {spec.type}")
             return items
-        st = re.search(r"(^|[{,])\s*(override\s+)?([A-Za-z_]\w*)\s*:\s*\w*$", before)
-        if st and st.group(3) not in ("every", "input", "memory") and "on " not in before and prof is not None:
-            for n, doc in prof.behaviours.items():
+        if ctx == "behaviour":
+            for n, doc in (prof.behaviours.items() if prof is not None else ()):
                 add(n, "behaviour", f"behaviour of host {prof.name}", doc)
             return items
+        if ctx == "state":
+            states()
+            return items
+        if ctx == "when":
+            keywords({"when"})
+            return items
+        if ctx == "header":
+            keywords({"model"})
+            return items
+        if ctx == "host":
+            keywords({"host"})
+            return items
+        if ctx == "item":
+            keywords(_ITEM_KEYWORDS)
+            states()                        # a transition starts with a state: 'search -> rest when ...'
+            return items
+        if ctx == "clause":
+            keywords(_CLAUSE_KEYWORDS | {"every"})
+            return items
+        if ctx == "operator":
+            keywords(_AFTER_OPERAND | _CLAUSE_KEYWORDS | {"for", "where"})
+            return items
+        # an expression: the values a model can read, the builtins, the words of an expression
         if m is not None:
             for n, d in m.names.items():
-                add(n, d.kind, f"{KIND_WORD.get(d.kind, d.kind)} ({Path(d.file).name})", d.decl.doc or "")
-            for n, d in m.states.items():
-                add(n, "state", f"state: {d.decl.behaviour}", d.decl.doc or "")
+                if d.kind == "family" and ctx == "operand":
+                    add(n, d.kind, f"family ({Path(d.file).name})", d.decl.doc or "")
+                elif d.kind in ("param", "input", "hormone", "let", "memory"):
+                    add(n, d.kind, f"{KIND_WORD.get(d.kind, d.kind)} ({Path(d.file).name})", d.decl.doc or "")
         if prof is not None:
             for n, spec in prof.inputs.items():
                 if m is None or n not in m.names:
                     add(n, "input", f"host input: {spec.type} (declare it: input {n}: {spec.type})", spec.doc)
-            for n, doc in prof.behaviours.items():
-                add(n, "behaviour", f"behaviour of host {prof.name}", doc)
         for f, (sig, doc) in SIGNATURES.items():
             add(f, "function", sig, doc, f)
-        for k in sorted(KEYWORDS | {"received"}):
-            add(k, "keyword", "keyword")
+        keywords(_OPERAND_WORDS | ({"received"} if ctx == "operand-in-call" else set()))
         return items
 
     # -- signature help --
@@ -740,6 +910,9 @@ def make_server():
         return T.Location(uri=from_fs_path(real(span.file)), range=rng(span))
 
     def pos(uri: str, p: T.Position) -> tuple[str, int, int]:
+        if not (0 <= p.line <= UINTEGER_MAX and 0 <= p.character <= UINTEGER_MAX):
+            from pygls.exceptions import JsonRpcInvalidParams
+            raise JsonRpcInvalidParams(f"position {p.line}:{p.character} is out of range (0..{UINTEGER_MAX})")
         path = path_of(uri)
         line, col = from_lsp(ws.text_of(path), p.line, p.character)
         return path, line, col
@@ -759,8 +932,29 @@ def make_server():
         server.text_document_publish_diagnostics(T.PublishDiagnosticsParams(uri=uri, diagnostics=out))
 
     def publish_all():
+        import time
+        t0 = time.perf_counter()
         for p in list(ws.docs):
             publish(from_fs_path(p))
+        server.analyses += 1
+        server.window_log_message(T.LogMessageParams(
+            type=T.MessageType.Log, message=f"endocrine: analysed {len(ws.docs)} open file(s) in "
+                                            f"{(time.perf_counter() - t0) * 1000:.0f} ms"))
+
+    server.analyses = 0
+    server.pending = None
+
+    def publish_later():
+        """Analyse once a burst of edits has stopped for DEBOUNCE_S (one analysis per burst)."""
+        import asyncio
+        if server.pending is not None:
+            server.pending.cancel()
+        loop = asyncio.get_running_loop()
+        server.pending = loop.call_later(DEBOUNCE_S, run_pending)
+
+    def run_pending():
+        server.pending = None
+        publish_all()
 
     @server.feature(T.INITIALIZED)
     def initialized(ls, params):
@@ -780,7 +974,7 @@ def make_server():
     def did_change(ls, params: T.DidChangeTextDocumentParams):
         doc = ls.workspace.get_text_document(params.text_document.uri)
         ws.open(path_of(params.text_document.uri), doc.source)
-        publish_all()
+        publish_later()
 
     @server.feature(T.TEXT_DOCUMENT_DID_SAVE)
     def did_save(ls, params: T.DidSaveTextDocumentParams):
@@ -814,7 +1008,12 @@ def make_server():
     @server.feature(T.TEXT_DOCUMENT_REFERENCES)
     def references(ls, params: T.ReferenceParams):
         inc = params.context.include_declaration if params.context else True
-        return [loc(s) for s in ws.references(*pos(params.text_document.uri, params.position), inc)]
+        try:
+            found = ws.references(*pos(params.text_document.uri, params.position), inc)
+        except ValueError as e:
+            from pygls.exceptions import JsonRpcRequestFailed
+            raise JsonRpcRequestFailed(str(e)) from None
+        return [loc(s) for s in found]
 
     kinds = {"hormone": T.CompletionItemKind.Variable, "let": T.CompletionItemKind.Variable,
              "memory": T.CompletionItemKind.Variable, "param": T.CompletionItemKind.Constant,
@@ -894,6 +1093,245 @@ def make_server():
     return server
 
 
-def serve() -> None:
-    """Run the server on stdin/stdout until the client says exit."""
-    make_server().start_io()
+# ---- framing: Content-Length headers that may be wrong ----------------------------------------
+_HEADER = re.compile(rb"content-(length|type)[ \t]*:", re.I)
+_JSON_OUTSIDE_STRINGS = frozenset(b" \t\r\n{}[],:-+.0123456789eEtrufalsn")
+MAX_MESSAGE = 64 * 1024 * 1024
+
+
+class Framer:
+    """Splits the client's byte stream into JSON-RPC messages.
+
+    The Content-Length header is read, but a message's end is where its JSON value ends (a
+    bracket-and-string scan of the body), so a length that is too small or too large costs no
+    message and leaves the stream in step: the next header is found where the value ends. A
+    body that is not JSON is skipped up to the next header. Each event is (kind, data): ("message",
+    bytes), or ("skipped", why) for the log.
+    """
+
+    def __init__(self):
+        self.buf = bytearray()
+        self._scan = None            # (body start, position reached, depth, in string, escaped)
+        self.skipped, self.why = 0, ""
+
+    def feed(self, data: bytes) -> list[tuple[str, object]]:
+        self.buf += data
+        out: list[tuple[str, object]] = []
+        while True:
+            ev = self._next()
+            if ev is None:
+                return out
+            out.append(ev)
+
+    def _resync(self, start: int, why: str):
+        """Drop bytes from the buffer up to the next header at or after ``start``; the event
+        for the log once a header is found (None: more data is needed to find one)."""
+        buf = self.buf
+        m = _HEADER.search(buf, start)
+        if m is not None:
+            cut = m.start()
+        else:
+            keep = next((k for k in range(min(15, len(buf)), 0, -1)
+                         if b"content-length".startswith(bytes(buf[-k:]).lower())
+                         or b"content-type".startswith(bytes(buf[-k:]).lower())), 0)
+            cut = max(min(start, len(buf)), len(buf) - keep)
+        del buf[:cut]
+        self._scan = None
+        self.skipped += cut
+        self.why = self.why or why
+        if m is None:
+            return None
+        ev = ("skipped", f"{self.why}; {self.skipped} bytes skipped up to the next header")
+        self.skipped, self.why = 0, ""
+        return ev
+
+    def _next(self):
+        buf = self.buf
+        if self._scan is None:
+            i = 0
+            while i < len(buf) and buf[i] in b" \t\r\n":
+                i += 1
+            del buf[:i]
+            if not buf:
+                return None
+            m = _HEADER.match(buf)
+            if m is None:
+                low = bytes(buf).lower()
+                if len(buf) < 16 and (b"content-length".startswith(low) or b"content-type".startswith(low)):
+                    return None         # the start of a header, not all here yet
+                return self._resync(1, "data that is not a message header")
+            if self.skipped:            # junk dropped before this header: say so once
+                ev = ("skipped", f"{self.why}; {self.skipped} bytes skipped up to the next header")
+                self.skipped, self.why = 0, ""
+                return ev
+            end = buf.find(b"\r\n\r\n")
+            if end < 0:
+                return self._resync(1, "a header that does not end") if len(buf) > 8192 else None
+            header = bytes(buf[:end]).decode("ascii", "replace")
+            lm = re.search(r"content-length[ \t]*:[ \t]*(-?\d{1,12})[ \t]*(\r\n|$)", header, re.I)
+            if lm is None:
+                return self._resync(1, f"a Content-Length that is not a number ({header.splitlines()[0][:60]!r})")
+            self.length = int(lm.group(1))
+            body = end + 4
+            while body < len(buf) and buf[body] in b" \t\r\n":
+                body += 1
+            self._scan = [body, body, 0, False, False]
+        body, i, depth, in_str, esc = self._scan
+        if i >= len(buf):
+            return None
+        if i == body and buf[i] not in b"{[":
+            return self._resync(body, f"a body that is not a JSON object (Content-Length {self.length})")
+        n = len(buf)
+        while i < n:
+            c = buf[i]
+            if in_str:
+                if esc:
+                    esc = False
+                elif c == 0x5C:
+                    esc = True
+                elif c == 0x22:
+                    in_str = False
+                elif c == 0x0A:
+                    return self._resync(i, "a JSON string broken off")
+            elif c == 0x22:
+                in_str = True
+            elif c in b"{[":
+                depth += 1
+            elif c in b"}]":
+                depth -= 1
+                if depth == 0:
+                    i += 1
+                    msg = bytes(buf[body:i])
+                    declared = self.length
+                    del buf[:i]
+                    self._scan = None
+                    if len(msg) != declared:
+                        return ("message", msg, f"Content-Length was {declared} but the message has "
+                                                f"{len(msg)} bytes; it was read as sent")
+                    return ("message", msg)
+            elif c not in _JSON_OUTSIDE_STRINGS:
+                return self._resync(i, f"a message broken off after {i - body} bytes (Content-Length "
+                                       f"{self.length})")
+            i += 1
+            if i - body > MAX_MESSAGE:
+                return self._resync(i, f"a message over {MAX_MESSAGE} bytes")
+        self._scan = [body, i, depth, in_str, esc]
+        return None
+
+
+def _dispatch(server, body: bytes, log) -> None:
+    """Hand one message to pygls; answer a request whose parameters do not fit the protocol
+    (a position of -1 or 2^31, a wrong type) with InvalidParams, and one that is not JSON
+    with a parse error, instead of dropping it."""
+    import json
+    from lsprotocol.types import ResponseError
+    proto = server.protocol
+    try:
+        raw = json.loads(body)
+    except ValueError as e:
+        log(f"a message that is not JSON ({e}); answered with a parse error")
+        proto._send_response(None, error=ResponseError(code=-32700, message=f"parse error: {e}"))
+        return
+    if not isinstance(raw, dict):
+        proto._send_response(None, error=ResponseError(code=-32600, message="a message must be a JSON object"))
+        return
+    try:
+        message = json.loads(body, object_hook=proto.structure_message)
+    except Exception as e:
+        cause = e.__cause__ or e
+        detail = _validation_text(cause)
+        rid = raw.get("id")
+        if "method" in raw and isinstance(rid, (int, str)) and not isinstance(rid, bool):
+            proto._send_response(rid, error=ResponseError(
+                code=-32602, message=f"invalid parameters for {raw.get('method')}: {detail}"))
+        log(f"ignored a {raw.get('method', 'message')!s:.60} with invalid parameters: {detail}")
+        return
+    proto.handle_message(message)
+
+
+def _validation_text(e: BaseException) -> str:
+    parts = []
+
+    def walk(x):
+        subs = getattr(x, "exceptions", None)
+        if subs:
+            for s in subs:
+                walk(s)
+        else:
+            parts.append(str(x))
+    walk(e)
+    text = "; ".join(p for p in parts if p)[:300]
+    return text or type(e).__name__
+
+
+def serve(stdin=None, stdout=None) -> None:
+    """Run the server on stdin/stdout until the client says exit (or closes the stream).
+
+    The framing is this module's (:class:`Framer`), not pygls': a wrong Content-Length is
+    logged (stderr and window/logMessage) and the stream stays in step."""
+    import asyncio
+    import sys
+    import threading
+
+    from lsprotocol import types as T
+    from pygls.io_ import StdoutWriter
+
+    server = make_server()
+    stdin = stdin or sys.stdin.buffer
+    stdout = stdout or sys.stdout.buffer
+    server._stop_event = threading.Event()
+    server.protocol.set_writer(StdoutWriter(stdout))
+
+    def log(text: str):
+        print(f"endocrine lsp: {text}", file=sys.stderr, flush=True)
+        try:
+            server.window_log_message(T.LogMessageParams(type=T.MessageType.Warning, message=f"endocrine lsp: {text}"))
+        except Exception:
+            pass
+
+    def read_some() -> bytes:
+        read1 = getattr(stdin, "read1", None)
+        return read1(65536) if read1 is not None else os.read(stdin.fileno(), 65536)
+
+    async def loop():
+        framer = Framer()
+        ev_loop = asyncio.get_running_loop()
+        chunks: asyncio.Queue = asyncio.Queue()
+
+        def reader():                   # a daemon thread: a blocked read never holds up the exit
+            while True:
+                try:
+                    data = read_some()
+                except (OSError, ValueError):
+                    data = b""
+                ev_loop.call_soon_threadsafe(chunks.put_nowait, data)
+                if not data:
+                    return
+
+        threading.Thread(target=reader, daemon=True, name="endocrine-lsp-stdin").start()
+        while not server._stop_event.is_set():
+            data = await chunks.get()
+            if not data:
+                if framer.buf.strip():
+                    log(f"the client closed the stream in the middle of a message ({len(framer.buf)} bytes); "
+                        "exiting")
+                break
+            for ev in framer.feed(data):
+                if ev[0] == "skipped":
+                    log(f"bad framing: {ev[1]}")
+                    continue
+                if len(ev) > 2:
+                    log(f"bad framing: {ev[2]}")
+                try:
+                    _dispatch(server, ev[1], log)
+                except Exception as e:       # never let one message end the server
+                    log(f"a message could not be handled: {type(e).__name__}: {e}")
+
+    try:
+        asyncio.run(loop())
+    except BrokenPipeError:
+        print("endocrine lsp: the connection to the editor is lost; exiting", file=sys.stderr)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        server.shutdown()

@@ -280,10 +280,10 @@ def test_completion(server):
     res = server.result("textDocument/completion", {"textDocument": {"uri": u}, "position": end})
     items = {i["label"]: i for i in res["items"]}
     assert "stress" in items and "calm" in items and "gamma" in items        # names, imported ones too
-    assert "search" in items and items["search"]["detail"] == "state: random_walk"
     assert "delivered" in items and "host input: bool" in items["delivered"]["detail"]   # from the profile
-    assert "go_home" in items                                                 # a behaviour of the host
-    assert "when" in items and items["when"]["kind"] == 14                    # keywords
+    assert "if" in items and items["if"]["kind"] == 14                        # words of an expression
+    # an expression holds values: no states, behaviours or words that start a definition
+    assert not {"search", "go_home", "model", "import", "hormone", "when"} & set(items)
     for f in FUNCTIONS:                                                        # builtins with signatures
         assert f in items and "(" in items[f]["detail"], f
     assert items["weight_for"]["detail"] == "weight_for(sat, decay, max_stimulus)"
@@ -301,6 +301,14 @@ def test_completion(server):
                                                     "position": pos(text, "wander: ", offset=8)})
     labels = {i["label"] for i in res["items"]}
     assert {"random_walk", "go_home", "idle"} <= labels and "stress" not in labels
+    # at the start of a line, the words that start a definition and the states (transitions)
+    text = MAIN + "\n"
+    server.notify("textDocument/didChange", {"textDocument": {"uri": u, "version": 4}, "contentChanges": [{"text": text}]})
+    res = server.result("textDocument/completion", {"textDocument": {"uri": u},
+                                                    "position": {"line": text.count("\n"), "character": 0}})
+    items = {i["label"]: i for i in res["items"]}
+    assert {"hormone", "param", "states", "import"} <= set(items) and items["search"]["detail"] == "state: random_walk"
+    assert "stress" not in items and "relevance" not in items
 
 
 def test_signature_help(server):
