@@ -1011,8 +1011,8 @@ def make_server():
         try:
             found = ws.references(*pos(params.text_document.uri, params.position), inc)
         except ValueError as e:
-            from pygls.exceptions import JsonRpcRequestFailed
-            raise JsonRpcRequestFailed(str(e)) from None
+            from pygls.exceptions import JsonRpcInvalidRequest
+            raise JsonRpcInvalidRequest(str(e)) from None
         return [loc(s) for s in found]
 
     kinds = {"hormone": T.CompletionItemKind.Variable, "let": T.CompletionItemKind.Variable,
