@@ -80,13 +80,18 @@ INPUTS = (
     Value("at_nest", "bool", "the robot is inside the nest region (its centre on the nest floor)", F),
     Value("delivered", "bool", "the robot deposited an item at the nest this tick", F),
     Value("picked_up", "bool", "the robot picked up an item this tick", F),
-    Value("demand", "float", "D(t) = I_T/t_T - (I_c+1)/t (Eq. 6.2), items per second; meaningful while at the nest",
+    Value("demand", "float", "D(t) = I_T/t_T - (I_c+1)/t (Eq. 6.2), items per second or per tick (the scenario's "
+          "demand.time_unit); meaningful while at the nest",
           F, range=(-100.0, 100.0)),
     Value("speed_now", "float", "the robot's actual speed", F, unit="cm/s", range=(0.0, 60.0)),
     Value("floor", "area", "the area whose floor the robot is on (when outside the nest)", FA),
     Value("in_area", "bool", "the robot is inside some foraging area (not in the nest)", FA),
     Value("obstacle", "bool", "a non-robot obstacle (a wall) is within the scenario's avoid_range (50 cm)", M),
     Value("swarm_size", "int", "N, the number of robots in the swarm (Eq. 3.3)", M, range=(1.0, 1000.0)),
+    Value("area_demand", "float", "D(t) of Eq. 6.2 for one area (Section 6.4.2): I_c counts only the items taken "
+          "from the area the robot's target_area output names (the swarm-wide demand without that output), "
+          "I_T is the scenario's demand.area_target share of the target; meaningful while at the nest",
+          FA, range=(-100.0, 100.0)),
 )
 
 OUTPUTS = (

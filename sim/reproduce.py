@@ -145,6 +145,7 @@ class Study:
     scalability: bool = False                              # a numeric table per swarm size
     #: further alarms, from the study's results: (the chapter's folder, its finals) -> flags
     checks: object = None
+    readings: bool = False   # run under every reading of models/<ch>/readings.toml (--readings)
 
 
 #: sweeps stop a point's replicates once its mean is consistent (Robinson's test, spec section 5):
@@ -363,36 +364,51 @@ WEAR_DISTANCE_CM = {"run": 35.0 * 500 * 1.0, "thesis": 175000.0}
 
 
 def chapter6(quick: bool, reps: int | None, wear: str = "run") -> tuple[list[Study], list[str]]:
+    """Chapter 6's protocol (methods.md Sections 6.2-6.5): every system over the item targets
+    10..150 in each environment the text tested it in, coloured by the share of the target met."""
     studies = []
     targets = [50, 100] if quick else list(range(10, 151, 10))
-    R = reps or (3 if quick else 36)
+    R = reps or (3 if quick else 36)          # Section 6.2.4: at least 36 replicates
+    Rs = reps or (3 if quick else 20)         # Section 6.3.1: 20 trials for the sleep system
     t = _ticks(quick, 5000)
+
+    def per_target(name, model, scen):
+        return Sweep(name=name, model=M(model), scenario=f"ch6/{scen}", param="set.demand.target_items",
+                     values=targets, ticks=t)
+
+    # Section 6.2.4, Figures 6.7 and 6.8: speed hormone, static 35 cm/s, engineered adaptation
     for env in ("square", "funnels"):
-        sweeps = [Sweep(name=name, model=M(model), scenario=f"ch6/{env}", param="set.demand.target_items", values=targets,
-                        ticks=t) for name, model in (("speed", "ch6/speed.endo"), ("static", "ch6/static_speed.endo"),
-                                                    ("engineered", "ch6/adaptive_speed.endo"))]
+        sweeps = [per_target(name, model, env) for name, model in (
+            ("speed", "ch6/speed.endo"), ("static", "ch6/static_speed.endo"), ("engineered", "ch6/adaptive_speed.endo"))]
         studies.append(Study(f"speed_{env}", f"Speed regulation in {env}: FPE per item target",
                              Experiment(name=f"ch6_speed_{env}", replicates=R, seed=6, sweeps=sweeps),
                              compare=[(f"speed={k}", f"static={k}", "food_per_energy", True) for k in targets] +
                                      [(f"speed={k}", f"engineered={k}", "food_per_energy", True) for k in targets],
-                             boxes=["food_per_energy"], targets=True))
-    Rs = reps or (3 if quick else 20)
-    studies.append(Study("sleep", "The new sleep hormone with speed, and alone (square, target 100)",
-                         Experiment(name="ch6_sleep", replicates=Rs, seed=6, conditions=[
-                             Condition(name="speed", model=M("ch6/speed.endo"), scenario="ch6/square", ticks=t),
-                             Condition(name="speed_sleep", model=M("ch6/speed_sleep.endo"), scenario="ch6/square", ticks=t),
-                             Condition(name="sleep", model=M("ch6/sleep.endo"), scenario="ch6/square", ticks=t)]),
-                         compare=[("speed_sleep", "speed", "food_per_energy", True)], boxes=["food_per_energy"]))
+                             boxes=["food_per_energy", "target_pct"], targets=True, readings=True))
+    # Sections 6.3.1-6.3.2, Figures 6.10-6.12: the sleep system alone and with the speed hormone,
+    # in both environments
+    for env in ("square", "funnels"):
+        studies.append(Study(f"sleep_{env}", f"The new sleep hormone alone and with speed in {env}: FPE per item target",
+                             Experiment(name=f"ch6_sleep_{env}", replicates=Rs, seed=6, sweeps=[
+                                 per_target("sleep", "ch6/sleep.endo", env),
+                                 per_target("speed_sleep", "ch6/speed_sleep.endo", env)]),
+                             compare=[(f"speed_sleep={k}", f"sleep={k}", "food_per_energy", True) for k in targets],
+                             boxes=["food_per_energy", "target_pct"], targets=True, readings=True))
+    # Sections 6.4.2-6.4.3, Figures 6.13-6.17: preference alone, + sleep, + speed, + both, in the
+    # two-terrain arena; Figure 6.13 is the share of robots in their best area (correct_pct)
     combos = [("preference", "ch5/hibas.endo"), ("pref_sleep", "ch6/pref_sleep.endo"),
               ("pref_speed", "ch6/pref_speed.endo"), ("amalgamation", "ch6/amalgamation.endo")]
-    for scen in ("two_terrain", "two_terrain_funnels"):
-        studies.append(Study(f"combinations_{scen}", f"Preference combinations in {scen} (target 100)",
-                             Experiment(name=f"ch6_comb_{scen}", replicates=R, seed=6, conditions=[
-                                 Condition(name=n, model=M(p), scenario=f"ch6/{scen}", ticks=t) for n, p in combos]),
-                             compare=[("amalgamation", "preference", "food_per_energy", True),
-                                      ("pref_sleep", "preference", "food_per_energy", True),
-                                      ("pref_speed", "preference", "food_per_energy", True)],
-                             boxes=["food_per_energy", "target_pct"]))
+    Rc = reps or (3 if quick else 20)
+    for scen, what in (("two_terrain", "Preference combinations in two terrains"),
+                       ("two_terrain_funnels", "Preference combinations in two terrains with obstacles (Section 6.4.5)")):
+        studies.append(Study(f"combinations_{scen}", f"{what}: FPE per item target",
+                             Experiment(name=f"ch6_comb_{scen}", replicates=Rc, seed=6, sweeps=[
+                                 per_target(n, p, scen) for n, p in combos]),
+                             compare=[(f"{n}={k}", f"preference={k}", "food_per_energy", True)
+                                      for n in ("pref_sleep", "pref_speed", "amalgamation") for k in targets] +
+                                     [(f"pref_speed={k}", f"preference={k}", "correct_pct", True) for k in targets],
+                             boxes=["food_per_energy", "target_pct", "correct_pct"], targets=True,
+                             readings=(scen == "two_terrain")))
     sizes = [12, 24] if quick else list(range(12, 61, 6))
     studies.append(Study("scalability", "Amalgamation scalability (two terrains, target 100)",
                          Experiment(name="ch6_scal", replicates=R, seed=6, conditions=[
@@ -401,13 +417,23 @@ def chapter6(quick: bool, reps: int | None, wear: str = "run") -> tuple[list[Stu
     losses = [0.0, 0.5] if quick else [0.0, 0.1, 0.25, 0.5, 0.75, 1.0]
     dist = WEAR_DISTANCE_CM[wear]
     zetas = [0.0 if l == 0 else dist / l for l in losses]
-    studies.append(Study("wear", f"Wear (Eq. 6.10): speed loss after {dist / 100:g} m, amalgamation, target 120",
+    studies.append(Study("wear", f"Wear (Eq. 6.10): speed loss after {dist / 100:g} m, amalgamation, target 120; "
+                                 "A-test of each zeta against no wear",
                          Experiment(name="ch6_wear", replicates=R, seed=6, sweeps=[
                              Sweep(name="zeta", model=M("ch6/amalgamation.endo"), scenario="ch6/two_terrain_wear",
                                    param="set.robots.wear_zeta", values=zetas, ticks=t)]),
                          sweep=("zeta", "robots.wear_zeta", 0.0, "food_per_energy")))
-    return studies, ["Chapter 6 sweeps the item target 10..150 through the scenario's demand.target_items.",
-                     "The host gives one swarm-wide demand; the thesis used one demand value per area.",
+    return studies, ["Chapter 6 sweeps the item target 10..150 through the scenario's demand.target_items; each box is "
+                     "coloured by the median share of the target met (green 100%, red below 70%, as the thesis' figures).",
+                     "Eq. 6.2 with t and t_T in ticks (demand.time_unit = \"tick\": 't is the current time step'); "
+                     "each arena holds 200 items (the text gives no number); docs/fidelity/ch6.md lists every reading.",
+                     "In the two-terrain arena each robot reads the demand of the area it chose (Section 6.4.2: one "
+                     "demand per area, I_c counting that area's items, I_T the whole target).",
+                     f"Replicates: {R} for the speed systems, scalability and wear (Section 6.2.4: at least 36), {Rs} "
+                     f"for the sleep system and speed + sleep (Section 6.3.1: 20), {Rc} for the preference combinations "
+                     "(the text gives none).",
+                     "The obstacle study (Section 6.4.5, Figure 6.20) runs every preference combination, not only the "
+                     "amalgamation the text ran, so that each can be compared with preference alone.",
                      f"Wear: zeta = {dist:g} cm / loss for an expected loss of "
                      f"{', '.join(f'{100 * l:g}' for l in losses)}% after {dist / 100:g} m" +
                      (" (the distance one robot covers at 35 cm/s in a 500 s run; --thesis-wear for the thesis' 1.75 km)."

@@ -149,7 +149,7 @@ class Simulation:
                 problems.append(f"input '{s.name}': host '{m.host}' provides {', '.join(sorted(offer['inputs']))}")
             elif s.name in ("floor", "in_area") and not sc.areas:
                 problems.append(f"input '{s.name}': scenario '{sc.name}' has no foraging areas")
-            elif s.name == "demand" and sc.demand.target_items <= 0:
+            elif s.name in ("demand", "area_demand") and sc.demand.target_items <= 0:
                 problems.append(f"input 'demand': scenario '{sc.name}' sets no item target ([demand] target_items)")
         for o in L.outputs:
             if o.name not in offer["outputs"]:
@@ -248,7 +248,10 @@ class Simulation:
             turn_p=sc.random_walk.turn_probability, max_turn=math.radians(sc.random_walk.max_turn),
             fcell=fcell, fnx=grid(fcell)[0], fny=grid(fcell)[1], ccell=ccell, cnx=grid(ccell)[0], cny=grid(ccell)[1],
             icell=icell, inx=grid(icell)[0], iny=grid(icell)[1], mnx=grid(E.MAP_CELL)[0], mny=grid(E.MAP_CELL)[1],
-            nareas=len(areas))
+            nareas=len(areas),
+            demand_ut={"s": 1.0, "tick": 0.1, "tick_s": 0.1}[sc.demand.time_unit],
+            demand_utt={"s": 1.0, "tick": 0.1, "tick_s": 1.0}[sc.demand.time_unit],
+            area_share=1.0 if sc.demand.area_target == "full" or not areas else 1.0 / len(areas))
         self.S = E.Settings(**{k: (int(v) if k in E.INT_SETTINGS else float(v)) for k, v in settings.items()})
         convex = _convex(pts)          # line of sight need not test a convex boundary's edges
         self.W = E.World(

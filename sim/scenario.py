@@ -165,6 +165,13 @@ class Energy(_S):
 class Demand(_S):
     target_items: int = Field(0, ge=0)
     allotted_s: float = Field(500.0, gt=0)
+    # Eq. 6.2 calls t "the current time step" and t_T "the end time for the allotted period"
+    # without units: "s" (both in seconds, D in items per second), "tick" (both in ticks, D in
+    # items per tick: a tenth of "s"), "tick_s" (t in ticks, t_T in seconds)
+    time_unit: Literal["s", "tick", "tick_s"] = Field("s", description="units of t and t_T in Eq. 6.2")
+    # the per-area demand (host input area_demand, Section 6.4.2): I_c counts the items of the
+    # robot's area only; I_T is the whole target ("full") or the target over the number of areas
+    area_target: Literal["full", "split"] = Field("full", description="I_T of each area's demand")
 
 
 class RandomWalk(_S):

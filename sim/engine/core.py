@@ -18,11 +18,11 @@ from ..host import BEHAVIOURS, HOST_INPUTS, HOST_OUTPUTS
 
 # host input rows, output slots, behaviour ids: the names of sim/host.py, in its order
 (I_AVOIDING, I_COLLISION, I_ITEM_VISIBLE, I_HOLDING, I_AT_NEST, I_DELIVERED, I_PICKED_UP, I_DEMAND,
- I_SPEED_NOW, I_FLOOR, I_IN_AREA, I_OBSTACLE, I_SWARM_SIZE) = range(len(HOST_INPUTS))
+ I_SPEED_NOW, I_FLOOR, I_IN_AREA, I_OBSTACLE, I_SWARM_SIZE, I_AREA_DEMAND) = range(len(HOST_INPUTS))
 O_SPEED, O_LEFT, O_RIGHT, O_TARGET_AREA = range(len(HOST_OUTPUTS))
 (B_RANDOM_WALK, B_APPROACH, B_GO_HOME, B_IDLE, B_GO_TO_AREA, B_STEER, B_WALL_FOLLOW,
  B_AVOID) = range(len(BEHAVIOURS))
-assert HOST_INPUTS[I_SWARM_SIZE] == "swarm_size" and HOST_OUTPUTS[O_TARGET_AREA] == "target_area"
+assert HOST_INPUTS[I_SWARM_SIZE] == "swarm_size" and HOST_INPUTS[I_AREA_DEMAND] == "area_demand" and HOST_OUTPUTS[O_TARGET_AREA] == "target_area"
 assert BEHAVIOURS[B_AVOID] == "avoid"
 
 MAP_CELL = 0.15   # the 15 cm rule of the Chapter 3 metric
@@ -46,6 +46,9 @@ SETTINGS = (
     "turn_p", "max_turn",
     # grids: cell sizes and counts (robots, messages, items, map points)
     "fcell", "fnx", "fny", "ccell", "cnx", "cny", "icell", "inx", "iny", "mnx", "mny", "nareas",
+    # Eq. 6.2's time units: seconds per unit of t and of t_T (scenario demand.time_unit); the
+    # share of the item target each area's demand asks for (1, or 1 / areas: demand.area_target)
+    "demand_ut", "demand_utt", "area_share",
 )
 Settings = namedtuple("Settings", SETTINGS)
 INT_SETTINGS = {"has_nest", "nest_open_b", "nest_open_r", "nest_open_t", "nest_open_l", "max_msgs", "settle_ticks", "energy_poly", "respawn", "items_total", "stop", "fnx", "fny",
@@ -84,7 +87,10 @@ Rep = namedtuple("Rep", [
 # CT_ITEMS_VERSION: bumped whenever what a camera could see changes (an item picked up, freed or
 # moved, a wall removed), so a robot that has not moved reuses what it saw
 CT_DELIVERED, CT_ACTIVE, CT_STOP_TICK, CT_NMAP, CT_NMSG, CT_DROPPED, CT_ITEMS_DIRTY, CT_ITEMS_VERSION = range(8)
-N_COUNTERS = 8
+# CT_AREA_DELIVERED + a: items delivered that were placed in area a (the per-area demand, Section 6.4.2)
+CT_AREA_DELIVERED = 8
+MAX_AREAS = 16
+N_COUNTERS = CT_AREA_DELIVERED + MAX_AREAS
 
 GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 

@@ -23,7 +23,7 @@ from .energy import charge_in
 from .events import apply_events
 from .metrics import finished, record, record_point
 from .physics import deposit, free_in, pick_up, wheels
-from .sensing import gather_inputs, sense
+from .sensing import area_demand, gather_inputs, sense
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
@@ -188,6 +188,8 @@ def _run(kernel, W, S, R, F, I, X, O, EP, EN, off, fam, P, xmap, omap, bmap, ev_
                 apply_events(W, S, R, t, ev_tick, ev_kind, ev_a, ev_b, start_rect)
                 break
         sense(W, S, R, t, need_msgs)
+        if S.nareas > 0:
+            area_demand(S, HX, counters, t, O, omap)
         gather_inputs(HX, xmap, X)
         kernel(n, t, P, F, I, X, O, EP, EN, off, fam, msg_off, msg_src, msg_dist, msg_bear, err)
         if err[3] != 0:

@@ -7,7 +7,7 @@ import math
 
 from numba import njit
 
-from .core import CT_DELIVERED, CT_ITEMS_DIRTY, CT_ITEMS_VERSION, rand, region_at, seg_point
+from .core import CT_AREA_DELIVERED, CT_DELIVERED, CT_ITEMS_DIRTY, CT_ITEMS_VERSION, rand, region_at, seg_point
 
 NO_TURN, SOFT_TURN, HARD_TURN = 0, 1, 2
 
@@ -105,6 +105,8 @@ def deposit(W, S, R, i, tick):
     R.carry[i] = -1
     R.delivered_ev[i] = True
     R.counters[CT_DELIVERED] += 1
+    if R.item_area[it] >= 0:
+        R.counters[CT_AREA_DELIVERED + R.item_area[it]] += 1
     if S.respawn and respawn_item(W, S, R, it, tick):
         R.item_state[it] = 0
         R.counters[CT_ITEMS_DIRTY] = 1

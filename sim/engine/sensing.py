@@ -12,9 +12,9 @@ import math
 
 from numba import njit
 
-from .core import (CT_ACTIVE, CT_DELIVERED, CT_DROPPED, CT_ITEMS_DIRTY, CT_ITEMS_VERSION, CT_NMSG, I_AT_NEST, I_AVOIDING,
+from .core import (CT_ACTIVE, CT_AREA_DELIVERED, CT_DELIVERED, CT_DROPPED, CT_ITEMS_DIRTY, CT_ITEMS_VERSION, CT_NMSG, I_AT_NEST, I_AVOIDING,
                    I_COLLISION, I_DELIVERED, I_DEMAND, I_FLOOR, I_HOLDING, I_IN_AREA, I_ITEM_VISIBLE, I_OBSTACLE,
-                   I_PICKED_UP, I_SPEED_NOW, I_SWARM_SIZE, build_grid, in_nest, region_in,
+                   I_PICKED_UP, I_SPEED_NOW, I_SWARM_SIZE, I_AREA_DEMAND, O_TARGET_AREA, build_grid, in_nest, region_in,
                    seg_point, segments_cross, wrap)
 
 
@@ -31,7 +31,7 @@ def sense(W, S, R, tick, need_msgs):
     t_s = max(tick * S.dt, S.dt)
     demand = 0.0
     if S.demand_t > 0:
-        demand = S.demand_t / S.allot - (R.counters[CT_DELIVERED] + 1) / t_s
+        demand = S.demand_t / (S.allot / S.demand_utt) - (R.counters[CT_DELIVERED] + 1) / (t_s / S.demand_ut)
     demand = max(-100.0, min(100.0, demand))
     walls, wall_on = W.walls, R.wall_on
     xs, ys, ths, active = R.x, R.y, R.th, R.active
@@ -284,6 +284,28 @@ def _clear_boxed(walls, wall_on, wbox, los_walls, x1, y1, x2, y2):
         if wall_on[k] and segments_cross(x1, y1, x2, y2, walls[k, 0], walls[k, 1], walls[k, 2], walls[k, 3]):
             return False
     return True
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def area_demand(S, HX, counters, tick, O, omap):
+    """The host input ``area_demand``: Eq. 6.2 for the area each robot's ``target_area`` output
+    named on the previous tick, counting only the items taken from that area (Section 6.4.2);
+    without that output, the swarm-wide demand."""
+    n = HX.shape[1]
+    if S.demand_t <= 0:
+        for i in range(n):
+            HX[I_AREA_DEMAND, i] = 0.0
+        return
+    t_u = max(tick * S.dt, S.dt) / S.demand_ut
+    rate = S.area_share * S.demand_t / (S.allot / S.demand_utt)
+    for i in range(n):
+        if omap[O_TARGET_AREA] >= 0:
+            a = int(O[omap[O_TARGET_AREA], i])
+            got = counters[CT_AREA_DELIVERED + a] if 0 <= a < S.nareas else 0
+        else:
+            got = counters[CT_DELIVERED]
+        d = rate - (got + 1) / t_u
+        HX[I_AREA_DEMAND, i] = max(-100.0, min(100.0, d))
 
 
 @njit(cache=True, nogil=True, error_model='numpy')

@@ -1,0 +1,70 @@
+"""Chapter 6: the speed hormone under each reading of the open points, side by side (small counts).
+
+    python docs/fidelity/ch6_readings.py [REPS]      # prints a Markdown table
+
+For each reading (models/ch6/readings.toml) and item target, REPS replicates of the speed system
+and of the static-speed baseline (same seeds); replicate 0 of the speed system is traced for
+every robot, giving the share of trips that leave the nest with D > 0 and of robot-ticks with
+H_s > 10 (the speed above 35 cm/s)."""
+from __future__ import annotations
+
+import sys
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+import endocrine
+from endocrine.sim.experiment import scenario_with
+
+ROOT = Path(__file__).resolve().parents[2]
+READINGS = tomllib.loads((ROOT / "models/ch6/readings.toml").read_text())["reading"]
+SPEED_POINTS = {"default", "demand_seconds", "demand_tick_s", "items_150", "items_100", "demand_every_tick",
+                "speed_unclamped_below", "collision_50cm"}
+
+
+def one(reading, env, target, reps, seed=11):
+    sets = {"demand.target_items": target, **reading.get("set", {})}
+    sc = scenario_with(f"ch6/{env}", sets)
+    out = {}
+    for name in ("speed", "static_speed"):
+        model = ROOT / f"models/ch6/{name}.endo"
+        declared = {p for p in ("read_demand_every_tick", "H_s_min")}
+        params = {k: v for k, v in reading.get("params", {}).items() if k in declared}
+        r = endocrine.run(str(model), sc, trials=reps, seed=seed, params=params, workers=2,
+                          trace=(name == "speed"))
+        out[name] = r
+    tr = out["speed"].trace
+    df = tr if hasattr(tr, "columns") else tr.to_dataframe().reset_index()
+    leave = df.sort_values(["robot", "tick"])
+    nest = leave["input:at_nest"].to_numpy()
+    rob = leave["robot"].to_numpy()
+    dem = leave["memory:trip_demand"].to_numpy()
+    leaving = (nest[:-1] == 1) & (nest[1:] == 0) & (rob[:-1] == rob[1:])
+    trips_pos = float(np.mean(dem[1:][leaving] > 0)) if leaving.any() else float("nan")
+    hs_on = float(np.mean(leave["speed_h"].to_numpy() > 10))
+    fs, fb = out["speed"].final, out["static_speed"].final
+    same = sorted(fs.food_per_energy) == sorted(fb.food_per_energy)
+    return dict(trips_pos=trips_pos, hs_on=hs_on, speed_items=float(np.median(fs.items_delivered)),
+                static_items=float(np.median(fb.items_delivered)), speed_fpe=float(np.median(fs.food_per_energy)),
+                static_fpe=float(np.median(fb.food_per_energy)), same=same)
+
+
+def main():
+    reps = int(sys.argv[1]) if len(sys.argv) > 1 else 5
+    print("| reading | arena | target | trips leaving with D > 0 | robot-ticks H_s > 10 | items speed / static | "
+          "FPE speed / static | identical |")
+    print("|---|---|---:|---:|---:|---|---|---|")
+    for rd in READINGS:
+        if rd["name"] not in SPEED_POINTS:
+            continue
+        for env in ("square", "funnels"):
+            for target in (50, 100, 150):
+                r = one(rd, env, target, reps)
+                print(f"| {rd['name']} | {env} | {target} | {100 * r['trips_pos']:.0f}% | {100 * r['hs_on']:.0f}% | "
+                      f"{r['speed_items']:g} / {r['static_items']:g} | {r['speed_fpe']:.4f} / {r['static_fpe']:.4f} | "
+                      f"{'yes' if r['same'] else 'no'} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
