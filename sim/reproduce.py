@@ -58,8 +58,9 @@ EXPLANATIONS = [
      "At this item target the swarm delivers faster than the demand asks while driving at 35 cm/s, so "
      "D (Eq. 6.2) is negative whenever a robot leaves the nest, the speed hormone stays at 0 and the speed "
      "system drives at the static 35 cm/s: the two conditions are the same runs (seen in traces of the "
-     "speed hormone and the demand, e.g. target 100 in the square arena: D from -1.8 to -0.08, H_s = 0 "
-     "throughout)."),
+     "speed hormone and the demand, e.g. target 100 in the square arena, seed 1: D from -0.98 to -0.015 items "
+     "per tick, H_s = 0 throughout; docs/fidelity/ch6.md). The static swarm meets every target up to about "
+     "110 of the 200 items ahead of schedule: the speed hormone is designed to keep the efficient speed then."),
     ("ch4", r"^octagon: the timer tuned for 20 robots scored 0\.136 in the GA's trials", "full",
      "The GA (seed 20) stopped after 5 generations on its first population's luckiest individual (Th_A = 526, "
      "Th_S = 1418: 0.136 on its 3 trials, 0.017 mean on 10 fresh seeds): no offspring beat that lucky score, "
@@ -383,7 +384,8 @@ def chapter6(quick: bool, reps: int | None, wear: str = "run") -> tuple[list[Stu
         studies.append(Study(f"speed_{env}", f"Speed regulation in {env}: FPE per item target",
                              Experiment(name=f"ch6_speed_{env}", replicates=R, seed=6, sweeps=sweeps),
                              compare=[(f"speed={k}", f"static={k}", "food_per_energy", True) for k in targets] +
-                                     [(f"speed={k}", f"engineered={k}", "food_per_energy", True) for k in targets],
+                                     [(f"speed={k}", f"engineered={k}", "food_per_energy", True) for k in targets] +
+                                     [(f"speed={k}", f"engineered={k}", "target_pct", True) for k in targets],
                              boxes=["food_per_energy", "target_pct"], targets=True, readings=True))
     # Sections 6.3.1-6.3.2, Figures 6.10-6.12: the sleep system alone and with the speed hormone,
     # in both environments

@@ -1,6 +1,8 @@
 """Chapter 6: the speed hormone under each reading of the open points, side by side (small counts).
 
-    python docs/fidelity/ch6_readings.py [REPS]      # prints a Markdown table
+    python docs/fidelity/ch6_readings.py [REPS]              # the speed readings (Markdown table)
+    python docs/fidelity/ch6_readings.py REPS engineered     # speed, static, engineered per target
+    python docs/fidelity/ch6_readings.py REPS sleep          # the sleep system's readings
 
 For each reading (models/ch6/readings.toml) and item target, REPS replicates of the speed system
 and of the static-speed baseline (same seeds); replicate 0 of the speed system is traced for
@@ -50,8 +52,45 @@ def one(reading, env, target, reps, seed=11):
                 static_fpe=float(np.median(fb.food_per_energy)), same=same)
 
 
+def engineered(reps, seed=11):
+    print("| target | system | unit | items | FPE | stop tick | mean commanded speed outside the nest |")
+    print("|---:|---|---|---:|---:|---:|---:|")
+    for target in (80, 120, 150):
+        for m in ("speed", "static_speed", "adaptive_speed"):
+            for unit in ("tick", "s"):
+                sc = scenario_with("ch6/square", {"demand.target_items": target, "demand.time_unit": unit})
+                r = endocrine.run(str(ROOT / f"models/ch6/{m}.endo"), sc, trials=reps, seed=seed, workers=2, trace=True)
+                tr = r.trace
+                df = tr if hasattr(tr, "columns") else tr.to_dataframe().reset_index()
+                out = df[df["input:at_nest"] == 0]
+                f = r.final
+                print(f"| {target} | {m} | {unit} | {np.median(f.items_delivered):g} | {np.median(f.food_per_energy):.4f} | "
+                      f"{np.median(f.stop_tick):g} | {out['output:speed'].mean():.1f} |", flush=True)
+
+
+def sleep(reps, seed=11):
+    names = {"default", "sleep_no_check_after_deposit", "sleep_init_settling", "sleep_sat_100", "demand_seconds"}
+    print("| target | model | reading | items | FPE | rest | search |")
+    print("|---:|---|---|---:|---:|---:|---:|")
+    for target in (50, 100, 150):
+        for rd in READINGS:
+            if rd["name"] not in names:
+                continue
+            for m in ("sleep", "speed_sleep"):
+                sc = scenario_with("ch6/square", {"demand.target_items": target, **rd.get("set", {})})
+                declared = {"sleep_check_after_deposit", "sleep_init", "hunger_init", "H_sat_sleep"}
+                params = {k: v for k, v in rd.get("params", {}).items() if k in declared}
+                f = endocrine.run(str(ROOT / f"models/ch6/{m}.endo"), sc, trials=reps, seed=seed, workers=2,
+                                  params=params).final
+                print(f"| {target} | {m} | {rd['name']} | {np.median(f.items_delivered):g} | "
+                      f"{np.median(f.food_per_energy):.4f} | {100 * np.median(f['time:rest']):.0f}% | "
+                      f"{100 * np.median(f['time:search']):.0f}% |", flush=True)
+
+
 def main():
     reps = int(sys.argv[1]) if len(sys.argv) > 1 else 5
+    if len(sys.argv) > 2:
+        return {"engineered": engineered, "sleep": sleep}[sys.argv[2]](reps)
     print("| reading | arena | target | trips leaving with D > 0 | robot-ticks H_s > 10 | items speed / static | "
           "FPE speed / static | identical |")
     print("|---|---|---:|---:|---:|---|---|---|")

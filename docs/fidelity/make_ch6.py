@@ -68,9 +68,14 @@ def main():
     plt.close(fig)
 
     from test_dynamics_ch6 import _crowded
-    res, tr = trace("models/ch6/speed.endo", _crowded(2000), robots=8, ticks=2500, seed=3, which=(0, 1))
+    res, tr = trace("models/ch6/speed.endo", _crowded(600, 20), robots=8, ticks=2500, seed=3, which=range(8))
+    # the two robots that leave the nest most often (the test's scene: items 20, target 600)
+    trips = {r: int(((g["input:at_nest"].to_numpy()[:-1] == 1) & (g["input:at_nest"].to_numpy()[1:] == 0)).sum())
+             for r, g in tr.items()}
+    show = sorted(trips, key=lambda r: -trips[r])[:2]
+    print("crowded box, trips per robot:", trips)
     fig, axes = plt.subplots(2, 1, figsize=(9, 7))
-    for ax, r in zip(axes, (0, 1)):
+    for ax, r in zip(axes, show):
         speed_panel(ax, tr[r], f"Speed system, robot {r}, crowded 4 m box, 8 robots, behind schedule (seed 3)")
         print(f"crowded box, robot {r}: H_s max {tr[r]['speed_h'].max():.1f}, H_r max {tr[r]['return_h'].max():.1f}")
     fig.tight_layout()
