@@ -61,6 +61,22 @@ EXPLANATIONS = [
      "speed hormone and the demand, e.g. target 100 in the square arena, seed 1: D from -0.98 to -0.015 items "
      "per tick, H_s = 0 throughout; docs/fidelity/ch6.md). The static swarm meets every target up to about "
      "110 of the 200 items ahead of schedule: the speed hormone is designed to keep the efficient speed then."),
+    ("ch6", r"^sleep_\w+: speed_sleep=\d+ vs sleep=\d+ .*identical samples", "any",
+     "At this item target the swarm is ahead of schedule whenever a robot leaves the nest (D < 0, as for speed vs "
+     "static), so the speed hormone stays at 0 and the speed is 35 cm/s, and no robot's return hormone passes 50: "
+     "speed + sleep runs exactly the sleep system's runs (docs/fidelity/ch6.md)."),
+    ("ch6", r"^combinations_\w+: pref_speed=\d+ vs preference=\d+ .*identical samples", "any",
+     "At this item target each area's demand is negative whenever a robot leaves the nest, so the speed hormone "
+     "stays at 0 and no robot's return hormone passes 50: preference + speed runs exactly the preference system's "
+     "runs (docs/fidelity/ch6.md)."),
+    ("ch6", r"^\w+: \w+=\d+ vs \w+=\d+ \(target_pct, \d+ robots\): identical samples", "any",
+     "Both systems meet the target in every replicate (target_pct = 100: a run stops when its target is met), "
+     "so the share of the target met cannot tell them apart at this target (checked in a 2-replicate run of "
+     "every target: each such pair was 100 on both sides)."),
+    ("ch6", r"^speed_\w+: speed=\d+ vs engineered=\d+ .*jam in b: median \d+% of robots carrying at the end", "any",
+     "The engineered system steps its speed down on every return while the swarm is ahead of schedule and ends the "
+     "run at 5-15 cm/s (docs/fidelity/ch6.md), so when a run ends at 500 s many robots are still on their way home "
+     "with an item: slow robots, not a jam (its blocked time stays low)."),
     ("ch4", r"^octagon: the timer tuned for 20 robots scored 0\.136 in the GA's trials", "full",
      "The GA (seed 20) stopped after 5 generations on its first population's luckiest individual (Th_A = 526, "
      "Th_S = 1418: 0.136 on its 3 trials, 0.017 mean on 10 fresh seeds): no offspring beat that lucky score, "
@@ -386,7 +402,7 @@ def chapter6(quick: bool, reps: int | None, wear: str = "run") -> tuple[list[Stu
                              compare=[(f"speed={k}", f"static={k}", "food_per_energy", True) for k in targets] +
                                      [(f"speed={k}", f"engineered={k}", "food_per_energy", True) for k in targets] +
                                      [(f"speed={k}", f"engineered={k}", "target_pct", True) for k in targets],
-                             boxes=["food_per_energy", "target_pct"], targets=True, readings=True))
+                             boxes=["food_per_energy", "target_pct"], targets=True, readings=(env == "square")))
     # Sections 6.3.1-6.3.2, Figures 6.10-6.12: the sleep system alone and with the speed hormone,
     # in both environments
     for env in ("square", "funnels"):
@@ -395,7 +411,7 @@ def chapter6(quick: bool, reps: int | None, wear: str = "run") -> tuple[list[Stu
                                  per_target("sleep", "ch6/sleep.endo", env),
                                  per_target("speed_sleep", "ch6/speed_sleep.endo", env)]),
                              compare=[(f"speed_sleep={k}", f"sleep={k}", "food_per_energy", True) for k in targets],
-                             boxes=["food_per_energy", "target_pct"], targets=True, readings=True))
+                             boxes=["food_per_energy", "target_pct"], targets=True, readings=(env == "square")))
     # Sections 6.4.2-6.4.3, Figures 6.13-6.17: preference alone, + sleep, + speed, + both, in the
     # two-terrain arena; Figure 6.13 is the share of robots in their best area (correct_pct)
     combos = [("preference", "ch5/hibas.endo"), ("pref_sleep", "ch6/pref_sleep.endo"),

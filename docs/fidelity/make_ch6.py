@@ -41,7 +41,9 @@ def speed_panel(ax, g, title):
     ax2 = ax.twinx()
     ax2.plot(t, g["memory:trip_demand"], color="k", lw=0.8, ls="--", label="D read at the nest (items/tick)")
     ax2.axhline(0, color="0.6", lw=0.5)
-    ax2.set_ylim(-0.02, 0.02)
+    late = g["memory:trip_demand"].to_numpy()[t > 50]
+    top = max(0.02, 1.1 * float(np.abs(late).max())) if late.size else 0.02
+    ax2.set_ylim(-top, top)
     ax2.set_ylabel("D (items per tick)")
     nest = g["input:at_nest"].to_numpy() == 1
     ax.fill_between(t, 0, 100, where=nest, color="0.85", step="mid", label="in the nest")
