@@ -10,6 +10,7 @@ is a set of model parameters and scenario keys, declared in ``models/<chapter>/r
     why = "why the text supports it (the default) / what it changes (the others)"
     params = {}               # model parameters, applied to every model that declares them
     set = {}                  # scenario keys, dotted ({"demand.target_items" = 100})
+    scenarios = []            # the scenarios it applies to ("ch6/square"); [] for all
 
 ``endocrine reproduce CH --readings`` runs the chapter's key studies (``Study.readings``) once
 more under every reading that is not the default, and the report gets a **Readings** table:
@@ -45,6 +46,8 @@ class Reading(BaseModel):
     why: str = Field(min_length=1, max_length=4000)
     params: dict[str, float] = {}
     set: dict[str, Value] = {}
+    #: the scenarios (by name, "ch6/square") the reading applies to; empty: every scenario
+    scenarios: list[str] = Field(default_factory=list, max_length=64)
 
     @field_validator("params", "set")
     @classmethod
@@ -140,6 +143,9 @@ def applied(exp, reading: Reading):
     changed = False
     conds, sweeps = [], []
     for c in list(exp.conditions) + list(exp.sweeps):
+        if reading.scenarios and c.scenario not in reading.scenarios:
+            (sweeps if hasattr(c, "param") else conds).append(c)
+            continue
         names = _model_params(str(c.model))
         params = {k: v for k, v in reading.params.items() if k in names and k not in c.params
                   and getattr(c, "param", None) != k}

@@ -569,8 +569,9 @@ def run_chapter(ch: str, out: Path, quick: bool, reps: int | None, workers: int,
 
 
 #: a reading's run of a study has at most this many replicates per condition (the protocol's
-#: count where it is smaller): enough for a rank test to tell the readings apart
-READING_REPLICATES = 50
+#: count where it is smaller): enough for a rank test to see an effect of a reading, and what keeps
+#: `reproduce all --readings` within reach of a 2-core machine (Chapter 6 has 12 readings)
+READING_REPLICATES = 20
 
 
 def run_readings(ch: str, studies: list, comparisons: list, out: Path, workers: int, scheduler, progress, pool,

@@ -38,6 +38,8 @@ def test_every_reading_changes_something_its_chapter_has(ch):
         for k in r.set:
             assert any(R._has_key(d, k) for d in scen), f"{ch}: reading {r.name}: no scenario has '{k}'"
         assert r.text.strip() and r.why.strip()
+        for name in r.scenarios:
+            assert (ROOT / "models" / name.split("/")[0] / "scenarios" / f"{name.split('/')[1]}.toml").is_file(), name
 
 
 BASE = """
@@ -84,6 +86,9 @@ def test_a_reading_goes_only_where_it_means_something():
     # the protocol's own value wins over the reading's
     assert R.applied(exp(params={"diameter": 17.0}), reading(params={"diameter": 50.0})) is None
     assert R.applied(exp(), reading(params={"nonexistent": 1.0}, set={"no.such": 1})) is None
+    # a reading limited to other scenarios changes nothing here
+    assert R.applied(exp(), reading(params={"diameter": 50.0}, scenarios=["ch3/maze"])) is None
+    assert R.applied(exp(), reading(params={"diameter": 50.0}, scenarios=["ch3/obstacles"])) is not None
 
 
 def test_readings_run_beside_the_default_and_fill_the_table(tmp_path, monkeypatch):
