@@ -139,6 +139,7 @@ def test_octagon_experiment_matches_the_scenario():
     assert lo + hi == sc["robots"]["start"]
     walls = [b for b in root.find("arena").findall("box") if b.get("id").startswith("wall_")]
     assert len(walls) == 8
+    assert float(ctl.find("params/behaviour").get("avoid_range")) == sc["sensors"]["avoid_range"]
 
 
 def test_two_area_experiment_matches_the_scenario():
@@ -167,6 +168,10 @@ def test_two_area_experiment_matches_the_scenario():
         # a message is HIBAS_AREA_SIZE + 1 doubles
         assert int(e.get("rab_data_size")) == 8 * 3
         assert float(e.get("rab_range")) == sc["sensors"]["rab"]
+    for c in ctls:
+        assert float(c.find("params/behaviour").get("avoid_range")) == sc["sensors"]["avoid_range"]
+        # no model parameter pinned: the model's defaults apply (run_reading.py sets readings)
+        assert not c.find("params/model").attrib
 
 
 # ---- endocrine compile --target argos ----
@@ -218,3 +223,112 @@ def test_target_argos_needs_a_directory(tmp_path):
     f.write_text("x")
     code, _, err = run_cli("compile", str(ROOT / "models/ch4/sleep.endo"), "--target", "argos", "-o", str(f))
     assert code == 2 and "is a file" in err
+
+
+# ---- examples/argos/run_reading.py: a model run in ARGoS with parameter overrides ----
+
+def reading_main(args, capsys):
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("run_reading", ARGOS / "run_reading.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    try:
+        code = mod.main([str(a) for a in args])
+    except SystemExit as e:
+        code = e.code
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_run_reading_writes_the_overrides(tmp_path, capsys):
+    code, out, err = reading_main([ARGOS / "sleep_octagon.argos", "--param", "gamma_A=0.1", "-s", "7",
+                                   "-o", tmp_path, "--dry-run"], capsys)
+    assert code == 0, err
+    assert "gamma_A=0.1" in out
+    root = ET.parse(tmp_path / "run_7.argos").getroot()
+    assert root.find("framework/experiment").get("random_seed") == "7"
+    ctl = root.find("controllers")[0]
+    # the generated controller, which reads every parameter the model declares
+    assert ctl.tag == "endocrine_sleep_arbitration_controller"
+    assert ctl.find("params/model").attrib == {"gamma_A": "0.1"}
+    f = root.find("loop_functions/foraging")
+    assert f.get("summary") == str(tmp_path / "summary.csv")
+    assert f.get("timeseries") == str(tmp_path / "timeseries_7.csv")
+    assert ctl.get("library") == root.find("loop_functions").get("library")
+
+
+def test_run_reading_two_controllers_and_messages(tmp_path, capsys):
+    code, out, err = reading_main([ARGOS / "hibas_two_area.argos", "-p", "return_on_any=false",
+                                   "--attr", "behaviour.avoid_range=0.1", "-o", tmp_path, "--dry-run"], capsys)
+    assert code == 0, err
+    root = ET.parse(tmp_path / "run_1.argos").getroot()
+    ctls = list(root.find("controllers"))
+    assert {c.tag for c in ctls} == {"endocrine_hibas_controller"} and len(ctls) == 2
+    for c in ctls:
+        assert c.find("params/model").get("return_on_any") == "0"
+        assert c.find("params/behaviour").get("avoid_range") == "0.1"
+    m = endocrine.load_model(ROOT / "models/ch5/hibas.endo")
+    size = 8 * sum(2 if em.family else 1 for em in m.emits)   # the family `area` has 2 members here
+    assert {fb.get("rab_data_size") for fb in root.iter("foot-bot")} == {str(size)}
+
+
+def test_run_reading_refuses_an_unknown_parameter(tmp_path, capsys):
+    code, out, err = reading_main([ARGOS / "sleep_octagon.argos", "--param", "gama_A=0.1", "-o", tmp_path,
+                                   "--dry-run"], capsys)
+    assert code == 2
+    assert "has no parameter 'gama_A'" in err and "gamma_A" in err and "Traceback" not in err
+    assert not (tmp_path / "run_1.argos").exists()
+    code, out, err = reading_main([ARGOS / "sleep_octagon.argos", "--param", "gamma_A", "-o", tmp_path,
+                                   "--dry-run"], capsys)
+    assert code == 2 and "NAME=VALUE" in err
+
+
+def test_run_reading_from_a_readings_file(tmp_path, capsys):
+    rf = tmp_path / "readings.toml"
+    rf.write_text("""
+[[reading]]
+name = "default"
+default = true
+params = {}
+set = {}
+
+[[reading]]
+name = "weaker_avoidance"
+params = { gamma_A = 0.1, estim_mode = 1 }
+set = { "sensors.avoid_range" = 0.1 }
+
+[[reading]]
+name = "odd_key"
+params = {}
+set = { "demand.target_items" = 50 }
+""")
+    code, out, err = reading_main([ARGOS / "sleep_octagon.argos", "--reading", f"{rf}:weaker_avoidance",
+                                   "-o", tmp_path / "a", "--dry-run"], capsys)
+    assert code == 0, err
+    assert "estim_mode" in out          # not declared by the sleep model: skipped, and said so
+    ctl = ET.parse(tmp_path / "a/run_1.argos").getroot().find("controllers")[0]
+    assert ctl.find("params/model").attrib == {"gamma_A": "0.1"}
+    assert ctl.find("params/behaviour").get("avoid_range") == "0.1"
+    code, out, err = reading_main([ARGOS / "sleep_octagon.argos", "--reading", f"{rf}:odd_key",
+                                   "-o", tmp_path / "b", "--dry-run"], capsys)
+    assert code == 2 and "demand.target_items" in err and "--attr" in err
+    code, out, err = reading_main([ARGOS / "sleep_octagon.argos", "--reading", f"{rf}:nope",
+                                   "-o", tmp_path / "c", "--dry-run"], capsys)
+    assert code == 2 and "no reading named 'nope'" in err and "weaker_avoidance" in err
+
+
+@pytest.mark.slow
+def test_run_reading_in_argos_changes_the_outcome(tmp_path, capsys):
+    """One short run (200 s) per value of gamma_A in ARGoS itself: the override reaches the
+    controller (the runs differ), and a rerun gives the same numbers."""
+    if argos_prefix() is None or shutil.which("cmake") is None:
+        pytest.skip("ARGoS is not installed here (set ARGOS_PREFIX or put argos3 on PATH)")
+    rows = {}
+    for name, extra in (("a", []), ("b", ["--param", "gamma_A=0.01"]), ("a2", [])):
+        code, out, err = reading_main([ARGOS / "sleep_octagon.argos", "-n", "1", "--attr", "experiment.length=200",
+                                       "--argos-prefix", argos_prefix(), "-o", tmp_path / name, *extra], capsys)
+        assert code == 0, err
+        import csv
+        rows[name] = next(csv.DictReader(open(tmp_path / name / "summary.csv")))
+    assert rows["a"] == rows["a2"]
+    assert rows["a"]["time_rest_s"] != rows["b"]["time_rest_s"]
