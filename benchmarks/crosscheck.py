@@ -48,7 +48,11 @@ def row(label, sim, reps):
         extra = f" | {col('correct_pct').mean():.1f} / {over_run.mean():.1f}"
     else:
         extra = " | -"
-    line = (f"| {label} | {d.mean():.1f} ± {d.std(ddof=1):.1f} ({d.min():.0f}-{d.max():.0f}) | "
+    # items delivered at half the run's length (samples every sample_every ticks)
+    k_items, k_tick = E.METRICS.index("items_delivered"), E.METRICS.index("tick")
+    half = sim.n_ticks // 2
+    mid = np.array([r.samples[r.samples[:, k_tick] <= half][-1, k_items] if len(r.samples) else np.nan for r in reps])
+    line = (f"| {label} | {d.mean():.1f} ± {d.std(ddof=1):.1f} ({d.min():.0f}-{d.max():.0f}) | {np.nanmean(mid):.1f} | "
             f"{col('energy_efficiency').mean():.4f} | {col('carrying_end').mean():.1f} | "
             f"{col('blocked_pct').mean():.1f} %{extra} | {share} |")
     return line, " ".join(f"{x:.0f}" for x in d)
@@ -72,9 +76,9 @@ def main(argv=None):
         if not eq or not name:
             sys.exit(f"crosscheck.py: --param wants NAME=VALUE, got '{p}'")
     keys = [k for k in CONDITIONS if not args.only or k == args.only or (args.only == "ch4" and k.startswith("ch4"))]
-    print("| condition | items delivered (mean ± sd, range) | efficiency (Eq. 4.6) | carrying at end | "
+    print("| condition | items delivered (mean ± sd, range) | at half time | efficiency (Eq. 4.6) | carrying at end | "
           "blocked | correct % at end / mean over the run (Ch5) | share of robot-time |")
-    print("|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|")
     per_seed = []
     for key in keys:
         label, model, scenario, robots, sensors = CONDITIONS[key]
