@@ -8,7 +8,9 @@
 # OUTDIR examples/argos/results/<experiment>. ARGoS is found on PATH, or under ARGOS_PREFIX
 # (an install prefix: ARGOS_PREFIX/bin/argos3). endocrine must be on PATH (the project's venv).
 # Writes OUTDIR/summary.csv (one row per run), OUTDIR/timeseries_<seed>.csv,
-# OUTDIR/positions_<seed>.csv and OUTDIR/log_<seed>.txt.
+# OUTDIR/positions_<seed>.csv and OUTDIR/log_<seed>.txt. The hand-written controllers run the
+# model's defaults (or what the .argos file's <model .../> sets); to run with other model
+# parameters (a reading), use run_reading.py. ARGoS itself: build_argos.sh.
 set -euo pipefail
 
 HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -22,7 +24,7 @@ while getopts "n:x:a:r:o:s:h" opt; do
     r) ROBOTS="$OPTARG" ;;
     o) OUT="$OPTARG" ;;
     s) FIRST="$OPTARG" ;;
-    h) sed -n '2,12p' "$0"; exit 0 ;;
+    h) sed -n '2,13p' "$0"; exit 0 ;;
     *) echo "run_replicates.sh: unknown option (try -h)" >&2; exit 2 ;;
   esac
 done
