@@ -291,7 +291,10 @@ def plan(args) -> dict:
         rparams, rset, reading = load_reading(args.reading)
         for k, v in rparams.items():
             if k in declared:
-                overrides[k] = float(v) if not isinstance(v, bool) else float(v)
+                try:
+                    overrides[k] = float(v)
+                except (TypeError, ValueError):
+                    raise ReadingError(f"{args.reading}: params.{k} = {v!r} is not a number (or true/false)") from None
             else:
                 skipped.append(k)
         for k, v in rset.items():
