@@ -145,6 +145,10 @@ class Study:
     scalability: bool = False                              # a numeric table per swarm size
     #: further alarms, from the study's results: (the chapter's folder, its finals) -> flags
     checks: object = None
+    readings: bool = False   # run under every reading of models/<ch>/readings.toml (--readings)
+    #: compare each pair of ``compare`` also per sample over time, with the same rank test as
+    #: at the end: the first significant sample and the peak (Chapter 5, Section 5.5)
+    over_time: bool = False
 
 
 #: sweeps stop a point's replicates once its mean is consistent (Robinson's test, spec section 5):
@@ -337,7 +341,8 @@ def chapter5(quick: bool, reps: int | None) -> tuple[list[Study], list[str]]:
         studies.append(Study(scen, f"HIBAS vs random arbitration in {scen}",
                              Experiment(name=f"ch5_{scen}", replicates=R, seed=5, conditions=conds),
                              compare=[("hibas", "random", "correct_pct", True), ("hibas", "random", "items_delivered", True)],
-                             boxes=["correct_pct", "items_delivered"], series=["correct_pct", "items_delivered"]))
+                             boxes=["correct_pct", "items_delivered"], series=["correct_pct", "items_delivered"],
+                             readings=True, over_time=True))
     sizes = [10, 20] if quick else [10, 20, 30, 40, 50]
     R = reps or (3 if quick else 100)
     stop = None if (quick or reps) else {"metric": "correct_pct", **SWEEP_STOPPING}
@@ -347,12 +352,17 @@ def chapter5(quick: bool, reps: int | None) -> tuple[list[Study], list[str]]:
                                         conditions=[Condition(name="hibas", model=M("ch5/hibas.endo"),
                                                               scenario=f"ch5/{scen}", robots=sizes,
                                                               ticks=_ticks(quick, 5000))]),
-                             boxes=["correct_pct"], scalability=True))
+                             boxes=["correct_pct"], scalability=True, readings=True))
     return studies, ["Scalability uses 10 to 50 robots in steps of 10, at most 100 replicates (the spec gives no sizes)"
                      + ("; a size stops once its mean correct_pct is consistent (Robinson's cumulative mean, 95% "
                         "interval within 5% of the mean: at least 20 replicates, then 10 more at a time), the "
                         "replicates run are in its table." if stop else "."),
-                     "Categorisation is compared at the end of the run (1000 s).",
+                     "Categorisation and items delivered are compared at the end of the run (1000 s) and at every "
+                     "sample (every 10 s, the same rank-sum test: Section 5.5 'Wilcoxon tests ... at each time step'); "
+                     "the report gives the first significant sample and the peak. Scalability is read at 500 s "
+                     "(Figures 5.12-5.13: '500 seconds into the experiment').",
+                     "HIBAS' readings where the text is open are parameters of models/ch5/hibas.endo "
+                     "(models/ch5/readings.toml; docs/fidelity/ch5.md says why each default).",
                      "Items are not replaced: each area holds its 50 items until they are collected (spec section 3)."]
 
 
@@ -579,6 +589,83 @@ def run_ticks(st: Study, condition: str) -> int | None:
     return None
 
 
+def per_sample(ser: dict, a, b, metric: str, higher: bool = True) -> list[dict]:
+    """The comparison of conditions ``a`` and ``b`` (keys of ``ser``, :meth:`Store.series`) at
+    every sample both have in every replicate: the rank-sum test and A-test of the end
+    comparison, per sample, with its tick.
+
+    >>> s = {("x", None): [[{"tick": 10, "m": v}, {"tick": 20, "m": v + 5}] for v in range(8)],
+    ...      ("y", None): [[{"tick": 10, "m": v}, {"tick": 20, "m": v}] for v in range(8)]}
+    >>> [(r["tick"], r["better"]) for r in per_sample(s, ("x", None), ("y", None), "m")]
+    [(10, 'neither'), (20, 'x')]
+    """
+    ra, rb = ser.get(a, []), ser.get(b, [])
+    if not ra or not rb:
+        return []
+    n = min(min(len(r) for r in ra), min(len(r) for r in rb))
+    out = []
+    for i in range(n):
+        va = [r[i][metric] for r in ra if metric in r[i]]
+        vb = [r[i][metric] for r in rb if metric in r[i]]
+        if not va or not vb:
+            continue
+        if len(set(va + vb)) == 1:
+            c = {"median_a": float(va[0]), "median_b": float(vb[0]), "p": None, "A": 0.5, "better": "neither"}
+        else:
+            c = compare(va, vb, a[0], b[0], metric, higher).to_json()
+        c["tick"] = int(ra[0][i]["tick"])
+        out.append(c)
+    return out
+
+
+def over_time_lines(st: Study, ser: dict, figdir: Path | None = None) -> list[str]:
+    """The report's lines for :attr:`Study.over_time`: per compared pair (a metric sampled over
+    time), the first sample at which a is significantly better than b, how many samples are,
+    the peak (the sample of a's highest median, and that of the largest A) and a plot of A."""
+    from endocrine.style import SIM_TICK_S
+    lines = []
+    for spec in st.compare:
+        a, b, metric, hib = spec[:4]
+        keys_a = sorted(k for k in ser if k[0] == a)
+        for ka in keys_a:
+            kb = (b, ka[1])
+            rows = per_sample(ser, ka, kb, metric, hib)
+            if not rows:
+                continue
+            sig = [r for r in rows if r["better"] == a]
+            worse = [r for r in rows if r["better"] == b]
+            t = lambda r: f"{r['tick'] * SIM_TICK_S:g} s"
+            peak = max(rows, key=lambda r: r["median_a"] if hib else -r["median_a"])
+            best = max(rows, key=lambda r: r["A"] if hib else -r["A"])
+            p = lambda r: "-" if r["p"] is None else f"{r['p']:.3g}"
+            first = (f"first at {t(sig[0])} (p = {p(sig[0])}, A = {sig[0]['A']:.2f})" if sig else "at no sample")
+            lines += [f"{metric} per sample, {a} vs {b}{'' if ka[1] is None else f' ({ka[1]} robots)'}: {a} is "
+                      f"significantly better {first}; at {len(sig)} of {len(rows)} samples ({b} better at "
+                      f"{len(worse)}). Peak of {a}: median {peak['median_a']:.4g} at {t(peak)} ({b} {peak['median_b']:.4g}, "
+                      f"p = {p(peak)}, A = {peak['A']:.2f}); largest A: {best['A']:.2f} at {t(best)} (p = {p(best)}).", ""]
+            if figdir is not None:
+                from .plots import _plt
+                plt = _plt()
+                fig, ax = plt.subplots(figsize=(7, 3.2))
+                xs = [r["tick"] * SIM_TICK_S for r in rows]
+                ax.plot(xs, [r["A"] for r in rows], "-", lw=1, label="A-test")
+                ax.scatter([r["tick"] * SIM_TICK_S for r in sig], [r["A"] for r in sig], s=8, color="#2e7d32",
+                           label=f"p < 0.05, {a} better")
+                for y, ls in ((0.5, "-"), (0.71, "-."), (0.29, "-.")):
+                    ax.axhline(y, color="#999999", ls=ls, lw=0.8)
+                ax.set_ylim(0, 1)
+                ax.set_xlabel("time (s)")
+                ax.set_ylabel(f"A ({a} vs {b})")
+                ax.set_title(f"{st.title}: {metric} per sample", fontsize=9)
+                ax.legend(fontsize=7, loc="lower right")
+                fig.tight_layout()
+                f = figdir / f"{st.name}_{metric}_{a}_vs_{b}{'' if ka[1] is None else f'_n{ka[1]}'}_over_time.png"
+                fig.savefig(f, dpi=110)
+                plt.close(fig)
+                lines += [f"![{metric} per sample](figures/{f.name})", ""]
+    return lines
+
+
 def analyse(st: Study, store: Store, figdir: Path, comparisons: list, study_flags: list | None = None) -> str:
     rows = store.finals()
     study_flags = [] if study_flags is None else study_flags
@@ -663,6 +750,8 @@ def analyse(st: Study, store: Store, figdir: Path, comparisons: list, study_flag
             f = figdir / f"{st.name}_{metric}_time.png"
             time_series(ser, metric, f, st.title)
             lines += [f"![{metric} over time](figures/{f.name})", ""]
+    if st.over_time:
+        lines += over_time_lines(st, store.series(), figdir)
     if st.sweep:
         name, param, base, metric = st.sweep
         by = {}

@@ -107,7 +107,8 @@ def test_ch5_food_in_an_area_makes_it_preferred():
     for t in range(400):                       # picks up items in area 2, now and then
         c.step(st, hibas_inputs(1, picked_up=[t % 40 == 0], floor=[2], in_area=[1]))
     pref = st.hormone("preference")[0]
-    assert pref.argmax() == 2 and pref[2] > 0 and pref[0] == pref[1] == 0
+    # the others only decay from their initial value (pref_init = 10, docs/fidelity/ch5.md)
+    assert pref.argmax() == 2 and pref[2] > 10 and pref[0] == pref[1] == pytest.approx(10 * 0.999 ** 400)
     # on its next departure from the nest it chooses area 2
     names = c.layout.states
     st.I[int(st.off[c.layout.I[0].index])] = names.index("carry")

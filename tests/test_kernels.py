@@ -89,7 +89,7 @@ def test_layout_describes_the_interface():
     assert L.states == ["outbound", "search", "approach", "carry", "retreat"]
     st = ctl.init(5, seed=2, families={"area": 3})
     assert st.hormone("preference").shape == (5, 3)
-    assert "preference: float in 0..100 (n_robots, area)" in repr(L)
+    assert "food: float in 0..100 (n_robots, area)" in repr(L)
     assert (L.hormones[0].lo, L.inputs[0].lo, L.inputs[0].hi) == (0.0, 0.0, 1.0)   # ranges are filled
 
 
