@@ -342,7 +342,7 @@ def chapter5(quick: bool, reps: int | None) -> tuple[list[Study], list[str]]:
                              Experiment(name=f"ch5_{scen}", replicates=R, seed=5, conditions=conds),
                              compare=[("hibas", "random", "correct_pct", True), ("hibas", "random", "items_delivered", True)],
                              boxes=["correct_pct", "items_delivered"], series=["correct_pct", "items_delivered"],
-                             readings=True, over_time=True))
+                             readings=scen != "two_area_swap", over_time=True))
     sizes = [10, 20] if quick else [10, 20, 30, 40, 50]
     R = reps or (3 if quick else 100)
     stop = None if (quick or reps) else {"metric": "correct_pct", **SWEEP_STOPPING}
@@ -352,7 +352,7 @@ def chapter5(quick: bool, reps: int | None) -> tuple[list[Study], list[str]]:
                                         conditions=[Condition(name="hibas", model=M("ch5/hibas.endo"),
                                                               scenario=f"ch5/{scen}", robots=sizes,
                                                               ticks=_ticks(quick, 5000))]),
-                             boxes=["correct_pct"], scalability=True, readings=True))
+                             boxes=["correct_pct"], scalability=True))
     return studies, ["Scalability uses 10 to 50 robots in steps of 10, at most 100 replicates (the spec gives no sizes)"
                      + ("; a size stops once its mean correct_pct is consistent (Robinson's cumulative mean, 95% "
                         "interval within 5% of the mean: at least 20 replicates, then 10 more at a time), the "
