@@ -186,3 +186,17 @@ def test_report_only_reads_an_existing_reproduction(tmp_path, ch4_quick):
     after = json.loads((ch4_quick / "ch4" / "results.json").read_text())
     assert code == 0, err
     assert after["comparisons"] == before["comparisons"] and after["not_run"] == [] and after["robot_ticks"] == 0
+
+
+def test_over_time_reports_the_first_significant_sample_and_the_peak(tmp_path):
+    """Study.over_time (Chapter 5, issue 24 item 4): a and b are compared per sample with the
+    end comparison's rank-sum test; here a pulls ahead from the third sample on."""
+    from endocrine.sim.reproduce import Study, over_time_lines
+    ser = {("a", 14): [[{"tick": 100 * (i + 1), "m": k + (10 * i if i >= 2 else 0)} for i in range(5)]
+                       for k in range(10)],
+           ("b", 14): [[{"tick": 100 * (i + 1), "m": k} for i in range(5)] for k in range(10)]}
+    st = Study("s", "S", None, compare=[("a", "b", "m", True)], over_time=True)
+    text = "\n".join(over_time_lines(st, ser, tmp_path))
+    assert "a is significantly better first at 30 s" in text and "at 3 of 5 samples (b better at 0)" in text
+    assert "Peak of a: median 44.5 at 50 s" in text
+    assert (tmp_path / "s_m_a_vs_b_n14_over_time.png").is_file()
