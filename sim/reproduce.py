@@ -166,6 +166,9 @@ class Study:
     #: compare each pair of ``compare`` also per sample over time, with the same rank test as
     #: at the end: the first significant sample and the peak (Chapter 5, Section 5.5)
     over_time: bool = False
+    #: with ``over_time``: ticks whose per-sample comparison the report states on its own line
+    #: (Chapter 3's "near the start", Figure 3.9: tick 1000)
+    at_ticks: tuple = ()
 
 
 #: sweeps stop a point's replicates once its mean is consistent (Robinson's test, spec section 5):
@@ -218,7 +221,8 @@ def chapter3(quick: bool, reps: int | None) -> tuple[list[Study], list[str]]:
                     f"{env}: System 1 runs at the optimum Th_b = {best:g} of its sweep (highest median mapped points).")
         studies.append(Study(f"{env}", f"Mapping in {env} (System 1 at its optimum Th_b)", None, later=compared,
                              compare=[("system1", "random", "mapped_points", True), ("system2", "system1", "mapped_points", True)],
-                             boxes=["mapped_points"], series=["mapped_points"], readings=True))
+                             boxes=["mapped_points"], series=["mapped_points"], readings=True,
+                             over_time=True, at_ticks=(1000,)))
         dv = [0, 300, 600] if quick else Range.model_validate({"from": 0, "to": 600, "step": 10})
         studies.append(Study(f"{env}_d", f"D sweep in {env} (Eq. 3.1, fixed D)",
                              Experiment(name=f"ch3_{env}_d", replicates=R, seed=3, stop_when_consistent=stop, sweeps=[
@@ -768,6 +772,12 @@ def over_time_lines(st: Study, ser: dict, figdir: Path | None = None) -> list[st
                       f"significantly better {first}; at {len(sig)} of {len(rows)} samples ({b} better at "
                       f"{len(worse)}). Peak of {a}: median {peak['median_a']:.4g} at {t(peak)} ({b} {peak['median_b']:.4g}, "
                       f"p = {p(peak)}, A = {peak['A']:.2f}); largest A: {best['A']:.2f} at {t(best)} (p = {p(best)}).", ""]
+            for tick in st.at_ticks:
+                r = next((r for r in rows if r["tick"] == tick), None)
+                lines += [f"{metric} at tick {tick}, {a} vs {b}: " + (
+                    "not sampled." if r is None else
+                    f"median {r['median_a']:.4g} against {r['median_b']:.4g}, p = {p(r)}, A = {r['A']:.2f}, "
+                    f"better: {r['better']}."), ""]
             if figdir is not None:
                 from .plots import _plt
                 plt = _plt()

@@ -200,3 +200,16 @@ def test_over_time_reports_the_first_significant_sample_and_the_peak(tmp_path):
     assert "a is significantly better first at 30 s" in text and "at 3 of 5 samples (b better at 0)" in text
     assert "Peak of a: median 44.5 at 50 s" in text
     assert (tmp_path / "s_m_a_vs_b_n14_over_time.png").is_file()
+
+
+def test_over_time_states_the_ticks_asked_for():
+    """Study.at_ticks (Chapter 3's mapping near the start, Figure 3.9: tick 1000)."""
+    from endocrine.sim.reproduce import Study, over_time_lines
+    ser = {("a", 10): [[{"tick": 100 * (i + 1), "m": k + (10 * i if i >= 2 else 0)} for i in range(5)]
+                       for k in range(10)],
+           ("b", 10): [[{"tick": 100 * (i + 1), "m": k} for i in range(5)] for k in range(10)]}
+    st = Study("s", "S", None, compare=[("a", "b", "m", True)], over_time=True, at_ticks=(100, 400, 700))
+    text = "\n".join(over_time_lines(st, ser))
+    assert "m at tick 100, a vs b: median 4.5 against 4.5, p = 1, A = 0.50, better: neither." in text
+    assert "m at tick 400, a vs b: median 34.5 against 4.5" in text and "better: a." in text
+    assert "m at tick 700, a vs b: not sampled." in text
