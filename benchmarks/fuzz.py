@@ -23,6 +23,15 @@ Python compiles, its C header generates, and the reference interpreter runs it a
 command exits 0, 1 or 2 with no traceback and leaves its input files unchanged.
 
 Results (counts, failures with their input) go to ``--out``; docs/fuzzing.md has the figures.
+
+Past the front end (issue 22), ``--format scenario`` and ``--format experiment`` feed hostile
+scenario and experiment TOML files to ``endocrine run MODEL --scenario FILE`` and to
+``endocrine experiment FILE`` (then ``stats`` and ``export`` of what it stored); each case runs
+in a worker process under an RLIMIT_CPU the kernel enforces (``--cpu-limit``, 20 s) and a
+wall-clock guard, and the oracle counts tracebacks, hangs and refusals that name no file::
+
+    python benchmarks/fuzz.py --format scenario --inputs 10000 --seed 22
+    python benchmarks/fuzz.py --format experiment --inputs 10000 --seed 22
 """
 from __future__ import annotations
 

@@ -70,6 +70,12 @@ class _S(BaseModel):
     # every float finite: NaN and infinities are refused where they are read, with the key
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
+    @model_validator(mode="before")
+    @classmethod
+    def _no_coercion(cls, data):
+        from .scenario import no_coercion
+        return no_coercion(cls, data)
+
 
 class Range(_S):
     from_: float = Field(alias="from")
@@ -80,16 +86,26 @@ class Range(_S):
     def _points(self):
         if self.to < self.from_:
             raise ValueError(f"to ({self.to:g}) is below from ({self.from_:g}); a range goes up")
-        n = (self.to - self.from_) / self.step
+        n = self._steps()
         if not math.isfinite(n) or n + 1 > MAX_SWEEP_POINTS:
             raise ValueError(f"from {self.from_:g} to {self.to:g} by {self.step:g} is "
                              f"{'too many' if not math.isfinite(n) else f'{int(n) + 1:,}'} values; a sweep has at "
                              f"most {MAX_SWEEP_POINTS:,}")
         return self
 
+    def _steps(self) -> float:
+        # to / step - from / step: (to - from) could overflow to inf for values near 1e308
+        return self.to / self.step - self.from_ / self.step
+
     def values(self) -> list[float]:
-        n = int(round((self.to - self.from_) / self.step))
-        return [round(self.from_ + k * self.step, 12) for k in range(n + 1)]
+        n = int(round(self._steps()))
+        out = []
+        for k in range(n + 1):
+            v = self.from_ + k * self.step
+            if not math.isfinite(v):                 # k * step overflowed (values near 1e308)
+                v = (self.from_ / self.step + k) * self.step
+            out.append(round(v, 12))
+        return out
 
 
 def _kind(v) -> str:
@@ -232,6 +248,8 @@ def load(path: str | Path) -> tuple[Experiment, Path]:
         raise ExperimentError(f"{path}: {e.strerror or e}") from None
     except tomllib.TOMLDecodeError as e:
         raise ExperimentError(f"{path}: {e}") from None
+    except RecursionError:           # [[[[ ... ]]]] thousands deep: the TOML reader recurses
+        raise ExperimentError(f"{path}: arrays or tables nested too deeply to read") from None
     try:
         return Experiment.model_validate(data), path.resolve().parent
     except ValidationError as e:
@@ -240,7 +258,7 @@ def load(path: str | Path) -> tuple[Experiment, Path]:
 
 def validation_message(e: ValidationError, path, text: str | None = None) -> str:
     """One line per problem: file, line (when found), the dotted key, what is wrong and the value."""
-    from .scenario import _line_of
+    from .scenario import _line_of, printable
     msgs = []
     for err in e.errors():
         loc = tuple(k for k in err["loc"] if k not in UNION_TAGS)
@@ -249,7 +267,7 @@ def validation_message(e: ValidationError, path, text: str | None = None) -> str
         shown = f" (got {repr(got)[:80]})" if err["type"] not in ("missing", "extra_forbidden", "experiment") and \
             not isinstance(got, (dict, list)) else ""
         detail = "unknown key" if err["type"] == "extra_forbidden" else err["msg"].removeprefix("Value error, ")
-        msgs.append(f"{path}{':' + str(line) if line else ''}: {'.'.join(map(str, loc)) or '(top level)'}: "
+        msgs.append(f"{path}{':' + str(line) if line else ''}: {printable('.'.join(map(str, loc))) or '(top level)'}: "
                     f"{detail}{shown}")
     return "\n".join(msgs)
 
@@ -277,10 +295,11 @@ def jobs_of(exp: Experiment, base: Path) -> list[Job]:
     return out
 
 
-def scenario_with(name: str, sets: dict):
-    """A scenario with dotted keys changed (``demand.target_items``, ``robots.wear_zeta``)."""
+def scenario_with(name: str, sets: dict, base=None):
+    """A scenario with dotted keys changed (``demand.target_items``, ``robots.wear_zeta``);
+    ``base``: the scenario ``name`` already loaded."""
     from .scenario import Scenario, ScenarioError, load as load_scenario
-    sc = load_scenario(name)
+    sc = base if base is not None else load_scenario(name)
     if not sets:
         return sc
     data = sc.model_dump()
@@ -316,11 +335,11 @@ def validate(exp: Experiment, base: Path) -> list[str]:
         close = difflib.get_close_matches(m, E.METRICS[1:], n=1)
         problems.append(f"stop_when_consistent: no metric '{m}'" + (f"; did you mean '{close[0]}'?" if close else
                         f"; metrics: {', '.join(E.METRICS[1:])}"))
-    entries = [(c.name, c.model, c.scenario, c.params, None, c.set) for c in exp.conditions] + \
+    entries = [(c.name, c.model, c.scenario, c.params, None, c.set, None) for c in exp.conditions] + \
               [(s.name, s.model, s.scenario, s.params, s.param if not s.param.startswith("set.") else None,
                 {**s.set, **({s.param[4:]: s.points()[0]}
-                             if s.param.startswith("set.") else {})}) for s in exp.sweeps]
-    for name, model, scenario, params, swept, sets in entries:
+                             if s.param.startswith("set.") else {})}, s) for s in exp.sweeps]
+    for name, model, scenario, params, swept, sets, sweep in entries:
         path = (base / model) if not Path(model).is_absolute() else Path(model)
         if not path.is_file():
             problems.append(f"{name}: no model file {path}")
@@ -340,9 +359,35 @@ def validate(exp: Experiment, base: Path) -> list[str]:
             ctl = endocrine.compile_model(res.model) if (model, scenario) not in seen else seen[(model, scenario)]
             seen[(model, scenario)] = ctl
             Simulation(ctl, sc, ticks=1)
+            known = all(k in names for k in list(params) + ([swept] if swept else []))
+            if known:
+                ctl.param_vector_for(dict(params))
         except (ScenarioError, ScenarioMismatch, ValueError) as e:
             problems.append(f"{name}: {e}")
+            continue
+        if sweep is not None and known:          # every value of a sweep, not only its first
+            problems += _sweep_problems(sweep, scenario, ctl, params)
     return problems
+
+
+def _sweep_problems(sweep, scenario: str, ctl, params) -> list[str]:
+    """The values of a sweep the scenario or the model refuses (each scenario key value is
+    validated as the scenario it makes; each parameter value as the model's parameter)."""
+    from .scenario import ScenarioError, load as load_scenario
+    out = []
+    base = load_scenario(scenario) if sweep.param.startswith("set.") else None
+    for v in sweep.points()[1:]:
+        try:
+            if sweep.param.startswith("set."):
+                scenario_with(scenario, {**sweep.set, sweep.param[4:]: v}, base)
+            else:
+                ctl.param_vector_for({**params, sweep.param: v})
+        except (ScenarioError, ValueError) as e:
+            out.append(f"{sweep.name}={v:g}: {e}")
+            if len(out) >= 5:
+                out.append(f"{sweep.name}: (further values not listed)")
+                break
+    return out
 
 
 # ---- running one job (in a worker process, a thread or on a Dask worker) ----------------
@@ -694,6 +739,7 @@ def run_experiment(path, out: Path, workers: int = 1, scheduler: str | None = No
 def run_study(exp: Experiment, base: Path, out: Path, workers: int = 1, scheduler: str | None = None,
               progress=None, db_name: str = "results.sqlite", pool=None) -> dict:
     """Run (or resume) an experiment given as an object; results in ``out/db_name``."""
+    from .scenario import ScenarioError
     problems = validate(exp, base)
     if problems:
         raise ExperimentError("the experiment cannot run:\n  " + "\n  ".join(problems))
@@ -710,6 +756,8 @@ def run_study(exp: Experiment, base: Path, out: Path, workers: int = 1, schedule
     except StoreRefused:
         refused = True
         raise
+    except ScenarioError as e:          # a scenario a job made that validation did not foresee
+        raise ExperimentError(f"{e} (the replicates stored so far are kept)") from None
     except sqlite3.Error as e:
         raise ExperimentError(db_error(out / db_name, e, "written")) from None
     except OSError as e:

@@ -11,7 +11,8 @@ import math
 import re
 import tomllib
 from pathlib import Path
-from typing import Annotated, Literal, Optional
+import types
+from typing import Annotated, Literal, Optional, Union, get_args, get_origin
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
@@ -33,9 +34,74 @@ MAX_TICKS = 10_000_000
 MAP_CELL_M = 0.15             # sim.engine.core.MAP_CELL (not imported: loading a scenario needs no Numba)
 
 
+def _accepts(annotation, kind) -> bool:
+    """Does a field's type take values of ``kind`` (bool or str) as they are?"""
+    if annotation is kind:
+        return True
+    origin = get_origin(annotation)
+    if origin is Literal:
+        return any(isinstance(a, kind) for a in get_args(annotation))
+    if origin is Annotated:
+        return _accepts(get_args(annotation)[0], kind)
+    if origin in (Union, types.UnionType):
+        return any(_accepts(a, kind) for a in get_args(annotation))
+    return False
+
+
+def _element_types(annotation) -> list:
+    """The element types of a list or tuple field (through Optional and Annotated), else []."""
+    origin = get_origin(annotation)
+    if origin is Annotated:
+        return _element_types(get_args(annotation)[0])
+    if origin in (Union, types.UnionType):
+        return [t for a in get_args(annotation) for t in _element_types(a)]
+    if origin in (list, tuple):
+        return [a for a in get_args(annotation) if a is not Ellipsis]
+    return []
+
+
+def _coerced(value, annotation) -> str | None:
+    for kind, what in ((bool, "true or false"), (str, "text")):
+        if type(value) is kind and not _accepts(annotation, kind):
+            return what
+    return None
+
+
+def no_coercion(cls, data):
+    """A number is a number: ``true`` or ``"10"`` where a count or a length goes is refused
+    (pydantic would read them as 1 and 10), also as an element of a list of numbers."""
+    if not isinstance(data, dict):
+        return data
+    bad = []
+    for name, field in cls.model_fields.items():
+        key = field.alias or name
+        if key not in data:
+            continue
+        v = data[key]
+        what = _coerced(v, field.annotation)
+        if what is None and isinstance(v, list) and not _accepts(field.annotation, list):
+            elements = _element_types(field.annotation)
+            if elements:
+                for i, x in enumerate(v):
+                    if all(_coerced(x, t) for t in elements):
+                        what, key, v = _coerced(x, elements[0]), (key, i), x
+                        break
+        if what:
+            bad.append(InitErrorDetails(type=PydanticCustomError("wrong_type", f"{what} is not a value for this key"),
+                                        loc=key if isinstance(key, tuple) else (key,), input=v))
+    if bad:
+        raise ValidationError.from_exception_data(cls.__name__, bad)
+    return data
+
+
 class _S(BaseModel):
     # every float finite: NaN and infinities are refused where they are read, with the key
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _no_coercion(cls, data):
+        return no_coercion(cls, data)
 
 
 Coord = Annotated[float, Field(ge=-MAX_COORD, le=MAX_COORD)]
@@ -498,8 +564,11 @@ class Scenario(_S):
             return clipped_area(arena, rect) / a if a > 0 else 0.0
 
         st = self.robots.start
-        f = share(st)
-        if f < 1 - 1e-6:
+        corners = ((st[0], st[1]), (st[2], st[1]), (st[2], st[3]), (st[0], st[3]))
+        inside = all(inside_or_on(x, y, arena, tol) for x, y in corners) and not any(
+            st[0] + tol < x < st[2] - tol and st[1] + tol < y < st[3] - tol for x, y in arena)
+        f = 1.0 if inside else min(share(st), 1 - 1e-9)
+        if not inside:
             out.append((("robots", "start"), f"the start region {list(st)} is not inside the arena ("
                         + (f"{100 * f:.3g}% of it is" if f > 0 else "none of it is") + "); robots start inside it"))
         for k, r in enumerate(self.items.place):
@@ -582,6 +651,11 @@ def find(name_or_path: str) -> Path:
     raise ScenarioError(msg + "\navailable scenarios:\n  " + "\n  ".join(avail))
 
 
+def printable(text: str) -> str:
+    """Text for a message: control and direction characters shown as escapes."""
+    return "".join(c if c.isprintable() else f"\\u{ord(c):04x}" for c in text)
+
+
 def _line_of(text: str, loc: tuple) -> int | None:
     """Best-effort line of a key path in TOML text (for error messages)."""
     lines = text.split("\n")
@@ -618,6 +692,8 @@ def load(name_or_path: str) -> Scenario:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise ScenarioError(f"{path}: {e}") from None
+    except RecursionError:           # [[[[ ... ]]]] thousands deep: the TOML reader recurses
+        raise ScenarioError(f"{path}: arrays or tables nested too deeply to read") from None
     data.setdefault("name", path.stem)
     try:
         return Scenario.model_validate(data)
@@ -625,7 +701,7 @@ def load(name_or_path: str) -> Scenario:
         msgs = []
         for err in e.errors():
             loc = tuple(err["loc"])
-            key = ".".join(str(k) for k in loc) or "(top level)"
+            key = printable(".".join(str(k) for k in loc)) or "(top level)"
             line = _line_of(text, loc)
             where = f"{path}:{line}" if line else str(path)
             detail = err["msg"].removeprefix("Value error, ")

@@ -203,6 +203,8 @@ def read_params_file(path) -> dict[str, float]:
             data = tomllib.load(fh)
         except tomllib.TOMLDecodeError as e:
             raise ValueError(f"{path}: {e}") from None
+        except RecursionError:
+            raise ValueError(f"{path}: arrays or tables nested too deeply to read") from None
     params = data.get("params")
     if not isinstance(params, dict):
         raise ValueError(f"{path}: no [params] table")

@@ -575,3 +575,196 @@ def test_tune_output_does_not_replace_a_toml_file_without_force(tmp_path):
                              "2", "--generations", "0", "--trials", "1", "--ticks", "10", "--robots", "2", "-o", best)
     assert code == 2 and "refusing to replace it" in err
     assert best.read_text() == "[params]\ngamma_A = 0.5\n"
+
+
+# ---- a real Dask cluster: a scheduler and two workers, processes of their own ---------------------
+CLUSTER_EXP = """
+name = "cluster"
+replicates = {reps}
+seed = 11
+[[conditions]]
+name = "hormone"
+model = "{model}"
+scenario = "ch4/octagon"
+robots = [4]
+ticks = {ticks}
+[[sweeps]]
+name = "gamma"
+model = "{model}"
+scenario = "ch4/octagon"
+param = "gamma_A"
+values = [0.1, 0.4]
+robots = [4]
+ticks = {ticks}
+"""
+
+
+class Cluster:
+    """``dask scheduler`` and ``dask worker`` processes on 127.0.0.1 (ports chosen by the system,
+    the address read from the scheduler file); workers without a nanny, so that killing one
+    loses it for good."""
+
+    def __init__(self, folder, workers=2):
+        import time
+        self.folder = folder
+        self.env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
+        dask = shutil.which("dask") or str(__import__("pathlib").Path(sys.executable).parent / "dask")
+        self.file = folder / "scheduler.json"
+        self.procs = []
+        self.scheduler = subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", "0",
+                                           "--no-dashboard", "--scheduler-file", str(self.file)],
+                                          env=self.env, stdout=subprocess.DEVNULL, stderr=open(folder / "s.log", "w"))
+        t0 = time.monotonic()
+        while not self.file.exists() or not self.file.read_text().strip():
+            assert self.scheduler.poll() is None, (folder / "s.log").read_text()
+            assert time.monotonic() - t0 < 120, "the scheduler did not start"
+            time.sleep(0.2)
+        time.sleep(0.2)
+        self.address = json.loads(self.file.read_text())["address"]
+        assert self.address.startswith("tcp://127.0.0.1:")
+        self.workers = [subprocess.Popen([dask, "worker", "--scheduler-file", str(self.file), "--host", "127.0.0.1",
+                                          "--nthreads", "1", "--no-nanny", "--no-dashboard", "--name", f"w{k}"],
+                                         env=self.env, stdout=subprocess.DEVNULL,
+                                         stderr=open(folder / f"w{k}.log", "w")) for k in range(workers)]
+        from distributed import Client
+        with Client(self.address, timeout=120) as c:
+            c.wait_for_workers(workers, timeout=180)
+
+    def close(self):
+        for p in self.workers + [self.scheduler]:
+            if p.poll() is None:
+                p.terminate()
+        for p in self.workers + [self.scheduler]:
+            try:
+                p.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+
+
+@pytest.fixture
+def cluster(tmp_path):
+    c = Cluster(tmp_path)
+    yield c
+    c.close()
+
+
+@pytest.mark.slow
+def test_a_real_cluster_gives_exactly_the_numbers_of_two_local_workers(tmp_path, cluster):
+    exp = tmp_path / "exp.toml"
+    exp.write_text(CLUSTER_EXP.format(reps=3, ticks=200, model=SLEEP))
+    code, out, err = run_cli("experiment", exp, "--out", tmp_path / "local", "--workers", "2", "-q")
+    assert code == 0, err
+    code, out, err = run_cli("experiment", exp, "--out", tmp_path / "dask", "--scheduler", cluster.address, "-q")
+    assert code == 0 and "9 replicates run" in out, (out, err)
+    local, dask = content(tmp_path / "local" / "results.sqlite"), content(tmp_path / "dask" / "results.sqlite")
+    assert len(local[0]) == 9 and len(local[1]) > 9
+    assert dask == local
+
+
+@pytest.mark.slow
+def test_killing_a_worker_mid_experiment_loses_and_duplicates_nothing(tmp_path, cluster):
+    import signal
+    import time
+    exp = tmp_path / "exp.toml"
+    exp.write_text(CLUSTER_EXP.format(reps=8, ticks=1500, model=SLEEP))
+    db = tmp_path / "dask" / "results.sqlite"
+    run = subprocess.Popen([sys.executable, "-m", "endocrine", "experiment", str(exp), "--out", str(tmp_path / "dask"),
+                            "--scheduler", cluster.address, "-q"], env=cluster.env, stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, text=True)
+    from distributed import Client
+    stored, busy = 0, []
+    t0 = time.monotonic()
+    with Client(cluster.address, timeout=60) as watch:
+        names = {w["name"]: a for a, w in watch.scheduler_info()["workers"].items()}
+        # some replicates stored, and the worker to be killed in the middle of a batch: kill it
+        while stored < 2 or not busy:
+            assert run.poll() is None, run.communicate()
+            assert time.monotonic() - t0 < 600, "no replicate was stored"
+            time.sleep(0.2)
+            busy = watch.processing(workers=[names["w0"]]).get(names["w0"], [])
+            if db.exists():
+                try:
+                    con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
+                    stored = con.execute("SELECT count(*) FROM replicates").fetchone()[0]
+                    con.close()
+                except sqlite3.Error:
+                    pass
+        victim = cluster.workers[0]
+        victim.send_signal(signal.SIGKILL)
+        victim.wait(timeout=30)
+    out, err = run.communicate(timeout=900)
+    assert run.returncode == 0, (out, err)
+    assert stored < 24, "the experiment had finished before the worker was killed"
+    code, text, err2 = run_cli("experiment", exp, "--out", tmp_path / "local", "--workers", "2", "-q")
+    assert code == 0, err2
+    got, want = content(db), content(tmp_path / "local" / "results.sqlite")
+    assert len(got[0]) == 24 and len({r[0] for r in got[0]}) == 24          # every replicate, once
+    assert got == want                                                      # and the same numbers
+
+
+# ---- found by a fresh batch of hostile inputs (issue 22's last step) --------------------------------
+def test_every_value_of_a_scenario_key_sweep_is_validated_before_anything_runs(tmp_path):
+    """Only the first value used to be checked: the second made a scenario with 10^6 robots in
+    the middle of the run, and a traceback."""
+    p = tmp_path / "exp.toml"
+    p.write_text(EXP_HEAD + f'[[sweeps]]\nname = "n"\nmodel = "{SLEEP}"\nscenario = "ch4/octagon"\n'
+                 'param = "set.robots.count"\nvalues = [2, 1000000]\nticks = 3\n')
+    code, out, err = run_cli("experiment", p, "--out", tmp_path / "out")
+    assert code == 1 and "n=1e+06" in err and "robots.count" in err and "100000" in err, err
+    assert "Traceback" not in err and not (tmp_path / "out" / "results.sqlite").exists()
+
+
+@pytest.mark.parametrize("kind", ["scenario", "experiment", "params"])
+def test_toml_nested_thousands_deep_is_refused_in_one_line(tmp_path, kind):
+    """Python's TOML reader recurses: [[[[...]]]] 5,000 deep raised RecursionError."""
+    p = tmp_path / "deep.toml"
+    p.write_text("a = " + "[" * 5000 + "]" * 5000 + "\n")
+    if kind == "scenario":
+        code, out, err = run_cli("run", SLEEP, "--scenario", p, "--ticks", "5")
+    elif kind == "experiment":
+        code, out, err = run_cli("experiment", p, "--out", tmp_path / "out")
+    else:
+        code, out, err = run_cli("run", SLEEP, "--scenario", "ch4/octagon", "--ticks", "5", "--params-file", p)
+    assert code == 1 and "nested too deeply" in err and str(p) in err and "Traceback" not in err, err
+
+
+@pytest.mark.parametrize("old, new, key, says", [
+    ("count = 10 ", "count = true ", "robots.count", "true or false"),
+    ("count = 10 ", 'count = "10" ', "robots.count", "text"),
+    ("start = [-1.6, 2.15, 1.6, 3.85]", "start = [true, 2.15, 1.6, 3.85]", "robots.start.0", "true or false"),
+    ("respawn = false", 'respawn = "yes"', "items.respawn", "text"),
+])
+def test_a_number_is_a_number_not_true_or_text(tmp_path, old, new, key, says):
+    text = OCTAGON if old in OCTAGON else OCTAGON.replace("[items]\n", "[items]\nrespawn = false\n")
+    msg = scenario_error(tmp_path, text.replace(old, new))
+    assert f": {key}:" in msg and says in msg, msg
+
+
+@pytest.mark.parametrize("extra, key", [
+    ("robots = [true]", "conditions.0.robots.0"),
+    ('ticks = "5"', "conditions.0.ticks"),
+])
+def test_experiment_counts_are_not_true_or_text(tmp_path, extra, key):
+    msg = experiment_error(tmp_path, condition(extra))
+    assert f": {key}:" in msg, msg
+    msg = experiment_error(tmp_path, condition(head=EXP_HEAD.replace("replicates = 2", "replicates = true")))
+    assert ": replicates:" in msg and "true or false" in msg
+
+
+def test_a_tiny_start_region_inside_the_arena_is_accepted(tmp_path):
+    p = tmp_path / "tiny.toml"
+    p.write_text(octagon(**{"start = [-1.6, 2.15, 1.6, 3.85]": "start = [0, 3, 1e-300, 3.0000000001]"}))
+    assert S.load(str(p)).robots.start[2] == 1e-300
+
+
+def test_a_range_near_the_largest_float_does_not_overflow(tmp_path):
+    p = tmp_path / "exp.toml"
+    p.write_text(sweep("values = { from = -1e308, to = 1e308, step = 1e308 }"))
+    exp, _ = X.load(p)
+    assert exp.sweeps[0].points() == [-1e308, 0.0, 1e308]
+
+
+def test_control_characters_in_a_key_are_shown_escaped(tmp_path):
+    msg = scenario_error(tmp_path, OCTAGON + '\n"\u202eevil" = 1\n')
+    assert "\\u202e" in msg and "\u202e" not in msg
