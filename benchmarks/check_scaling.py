@@ -68,5 +68,49 @@ def main(argv=None):
     a.out.write_text(json.dumps({"python": platform.python_version(), "rows": rows}, indent=2) + "\n")
 
 
-if __name__ == "__main__":
+if __name__ == "__main__" and "--c-generation" not in sys.argv[1:]:    # that one: c_generation_scaling, at the end
     main()
+
+
+# ---- C generation (issue 22 item 3): `compile --target c` near linear in the hormones ----------------
+def c_generation_scaling(argv=None):
+    """CPU seconds for the C of a model of N hormones (``hormone hK in 0..250 { decay 0.99
+    stimulus 0.5 * avoiding }``): the front end (``check_text``) and ``generate_c`` apart, each
+    the best of 3 (1 above 1,000 hormones), for N in --sizes (default 500,1000,2000,3000).
+    CPU time (``time.process_time``), not wall time: the machine may be shared.
+
+        python benchmarks/check_scaling.py --c-generation [--sizes 500,1000,2000,3000]
+    """
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--c-generation", action="store_true")
+    ap.add_argument("--sizes", default="500,1000,2000,3000")
+    ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "c-generation-scaling-result.json")
+    a = ap.parse_args(argv)
+    from endocrine.backend.c import generate_c
+    from endocrine.frontend import check_text
+
+    def cpu(f, k):
+        out = []
+        for _ in range(k):
+            t0 = time.process_time()
+            f()
+            out.append(time.process_time() - t0)
+        return min(out)
+    rows = []
+    for n in [int(x) for x in a.sizes.split(",")]:
+        text = HDR + "".join(f"hormone h{i} in 0..250 {{ decay 0.99 stimulus 0.5 * avoiding }}\n" for i in range(n))
+        k = 3 if n <= 1000 else 1
+        res = check_text(text)
+        assert not res.errors, res.errors[:3]
+        t_check = cpu(lambda: check_text(text), k)
+        t_gen = cpu(lambda: generate_c(res.model), k)
+        rows.append({"hormones": n, "check_cpu_s": round(t_check, 3), "generate_c_cpu_s": round(t_gen, 3),
+                     "ms_per_hormone": round(t_gen / n * 1e3, 3)})
+        print(f"{n:>6} hormones  check {t_check:6.2f} s  C generation {t_gen:6.2f} s  "
+              f"({t_gen / n * 1e3:5.2f} ms per hormone; CPU seconds)", flush=True)
+    a.out.write_text(json.dumps({"python": platform.python_version(), "machine": platform.machine(),
+                                 "rows": rows}, indent=2) + "\n")
+
+
+if __name__ == "__main__" and "--c-generation" in sys.argv[1:]:
+    c_generation_scaling()

@@ -26,9 +26,12 @@ The meaning is the reference interpreter's; ``endocrine verify --target c`` chec
 """
 from __future__ import annotations
 
+import copy
+
 from .. import __version__, ir
 from .builtins import GOLDEN, INV_2_53, M1, M2, SHIFTS, SITE_MUL
-from .lowering import Decl, DivGuard, Program, Rand, Set, Sym, constant, lower, params_program, reads, walk, where
+from .lowering import (Decl, DivGuard, Env, Lowering, Program, Rand, Set, Sym, lower, params_program, reads, to_float,
+                       walk, where)
 from .names import c_comment, c_macro_part, c_string, cname, py
 from .printer import Printer, indent, unwrap
 from .registry import Target
@@ -47,12 +50,22 @@ class CPrinter(Printer):
     target = "c"
     TRUE, FALSE, AND, OR, INF, NAN = "1", "0", "&&", "||", "HUGE_VAL", "NAN"
 
-    def __init__(self, prog: Program):
+    def __init__(self, prog: Program, lowering: Lowering | None = None):
         super().__init__(prog)
+        self._lowering = lowering       # a fresh Lowering of this model, for constants (see _constants)
         self.p = cname(self.m.name)
         self.P = self.p.upper()
         self.helper_prefix = self.p
         self.code_base = 0          # error codes: step's division sites first, then update_params'
+
+    def _constants(self) -> Lowering:
+        """A Lowering with no hoisted constants (parameters stay symbols), built once: building
+        one walks the whole model (layout, constants, the dependency graph)."""
+        if self._lowering is None:
+            self._lowering = Lowering(self.m)
+        lw = self._lowering
+        lw.consts, lw.sites, lw.values = {}, [], []
+        return lw
 
     def K(self, fam: str) -> str:
         return f"{self.P}_{c_macro_part(fam)}_SIZE"
@@ -234,7 +247,12 @@ class CPrinter(Printer):
         body = [f"p->{cname(q.name)} = {self.float_lit(defaults[q.name])};  {self.comment(where(q.span))}"
                 for q in m.params]
         body.append(f"(void){p}_update_params(p);")
-        consts, self.update_sites = params_program(m)
+        lw = self._constants()
+        consts = []
+        for k, e in enumerate(lw.layout.consts):       # lowering.params_program, on the shared lowering
+            stmts, x = lw.ex(e, Env())
+            consts.append((k, stmts, to_float(x)))
+        self.update_sites, lw.sites = lw.sites, []
         upd = []
         saved = self.prog
         self.prog = Program(m, self.layout, [], [], self.update_sites, [], {}, False)
@@ -252,12 +270,18 @@ class CPrinter(Printer):
     def init_function(self) -> list[str]:
         p, m = self.p, self.m
         body = []
+        lw = self._constants()        # one lowering for every initial value (one per value was quadratic)
+
+        def constant(e):
+            s, x = lw.ex(e, Env())
+            assert not s, "initial values are literals and parameters"
+            return x
         for h in m.hormones:
-            x = unwrap(self.expr(constant(m, h.init if h.init is not None else h.lo)))
+            x = unwrap(self.expr(constant(h.init if h.init is not None else h.lo)))
             n = cname(h.name)
             body.append(f"for (int k = 0; k < {self.K(h.family)}; ++k) s->{n}[k] = {x};" if h.family else f"s->{n} = {x};")
         for mem in m.memories:
-            x = unwrap(self.expr(constant(m, mem.init)))
+            x = unwrap(self.expr(constant(mem.init)))
             body.append(f"s->{cname(mem.name)} = {'(int32_t)' if mem.type.startswith('index:') else ''}({x});")
         for s_ in self.layout.F:
             if s_.kind == "prevlet":
@@ -332,9 +356,11 @@ def seeding(p: str) -> list[str]:
 def generate_c(m: ir.Model) -> tuple[str, dict]:
     """(header, operations per tick and per received message at the default family sizes)."""
     from .lowering import count_ops
-    prog = lower(m)
+    lw = Lowering(m)
+    fresh = copy.copy(lw)           # the model's layout, constants and order, computed once
+    prog = lw.tick()
     sizes = {f.name: len(f.members) if f.members is not None else DEFAULT_FAMILY_SIZE for f in m.families}
-    return CPrinter(prog).header(), count_ops(prog, sizes)
+    return CPrinter(prog, fresh).header(), count_ops(prog, sizes)
 
 
 def error_sites(m: ir.Model) -> list:
