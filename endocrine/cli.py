@@ -399,14 +399,17 @@ def lsp():
 @click.argument("model", type=click.Path())
 @click.option("--scenario", "scenario", required=True, help="a scenario name (e.g. ch4/octagon) or a TOML file")
 @click.option("--robots", type=click.IntRange(1, 100_000), default=None,
-              help="swarm size; the arena and items are scaled to keep the scenario's density")
+              help="swarm size (default: the scenario's), in the scenario's arena, as for `run`")
+@click.option("--scale-arena", is_flag=True,
+              help="with --robots: scale the arena and items to keep the scenario's density")
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.option("--param", "params", multiple=True, metavar="NAME=VALUE", help="override a model parameter")
 @click.option("--ticks", type=click.IntRange(1, 10_000_000), default=None, help="default: the scenario's")
 @click.option("--port", type=click.IntRange(0, 65535), default=8765, show_default=True,
               help="port on 127.0.0.1 (0: any free one)")
 @click.option("--no-browser", is_flag=True, help="do not open a browser; print the address")
-def view(model, scenario, robots, seed, params, ticks, port, no_browser):
+@click.option("--paused", is_flag=True, help="the page opens paused at tick 0 (default: it plays)")
+def view(model, scenario, robots, scale_arena, seed, params, ticks, port, no_browser, paused):
     """Watch MODEL run in SCENARIO in the browser: the arena, the robots coloured by state,
     play/pause/step/speed, click a robot to plot its hormones, the state machine.
 
@@ -439,20 +442,23 @@ def view(model, scenario, robots, seed, params, ticks, port, no_browser):
         sc = load(scenario)
     except ScenarioError as e:
         raise click.ClickException(str(e))
-    if robots and robots != sc.robots.count:
-        sc = scaled(sc, robots)
+    if scale_arena and not robots:
+        raise click.UsageError("--scale-arena scales the scenario to --robots N; give --robots")
+    if scale_arena and robots != sc.robots.count:
+        sc, robots = scaled(sc, robots), None        # the scaled scenario has N robots
     res = check_file(model)
     if not res.ok:
         _print_diags(res, sys.stderr.isatty())
         raise click.ClickException(f"{model} has errors; nothing to show")
     try:
-        ctl = compile_model(res.model, params=overrides)
-        Simulation(ctl, sc, ticks=ticks)          # the scenario can serve the model
+        # checked, as `run` and `experiment` compile it: the same cached kernel, and a value
+        # becoming NaN stops the replicate with its .endo line
+        ctl = compile_model(res.model, params=overrides, checked=True)
+        Simulation(ctl, sc, robots=robots, ticks=ticks)          # the scenario can serve the model
     except (ScenarioMismatch, ValueError) as e:
         raise click.ClickException(str(e))
-    click.echo(f"compiling {res.model.name} for {sc.name} ...", err=True)
     try:
-        Stepper(Simulation(ctl, sc, ticks=ticks), seed).step(1)      # compile (or load) before serving
+        Stepper(Simulation(ctl, sc, robots=robots, ticks=ticks), seed).step(1)      # load before serving
     except (RuntimeError, ValueError) as e:
         raise click.ClickException(str(e))
 
@@ -461,8 +467,8 @@ def view(model, scenario, robots, seed, params, ticks, port, no_browser):
         click.echo(url)
         sys.stdout.flush()
     try:
-        serve(lambda: Simulation(ctl, sc, ticks=ticks), port=port, seed=seed, open_browser=not no_browser,
-              announce=announce)
+        serve(lambda: Simulation(ctl, sc, robots=robots, ticks=ticks), port=port, seed=seed,
+              open_browser=not no_browser, announce=announce, autoplay=not paused)
     except OSError as e:
         raise click.ClickException(f"cannot serve on 127.0.0.1:{port}: {e.strerror or e}")
 
