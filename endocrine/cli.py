@@ -312,8 +312,10 @@ def profiles():
         for title, values in (("inputs", p.inputs), ("outputs", p.outputs)):
             click.echo(f"  {title}:" + ("" if values else " -"))
             width = max((len(k) for k in values), default=0)
-            for k, v in values.items():
-                click.echo(f"    {k:<{width}}  {_value_spec(v)}")
+            specs = {k: _value_spec(v) for k, v in values.items()}
+            sw = max((len(t) for t in specs.values()), default=0)
+            for k, v in values.items():       # with what each means (the profile's doc)
+                click.echo(f"    {k:<{width}}  {specs[k]:<{sw}}  {v.doc}".rstrip())
         click.echo(f"  behaviours: {', '.join(p.behaviours)}")
         if p.families:
             click.echo(f"  families:   {', '.join(p.families)}")

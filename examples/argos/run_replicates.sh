@@ -7,6 +7,8 @@
 # Defaults: 10 seeds from 1, sleep_octagon.argos, the file's avoid_range and swarm size,
 # OUTDIR examples/argos/results/<experiment>. ARGoS is found on PATH, or under ARGOS_PREFIX
 # (an install prefix: ARGOS_PREFIX/bin/argos3). endocrine must be on PATH (the project's venv).
+# It runs from any directory: it finds the example's files next to itself, and the models in
+# the repository around it or, for a copy outside one, in the installed endocrine package.
 # Writes OUTDIR/summary.csv (one row per run), OUTDIR/timeseries_<seed>.csv,
 # OUTDIR/positions_<seed>.csv and OUTDIR/log_<seed>.txt.
 set -euo pipefail
@@ -22,7 +24,7 @@ while getopts "n:x:a:r:o:s:h" opt; do
     r) ROBOTS="$OPTARG" ;;
     o) OUT="$OPTARG" ;;
     s) FIRST="$OPTARG" ;;
-    h) sed -n '2,12p' "$0"; exit 0 ;;
+    h) sed -n '2,14p' "$0"; exit 0 ;;
     *) echo "run_replicates.sh: unknown option (try -h)" >&2; exit 2 ;;
   esac
 done
@@ -36,14 +38,20 @@ if [ -n "${ARGOS_PREFIX:-}" ]; then
   export ARGOS_PLUGIN_PATH="$ARGOS_PREFIX/lib/argos3"
   export CMAKE_PREFIX_PATH="$ARGOS_PREFIX/share/argos3/cmake:$ARGOS_PREFIX${CMAKE_PREFIX_PATH:+:$CMAKE_PREFIX_PATH}"
 fi
-command -v argos3 >/dev/null || { echo "run_replicates.sh: argos3 not found: put it on PATH or set ARGOS_PREFIX" >&2; exit 2; }
 command -v endocrine >/dev/null || { echo "run_replicates.sh: endocrine not found: activate the project's venv" >&2; exit 2; }
+MODELS="$REPO/models"
+if [ ! -f "$MODELS/ch4/sleep.endo" ]; then      # a copy outside the repository: the package's models
+  PY="$(head -1 "$(command -v endocrine)" | sed -n 's|^#!\(.*python[0-9.]*\).*|\1|p')"
+  MODELS="$("${PY:-python3}" -c 'from endocrine._resources import models_dir; print(models_dir())' 2>/dev/null || true)"
+  [ -f "$MODELS/ch4/sleep.endo" ] || { echo "run_replicates.sh: cannot find the models (models/ch4/sleep.endo) in $REPO or in the installed endocrine" >&2; exit 2; }
+fi
+command -v argos3 >/dev/null || { echo "run_replicates.sh: argos3 not found: put it on PATH or set ARGOS_PREFIX" >&2; exit 2; }
 
 # 1. the C headers from the models
 BUILD="$HERE/build"
 mkdir -p "$BUILD/generated"
-endocrine compile "$REPO/models/ch4/sleep.endo" --target c -o "$BUILD/generated/sleep_arbitration.h"
-endocrine compile "$REPO/models/ch5/hibas.endo" --target c -o "$BUILD/generated/hibas.h"
+endocrine compile "$MODELS/ch4/sleep.endo" --target c -o "$BUILD/generated/sleep_arbitration.h"
+endocrine compile "$MODELS/ch5/hibas.endo" --target c -o "$BUILD/generated/hibas.h"
 
 # 2. the plugin
 cmake -S "$HERE" -B "$BUILD" -DCMAKE_BUILD_TYPE=Release > "$BUILD/cmake.log" 2>&1 || { cat "$BUILD/cmake.log" >&2; exit 1; }
