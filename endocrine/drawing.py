@@ -40,21 +40,38 @@ def _label(g, n) -> str:
     return f"{name}[{d['family']}]" if d.get("family") else name
 
 
-def guard_labels(model, sources: dict | None, width: int = 36) -> dict[tuple[str, str], str]:
-    """{(src node, dst node): the guards of its transitions, one a line, numbered in the order
-    they are tried from ``src``} from the model's source text (the IR's spans)."""
+def disabled(t) -> bool:
+    """A transition that can never fire: its guard is the literal ``false`` (what ``override
+    A -> B when false`` leaves of an imported transition)."""
+    from . import ir
+    return isinstance(t.guard, ir.BoolConst) and not t.guard.value
+
+
+def disabled_transitions(model) -> list[tuple[str, str]]:
+    """(src, dst) of the model's transitions that can never fire, in the model's order."""
+    return [(t.src, t.dst) for t in (model.transitions if model is not None else []) if disabled(t)]
+
+
+def guard_labels(model, sources: dict | None, width: int = 30) -> dict[tuple[str, str], str]:
+    """{(src node, dst node): the guards of its transitions, numbered in the order they are
+    tried from ``src``} from the model's source text (the IR's spans). A long guard is wrapped
+    at ``width`` characters, never cut; a transition that can never fire (``when false``) is
+    left out, and the others are numbered without it (it is never taken, so the order of the
+    rest is unchanged)."""
+    import textwrap
     if model is None:
         return {}
     out: dict = {}
     order: dict = {}
     for t in model.transitions:
+        if disabled(t):
+            continue
         text = _span_text(t.guard.span, sources or {}) or "..."
         text = " ".join(text.split())
-        if len(text) > width:
-            text = text[:width - 3] + "..."
         order[t.src] = order.get(t.src, 0) + 1
         key = (node_id("state", t.src), node_id("state", t.dst))
-        out.setdefault(key, []).append(f"{order[t.src]}: {text}")
+        lines = textwrap.wrap(f"{order[t.src]}: {text}", width, subsequent_indent="   ", break_long_words=False) or [text]
+        out.setdefault(key, []).append("\n".join(lines))
     return {k: "\n".join(v) for k, v in out.items()}
 
 
@@ -110,8 +127,11 @@ def to_dot(g: nx.DiGraph, params: bool = False, model=None, sources: dict | None
             lines.append('    "__start__" [shape=point, width=0.12, label=""];')
             lines.append(f'    "__start__" -> {q(initial)} [label="initial"];')
         lines.append("  }")
+    off = {(node_id("state", a), node_id("state", b)) for a, b in disabled_transitions(model)}
     for u, v, d in g.edges(data=True):
         attrs = []
+        if d["role"] == "transition" and (u, v) in off and (u, v) not in guards:
+            continue                        # only `when false` between them: never taken, not drawn
         colour, head = EDGE_STYLE.get(d["role"], ("#555555", "normal"))
         if d["role"] in ("guard", "entry", "state", "condition", "range", "init"):
             colour, head = "#9e9e9e", "normal"
@@ -184,6 +204,7 @@ def _draw(g, path, fmt, params, title, dpi, model, sources) -> None:
 
     g = _visible(g, params)
     guards = guard_labels(model, sources)
+    never = {(node_id("state", a), node_id("state", b)) for a, b in disabled_transitions(model)}
     fills = state_fill(g)
     initial = node_id("state", model.initial) if model is not None and model.initial else None
     layer = _layers(g)
@@ -197,7 +218,7 @@ def _draw(g, path, fmt, params, title, dpi, model, sources) -> None:
     for c, nodes in cols.items():
         states = g.nodes[nodes[0]]["kind"] == "state"
         if states and len(nodes) > 2:   # the state machine as a ring
-            r = max(1.6, 0.62 * len(nodes)) if guards else max(1.2, 0.45 * len(nodes))
+            r = max(2.0, 0.85 * len(nodes)) if guards else max(1.2, 0.45 * len(nodes))
             cx, cy = c * xgap + r * 0.6, -(nrow - 1) * ygap / 2
             for i, n in enumerate(nodes):
                 a = math.pi / 2 - 2 * math.pi * i / len(nodes)
@@ -211,6 +232,8 @@ def _draw(g, path, fmt, params, title, dpi, model, sources) -> None:
     w = max(6.0, (max(xs) - min(xs)) * 0.9 + 3.5)
     h = max(3.5, (max(ys) - min(ys)) * 0.75 + 2.5)
     fig = Figure(figsize=(w, h))
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    FigureCanvasAgg(fig)                    # a renderer, to measure the guard labels
     ax = fig.subplots()
     ax.set_aspect("equal")
     ax.axis("off")
@@ -221,7 +244,7 @@ def _draw(g, path, fmt, params, title, dpi, model, sources) -> None:
         label = _label(g, n)
         bw = max(1.2, 0.13 * len(label) + 0.5)
         if d["kind"] == "state":
-            ax.add_patch(Circle((x, y), 0.55, fc=fills.get(n, fill), ec=line, lw=1.4, zorder=3, alpha=0.45,
+            ax.add_patch(Circle((x, y), 0.55, fc=fills.get(n, fill), ec=line, lw=1.4, zorder=3, alpha=STATE_ALPHA,
                                 gid=n))     # the SVG id: state:NAME
             ax.add_patch(Circle((x, y), 0.55, fc="none", ec=line, lw=1.4, zorder=3))
             if n == initial:
@@ -251,10 +274,13 @@ def _draw(g, path, fmt, params, title, dpi, model, sources) -> None:
         s = min(hw / abs(dx) if dx else math.inf, hh / abs(dy) if dy else math.inf)
         return (x + dx * s, y + dy * s)
 
+    labels = []                             # (text, the arc's a, control point, b) placed after the edges
     for u, v, d in g.edges(data=True):
         if u not in pos or v not in pos:
             continue
         role = d["role"]
+        if role == "transition" and (u, v) in never and (u, v) not in guards:
+            continue                        # only `when false` between them: never taken, not drawn
         colour, head = EDGE_STYLE.get(role, ("#616161", "normal"))
         ls = "-"
         if role in ("guard", "entry", "state", "condition", "range", "init"):
@@ -275,26 +301,83 @@ def _draw(g, path, fmt, params, title, dpi, model, sources) -> None:
                                      mutation_scale=10, color=colour, ls=ls, lw=1.3 if role in EDGE_STYLE else 1.0,
                                      zorder=2))
         if role == "transition" and (u, v) in guards:
-            # the label sits at the arc's middle (arc3: the control point is offset by rad x length)
+            # arc3 is a quadratic Bezier whose control point is offset from the middle by rad x length
             mx, my = (a[0] + b[0]) / 2, (a[1] + b[1]) / 2
             dx, dy = b[0] - a[0], b[1] - a[1]
-            cx, cy = mx + rad * dy, my - rad * dx
-            lx, ly = (mx + cx) / 2, (my + cy) / 2
-            ax.text(lx, ly, guards[(u, v)], fontsize=6.5, ha="center", va="center", zorder=5, color="#222222",
-                    bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "#cccccc", "lw": 0.5, "alpha": 0.9})
+            labels.append((guards[(u, v)], a, (mx + rad * dy, my - rad * dx), b))
     from matplotlib.lines import Line2D
-    legend = [Line2D([0], [0], color="#2e7d32", lw=1.5, label="stimulus"),
-              Line2D([0], [0], color="#c62828", lw=1.5, label="inhibitor"),
-              Line2D([0], [0], color="#616161", lw=1.2, ls="--", label="previous tick"),
-              Line2D([0], [0], color="#b0b0b0", lw=1.2, ls=":", label="guard / condition"),
-              Line2D([0], [0], color="#222222", lw=1.5, label="transition")]
-    ax.legend(handles=legend, loc="lower left", fontsize=8, frameon=False, ncol=5, bbox_to_anchor=(0, -0.08))
+    from matplotlib.patches import Patch
+    present = {d["kind"] for _, d in g.nodes(data=True)}
+    kinds = [("input", "host input"), ("param", "parameter"), ("hormone", "hormone"), ("let", "derived value"),
+             ("memory", "memory"), ("emit", "message"), ("output", "output")]
+    legend = [Patch(fc=KIND_STYLE[k][0], ec=KIND_STYLE[k][1], label=name) for k, name in kinds if k in present]
+    legend += [Line2D([0], [0], color="#2e7d32", lw=1.5, label="stimulus"),
+               Line2D([0], [0], color="#c62828", lw=1.5, label="inhibitor"),
+               Line2D([0], [0], color="#616161", lw=1.2, ls="--", label="previous tick"),
+               Line2D([0], [0], color="#b0b0b0", lw=1.2, ls=":", label="guard / condition"),
+               Line2D([0], [0], color="#222222", lw=1.5, label="transition (n: the order tried)")]
+    n_off = len(disabled_transitions(model))
+    if n_off:
+        legend.append(Line2D([0], [0], color="none", label=f"{n_off} transition{'s' * (n_off > 1)} 'when false' "
+                                                             "(disabled by an override): not drawn"))
+    ax.legend(handles=legend, loc="upper left", fontsize=8, frameon=False, ncol=min(6, len(legend)),
+              bbox_to_anchor=(0, -0.01))
     ax.set_title(title or g.graph.get("name", ""), fontsize=12)
     ax.set_xlim(min(xs) - 1.8, max(xs) + 1.8 + (1.2 if guards else 0))
     ax.set_ylim(min(ys) - 1.3, max(ys) + 1.0 + (0.6 if guards else 0))
     fig.tight_layout()
+    _place_labels(fig, ax, labels)
     fig.savefig(path, format=fmt, dpi=dpi if fmt == "png" else None, bbox_inches="tight",
                 metadata={"Date": None} if fmt == "svg" else None)
+
+
+#: the opacity of a state's fill in the graph (its colour from endocrine.style.state_colours)
+STATE_ALPHA = 0.65
+
+
+def _place_labels(fig, ax, labels) -> None:
+    """Each guard label on its arc, at the first of several points along it (the middle first)
+    where its box overlaps no node and no label placed before; where every point overlaps,
+    the one that overlaps least."""
+    renderer = fig.canvas.get_renderer()
+    taken = [p.get_window_extent(renderer) for p in ax.patches if p.get_zorder() >= 3]
+    taken = [b.expanded(1.0, 1.0) for b in taken]
+
+    def overlap(b1, b2) -> float:
+        w = min(b1.x1, b2.x1) - max(b1.x0, b2.x0)
+        h = min(b1.y1, b2.y1) - max(b1.y0, b2.y0)
+        return w * h if w > 0 and h > 0 else 0.0
+    for text, a, c, b in labels:
+        t = ax.text(0, 0, text, fontsize=6.5, ha="center", va="center", zorder=5, color="#222222",
+                    bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "#cccccc", "lw": 0.5, "alpha": 0.9})
+        best = None
+        for f in (0.5, 0.4, 0.6, 0.3, 0.7, 0.22, 0.78, 0.15, 0.85):
+            x = (1 - f) ** 2 * a[0] + 2 * (1 - f) * f * c[0] + f ** 2 * b[0]
+            y = (1 - f) ** 2 * a[1] + 2 * (1 - f) * f * c[1] + f ** 2 * b[1]
+            t.set_position((x, y))
+            box = _label_box(t, renderer)
+            cost = sum(overlap(box, o) for o in taken)
+            if best is None or cost < best[0]:
+                best = (cost, (x, y), box)
+            if cost == 0:
+                break
+        t.set_position(best[1])
+        taken.append(best[2])
+
+
+def label_boxes(fig, ax=None) -> list:
+    """The display boxes of a drawn graph's guard labels (the texts with a box at z-order 5),
+    for tests and checks: [(text, Bbox)]."""
+    renderer = fig.canvas.get_renderer()
+    ax = ax or fig.axes[0]
+    return [(t.get_text(), _label_box(t, renderer)) for t in ax.texts if t.get_zorder() == 5]
+
+
+def _label_box(t, renderer):
+    """A text's box with its rounded frame (the frame is sized when the text is drawn)."""
+    t.draw(renderer)
+    patch = t.get_bbox_patch()
+    return patch.get_window_extent(renderer) if patch is not None else t.get_window_extent(renderer)
 
 
 class ModelGraph:

@@ -19,9 +19,11 @@ from pathlib import Path
 from typing import Iterable
 
 #: colour-blind-safe colours first (Okabe & Ito 2008, ordered so that neighbours differ most), then
-#: tab20's; state k of a model gets PALETTE[k % len(PALETTE)]
-PALETTE = ("#0072b2", "#e69f00", "#009e73", "#cc79a7", "#d55e00", "#56b4e9", "#f0e442", "#000000",
-           "#8c564b", "#7f7f7f", "#17becf", "#bcbd22", "#9467bd", "#aec7e8", "#ffbb78", "#98df8a",
+#: tab20's; state k of a model gets PALETTE[k % len(PALETTE)]. The sixth is tab10's brown, not
+#: Okabe & Ito's sky blue (ninth now): a sixth state in sky blue was hard to tell from the first's
+#: blue (Chapter 6's `rest` and `outbound`); tests/test_figures.py checks the first six apart.
+PALETTE = ("#0072b2", "#e69f00", "#009e73", "#cc79a7", "#d55e00", "#8c564b", "#f0e442", "#000000",
+           "#56b4e9", "#7f7f7f", "#17becf", "#bcbd22", "#9467bd", "#aec7e8", "#ffbb78", "#98df8a",
            "#ff9896", "#c5b0d5", "#c49c94", "#f7b6d2")
 
 #: the colour of a state a figure meets that the model does not declare (a trace of another model)

@@ -469,7 +469,10 @@ def register(main: click.Group):
             check_metric(rows, metric, db)
         except ExperimentError as e:
             raise click.ClickException(str(e))
-        default_title = Path(db).stem if title is None else title
+        from .plots import default_title as _title
+        meta = dict(store.db.execute("SELECT key, value FROM meta").fetchall())
+        kind = "sweep" if sweeps else "time" if over_time else "box"
+        default_title = _title(meta, metric, kind) if title is None else title
         labels = {"xlabel": xlabel, "ylabel": ylabel, "style": style}
         try:
             with atomic_output(output, [db], "-o") as tmp:

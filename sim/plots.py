@@ -11,6 +11,10 @@ import numpy as np
 from endocrine.style import axis_label, finish, pyplot, style_context
 
 
+#: box plots of groups of at most this many replicates also draw every replicate as a point
+POINTS_UP_TO = 20
+
+
 class PlotError(ValueError):
     """A figure that cannot be drawn from the data given (a parameter nobody swept)."""
 
@@ -23,11 +27,11 @@ def metric_label(metric: str) -> str:
     """The metric with its unit from METRIC_INFO (``target_pct (%)``).
 
     >>> metric_label("target_pct"), metric_label("energy_efficiency"), metric_label("occupancy:rest")
-    ('target_pct (%)', 'energy_efficiency', 'occupancy:rest (robots)')
+    ('target_pct (%)', 'energy_efficiency', 'occupancy:rest (share of active robots)')
     """
     from .engine.metrics import METRIC_INFO
-    if metric.startswith("occupancy:"):
-        return axis_label(metric, "robots")
+    if metric.startswith("occupancy:"):           # sim.engine.metrics.record: robots in it / active robots
+        return axis_label(metric, "share of active robots")
     if metric.startswith("time:"):
         return axis_label(metric, "fraction of ticks")
     info = METRIC_INFO.get(metric)
@@ -58,6 +62,24 @@ def natural_key(name: str) -> tuple:
                  for p in re.split(r"(\d+(?:\.\d+)?)", str(name)) if p)
 
 
+def default_title(meta: dict, metric: str, kind: str = "box") -> str:
+    """A figure's title from a results database's ``meta`` table: the experiment's name and
+    what is drawn (never the file's name).
+
+    >>> default_title({"experiment": '{"name": "ch4-sleep", "replicates": 3}'}, "target_pct")
+    'ch4-sleep: target_pct per condition'
+    >>> default_title({}, "energy", "time")
+    'energy over time'
+    """
+    try:
+        name = json.loads(meta.get("experiment") or "{}").get("name") or ""
+    except (ValueError, AttributeError):
+        name = ""
+    what = {"box": f"{metric} per condition", "time": f"{metric} over time",
+            "sweep": f"{metric} over the sweep"}.get(kind, metric)
+    return f"{name}: {what}" if name else what
+
+
 def _save(fig, path, dpi=150):
     fig.savefig(path, dpi=dpi, bbox_inches="tight", metadata={"Date": None} if str(path).endswith(".svg") else None)
     _plt().close(fig)
@@ -86,6 +108,13 @@ def box_plot(groups: dict, metric: str, path, title: str = "", targets: dict | N
         for patch, col in zip(bp["boxes"], colours):
             patch.set_facecolor(col)
             patch.set_alpha(0.6)
+        few = max((len(d) for d in data), default=0) <= POINTS_UP_TO
+        if few:                             # a box of a handful of replicates hides them: draw each one
+            rng = np.random.default_rng(0)      # a fixed jitter: the same figure every time
+            for x, d in zip(pos, data):
+                d = np.asarray(d, dtype=float)
+                ax.scatter(x + rng.uniform(-0.18, 0.18, len(d)), d, s=18, color="black", zorder=3,
+                           edgecolors="white", linewidths=0.5, label="_replicate")
         ax.set_xticks(pos)
         ax.set_xticklabels(labels, fontsize=8, rotation=0 if len(pos) < 7 else 45,
                            ha="center" if len(pos) < 7 else "right")
@@ -94,6 +123,8 @@ def box_plot(groups: dict, metric: str, path, title: str = "", targets: dict | N
         ax.set_title(title, fontsize=10)
         from matplotlib.lines import Line2D
         handles = [Line2D([0], [0], color="black", lw=2, label="median")]
+        if few:
+            handles.append(Line2D([0], [0], marker="o", color="black", lw=0, markersize=4, label="one replicate"))
         if targets:
             from matplotlib.patches import Patch
             handles += [Patch(color=target_colour(p), alpha=0.6, label=l) for p, l in

@@ -204,6 +204,36 @@ def test_box_plot_medians_labels_and_order(tmp_path, figures):
     assert ax.get_ylabel() == "reached"
     medians = [line for line in ax.get_lines() if line.get_color() == "black" and line.get_linewidth() == 2.0]
     assert len(medians) == 3
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["median", "one replicate"]
+    # 4 replicates a box: each one drawn as a point over its box, at its value
+    points = np.concatenate([c.get_offsets() for c in ax.collections])
+    assert len(points) == 12
+    ticks = sorted(ax.get_xticks())
+    for x, y in points:
+        k = int(np.argmin([abs(x - t) for t in ticks]))
+        assert abs(x - ticks[k]) < 0.25
+        speed = (3, 20, 100)[k]
+        assert round(y - speed - 0.1) in range(4)           # the metric: speed + replicate + 10/100
+    # the default title names what is drawn, not the database file ("r")
+    assert ax.get_title() == "target_pct per condition"
+
+
+def test_default_titles_come_from_the_experiment(tmp_path, figures):
+    db = _database(tmp_path / "results.sqlite", [("a", {"speed": 1}), ("b", {"speed": 2})], replicates=30)
+    import sqlite3
+    con = sqlite3.connect(db)
+    con.execute("INSERT INTO meta VALUES ('experiment', ?)", (json.dumps({"name": "speeds", "replicates": 30}),))
+    con.commit()
+    con.close()
+    for args, title in ([[], "speeds: target_pct per condition"],
+                        [["--sweep", "speed"], "speeds: target_pct over the sweep"]):
+        code, _, err = run_cli("plot", db, "--metric", "target_pct", "-o", tmp_path / "b.png", *args)
+        assert code == 0, err
+        assert figures[-1].axes[0].get_title() == title
+    # 30 replicates a box: the box alone, no points
+    code, _, err = run_cli("plot", db, "--metric", "target_pct", "-o", tmp_path / "c.png")
+    ax = figures[-1].axes[0]
+    assert not any(len(c.get_offsets()) for c in ax.collections)
     assert [t.get_text() for t in ax.get_legend().get_texts()] == ["median"]
 
 
@@ -243,3 +273,68 @@ def test_the_figure_modules_examples_run():
     for mod in (endocrine.sim.plots, endocrine.sim.render):
         res = doctest.testmod(mod)
         assert res.attempted > 0 and res.failed == 0, mod.__name__
+
+
+# ---- issue 25: figures fit for a paper ----------------------------------------------------------
+AMALGAMATION = ROOT / "models" / "ch6" / "amalgamation.endo"
+
+
+def _lab(hex_colour, alpha=1.0):
+    """CIE L*a*b* (D65) of a colour laid over white with ``alpha``."""
+    rgb = alpha * np.array(matplotlib.colors.to_rgb(hex_colour)) + (1 - alpha)
+    rgb = np.where(rgb > 0.04045, ((rgb + 0.055) / 1.055) ** 2.4, rgb / 12.92)
+    xyz = np.array([[0.4124, 0.3576, 0.1805], [0.2126, 0.7152, 0.0722], [0.0193, 0.1192, 0.9505]]) @ rgb
+    f = lambda t: np.where(t > 0.008856, np.cbrt(t), 7.787 * t + 16 / 116)   # noqa: E731
+    x, y, z = f(xyz / np.array([0.95047, 1.0, 1.08883]))
+    return np.array([116 * y - 16, 500 * (x - y), 200 * (y - z)])
+
+
+def _delta_e(a, b, alpha=1.0) -> float:
+    return float(np.linalg.norm(_lab(a, alpha) - _lab(b, alpha)))
+
+
+def test_the_first_six_state_colours_are_far_apart():
+    """No two of a six-state model's colours are alike (CIE76 distance over 30; the old sixth,
+    sky blue, was 26 from the first's blue)."""
+    import itertools
+    assert min(_delta_e(a, b) for a, b in itertools.combinations(PALETTE[:6], 2)) > 30
+
+
+def test_chapter6_amalgamation_graph_is_legible(tmp_path, figures):
+    """The largest model shipped: guard labels whole (wrapped, never cut), none overlapping
+    another or a node, the `when false` transitions left out and said so in the legend, a
+    legend of node kinds and edges, the states' fills far apart."""
+    import itertools
+    import endocrine
+    from endocrine.drawing import STATE_ALPHA, disabled_transitions, draw, guard_labels, label_boxes
+    res = endocrine.check_file(AMALGAMATION)
+    off = disabled_transitions(res.model)
+    assert ("carry", "search") in off and ("rest", "search") in off and len(off) == 3
+    draw(res.graph, tmp_path / "g.png", "png", model=res.model, sources=res.sources)
+    fig = figures[-1]
+    ax = fig.axes[0]
+    boxes = label_boxes(fig)
+    texts = [t for t, _ in boxes]
+    pairs = {(t.src, t.dst) for t in res.model.transitions if (t.src, t.dst) not in off}
+    assert len(boxes) == len(guard_labels(res.model, res.sources)) == len(pairs) == 11
+    assert not any("..." in t for t in texts)                       # not truncated
+    assert not any(re.search(r"\d: false\b", t) for t in texts)     # `when false` not drawn
+    flat = " ".join(" ".join(t.split()) for t in texts)
+    from endocrine.drawing import _span_text
+    for t in res.model.transitions:
+        if (t.src, t.dst) not in off:
+            assert " ".join(_span_text(t.guard.span, res.sources).split()) in flat
+    for (ta, a), (tb, b) in itertools.combinations(boxes, 2):         # no two labels overlap
+        assert not a.overlaps(b), (ta, tb)
+    renderer = fig.canvas.get_renderer()
+    nodes = [p.get_window_extent(renderer) for p in ax.patches if p.get_zorder() >= 3]
+    for t, b in boxes:                                                # nor a label a node
+        assert not any(b.overlaps(n) for n in nodes), t
+    legend = [t.get_text() for t in ax.get_legend().get_texts()]
+    for entry in ("host input", "hormone", "derived value", "memory", "message", "output", "stimulus",
+                  "inhibitor", "previous tick", "transition (n: the order tried)"):
+        assert entry in legend
+    assert "3 transitions 'when false' (disabled by an override): not drawn" in legend
+    fills = [_hex(p.get_facecolor()) for p in ax.patches if (p.get_gid() or "").startswith("state:")]
+    assert len(fills) == 6
+    assert min(_delta_e(a, b, STATE_ALPHA) for a, b in itertools.combinations(fills, 2)) > 20
