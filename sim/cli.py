@@ -539,24 +539,34 @@ def register(main: click.Group):
     @click.option("--model", "model", type=click.Path(exists=True, dir_okay=False), default=None,
                   help="the traced model: its state order fixes the state colours (as in graph and --render) "
                        "and its host gives the units")
+    @click.option("--scenario", "scenario", default=None,
+                  help="the trace's scenario: its areas name the members of the host's family 'area' "
+                       "(food[grass], not food[1])")
     @PLOT_OPTIONS
-    def plot_trace(trace, output, model, title, xlabel, ylabel, style):
+    def plot_trace(trace, output, model, scenario, title, xlabel, ylabel, style):
         """Draw a trace CSV written by `endocrine run --trace`: hormones over time, states shaded,
         outputs with their units in a panel of their own."""
         from .render import plot_trace_file
         from endocrine.outputs import atomic_output
         _check_plot_options(output, style)
-        states, profile = None, None
+        states, profile, traced = None, None, None
         if model:
             import endocrine
             res = endocrine.check_file(model)
             if res.model is None:
                 raise click.ClickException(f"{model} has errors; run `endocrine check {model}`")
-            states, profile = [s.name for s in res.model.states], res.profile
+            states, profile, traced = [s.name for s in res.model.states], res.profile, res.model
+        areas = None
+        if scenario:
+            from .scenario import ScenarioError, load
+            try:
+                areas = [r.name for r in load(scenario).areas]
+            except ScenarioError as e:
+                raise click.ClickException(str(e))
         try:
             with atomic_output(output, [trace] + ([model] if model else []), "-o") as tmp:
                 plot_trace_file(trace, tmp, states=states, profile=profile, title=title, xlabel=xlabel,
-                                ylabel=ylabel, style=style)
+                                ylabel=ylabel, style=style, model=traced, areas=areas)
         except ValueError as e:
             raise click.ClickException(str(e))
         click.echo(f"wrote {output}", err=True)

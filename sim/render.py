@@ -145,6 +145,18 @@ def _render_gif(sim, r, path, title, colours, lut, every, progress):
                    optimize=False)
 
 
+def model_family(model, profile, output: str, areas=None) -> list:
+    """The member names of the family an output indexes (``type = "area"`` in the profile):
+    the model's, or for the host's ``area`` the scenario's ``areas``; else []."""
+    spec = profile.outputs.get(output) if profile is not None else None
+    if spec is None or model is None:
+        return []
+    fam = next((f for f in model.families if f.name == spec.type), None)
+    if fam is not None and fam.members:
+        return list(fam.members)
+    return list(areas) if spec.type == "area" and areas else []
+
+
 def read_trace(path):
     with open(path, newline="") as fh:
         rows = list(csv.reader(fh))
@@ -164,11 +176,93 @@ def read_trace(path):
     return head, data
 
 
-def plot_trace_file(path, out, states=None, profile=None, title=None, xlabel=None, ylabel=None, style=None):
+#: candidate colours of hormone and output lines (Paul Tol's "muted" and "dark" sets); a figure
+#: takes those far from every state colour it shows (see :func:`line_colours`)
+LINE_COLOURS = ("#332288", "#882255", "#117733", "#999933", "#661100", "#aa4499", "#44aa99", "#6699cc",
+                "#88ccee", "#ddcc77", "#cc6677", "#222255", "#225555", "#666633", "#663333", "#555555")
+
+
+def _lab(hex_colour):
+    import matplotlib.colors as mc
+    rgb = np.array(mc.to_rgb(hex_colour))
+    rgb = np.where(rgb > 0.04045, ((rgb + 0.055) / 1.055) ** 2.4, rgb / 12.92)
+    xyz = np.array([[0.4124, 0.3576, 0.1805], [0.2126, 0.7152, 0.0722], [0.0193, 0.1192, 0.9505]]) @ rgb
+    xyz = xyz / np.array([0.95047, 1.0, 1.08883])
+    f = np.where(xyz > 0.008856, np.cbrt(xyz), 7.787 * xyz + 16 / 116)
+    return np.array([116 * f[1] - 16, 500 * (f[0] - f[1]), 200 * (f[1] - f[2])])
+
+
+def line_colours(n: int, avoid) -> list[str]:
+    """``n`` line colours, each far (CIE76 distance over 25) from every colour in ``avoid`` (the
+    state colours of the figure), the farthest first where too few are far enough.
+
+    >>> from endocrine.style import PALETTE
+    >>> line_colours(3, PALETTE[:5])[0] in PALETTE
+    False
+    """
+    avoid = [_lab(c) for c in avoid]
+    dist = {c: min((float(np.linalg.norm(_lab(c) - a)) for a in avoid), default=100.0) for c in LINE_COLOURS}
+    far = [c for c in LINE_COLOURS if dist[c] > 25]
+    rest = sorted((c for c in LINE_COLOURS if c not in far), key=lambda c: -dist[c])
+    ordered = far + rest
+    return [ordered[k % len(ordered)] for k in range(n)]
+
+
+def member_label(column: str, members: dict | None) -> str:
+    """``food[1]`` as ``food[grass]`` when ``members`` (``{value name: [member names]}``) names
+    the family's members; otherwise the column as it is.
+
+    >>> member_label("food[1]", {"food": ["wood", "grass"]}), member_label("food[1]", None)
+    ('food[grass]', 'food[1]')
+    """
+    import re
+    m = re.fullmatch(r"(.*)\[(\d+)\]", column)
+    if not m or not members:
+        return column
+    names = members.get(m.group(1).split(":")[-1])
+    k = int(m.group(2))
+    return f"{m.group(1)}[{names[k]}]" if names and k < len(names) else column
+
+
+def trace_members(model, areas=None) -> dict:
+    """{hormone, memory or derived value: its family's member names} of a model whose
+    families name their members, or whose family is the host's ``area`` and ``areas`` (the
+    scenario's areas, in order: the simulator's members of it) are given."""
+    if model is None:
+        return {}
+    fams = {f.name: list(f.members) for f in model.families if f.members}
+    if areas:
+        fams.setdefault("area", list(areas))
+    out = {}
+    for group in (model.hormones, getattr(model, "memories", []), model.lets):
+        for x in group:
+            if getattr(x, "family", None) in fams:
+                out[x.name] = fams[x.family]
+    return out
+
+
+def _categorical(name, values, profile) -> list | None:
+    """The categories of an output drawn as bands (a bool, an int or a family index by the
+    host profile, or a few whole values), or None for a quantity drawn as a line."""
+    spec = profile.outputs.get(name) if profile is not None else None
+    whole = all(float(v).is_integer() for v in values)
+    if spec is not None and spec.type == "float":
+        return None
+    if (spec is not None and whole) or (whole and len(set(values)) <= 8):
+        return sorted(set(int(v) for v in values))
+    return None
+
+
+def plot_trace_file(path, out, states=None, profile=None, title=None, xlabel=None, ylabel=None, style=None,
+                    model=None, areas=None):
     """One panel of hormones per traced robot, the time in each state shaded in the state's colour
     (from ``states``, the model's state order, as in every other figure; without it, the order in
     which the trace meets them), and a panel of the outputs below it with their units (from
-    ``profile``, the model's host profile)."""
+    ``profile``, the model's host profile). Hormones and outputs are drawn in colours far from
+    the state colours; a categorical output (a bool, an int, a family index) is drawn as bands,
+    one colour a value, not as a line. ``model`` (the traced model) names family members
+    (``food[grass]``, not ``food[1]``; ``areas``, the scenario's area names, name the host's
+    family ``area``) and the default title."""
     from matplotlib.patches import Patch
     from endocrine.style import SIM_TICK_S, axis_label, colour_of, finish, state_colours, style_context, value_unit
     plt = _mpl()
@@ -176,18 +270,28 @@ def plot_trace_file(path, out, states=None, profile=None, title=None, xlabel=Non
     if not data:
         raise ValueError(f"{path}: no rows")
     value_cols = [k for k, h in enumerate(head[:-1]) if k >= 2 and not h.startswith(("input:", "output:", "memory:", "prev:"))]
-    out_cols = [k for k, h in enumerate(head[:-1]) if h.startswith("output:")]
+    all_out = [k for k, h in enumerate(head[:-1]) if h.startswith("output:")]
     robots = sorted(data)
     seen = list(dict.fromkeys(s for rid in robots for _, s in data[rid]))
     colours = state_colours(list(states) if states else seen)
     shown = [s for s in colours if s in seen] + [s for s in seen if s not in colours]
-    kinds = ["hormones", "states"] + (["outputs"] if out_cols else [])
-    heights = {"hormones": 3.0, "states": 0.32, "outputs": 1.4}
+    members = trace_members(model, areas)
+    cats = {}
+    for c in all_out:
+        vals = [v[c] for rid in robots for v, _ in data[rid]]
+        cat = _categorical(head[c][len("output:"):], vals, profile)
+        if cat is not None:
+            cats[c] = cat
+    out_cols = [c for c in all_out if c not in cats]
+    kinds = ["hormones", "states"] + [f"cat:{c}" for c in cats] + (["outputs"] if out_cols else [])
+    heights = {"hormones": 3.0, "states": 0.32, "outputs": 1.4, **{f"cat:{c}": 0.32 for c in cats}}
+    palette = line_colours(len(value_cols) + len(out_cols), [colours[s] for s in shown])
+    band_colours = line_colours(max([len(v) for v in cats.values()] + [0]) + len(value_cols) + len(out_cols),
+                                [colours[s] for s in shown])[len(value_cols) + len(out_cols):]
     with style_context(style):
         fig, axes = plt.subplots(len(robots) * len(kinds), 1, squeeze=False, sharex=True,
                                  figsize=(10, 0.5 + sum(heights[k] for k in kinds) * len(robots)),
                                  gridspec_kw={"height_ratios": [heights[k] for k in kinds] * len(robots)})
-        lines = plt.get_cmap("tab10")
         for n, rid in enumerate(robots):
             panel = {k: axes[n * len(kinds) + i, 0] for i, k in enumerate(kinds)}
             rows = data[rid]
@@ -206,7 +310,27 @@ def plot_trace_file(path, out, states=None, profile=None, title=None, xlabel=Non
                 strip.spines[side].set_visible(False)
             ax = panel["hormones"]
             for j, c in enumerate(value_cols):
-                ax.plot(t, [v[c] for v, _ in rows], label=head[c], lw=1.3, color=lines(j % 10))
+                ax.plot(t, [v[c] for v, _ in rows], label=member_label(head[c], members), lw=1.3, color=palette[j])
+            for c, values in cats.items():
+                name = head[c][len("output:"):]
+                band = panel[f"cat:{c}"]
+                seq = [int(v[c]) for v, _ in rows]
+                fam = model_family(model, profile, name, areas)
+                start = 0
+                for k in range(1, len(seq) + 1):
+                    if k == len(seq) or seq[k] != seq[start]:
+                        band.axvspan(t[start], t[min(k, len(t) - 1)], lw=0,
+                                     color=band_colours[values.index(seq[start]) % len(band_colours)],
+                                     gid=f"output:{name}:{seq[start]}:robot{rid}:{start}")
+                        start = k
+                band.set_yticks([])
+                band.set_ylabel(name, rotation=0, ha="right", va="center", fontsize=8)
+                for side in ("left", "right", "top"):
+                    band.spines[side].set_visible(False)
+                names = [(fam[v] if fam and 0 <= v < len(fam) else str(v)) for v in values]
+                band.legend(handles=[Patch(color=band_colours[k % len(band_colours)], label=f"{nm}")
+                                     for k, nm in enumerate(names)], loc="upper left", bbox_to_anchor=(1.01, 1.4),
+                            fontsize=7, ncol=min(4, len(names)), title=name, title_fontsize=7, frameon=False)
             ax.set_ylabel(f"robot {rid}\nhormone level")
             ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1), fontsize=8, title="hormones", title_fontsize=8)
             if out_cols:
@@ -217,14 +341,16 @@ def plot_trace_file(path, out, states=None, profile=None, title=None, xlabel=Non
                     unit = value_unit(profile, name)
                     units.add(unit)
                     ao.plot(t, [v[c] for v, _ in rows], label=axis_label(name, unit), lw=1.1,
-                            color=lines((j + len(value_cols)) % 10))
+                            color=palette[len(value_cols) + j])
                 unit = units.pop() if len(units) == 1 else None
                 ao.set_ylabel(axis_label("output", unit))
                 ao.legend(loc="upper left", bbox_to_anchor=(1.01, 1), fontsize=8, title="outputs", title_fontsize=8)
         axes[-1, 0].set_xlabel("time (s)")
         fig.legend(handles=[Patch(color=colour_of(colours, s), label=s) for s in shown], loc="upper center",
                    ncol=min(len(shown), 8), fontsize=8, title="state", title_fontsize=8, bbox_to_anchor=(0.5, 0.985))
-        fig.suptitle(title if title is not None else f"hormones over time ({Path(path).name})", y=1.02)
+        who = f"robot {robots[0]}" if len(robots) == 1 else f"robots {', '.join(map(str, robots))}"
+        default = (f"{model.name}: " if model is not None else "") + f"{who}, hormones and states over time"
+        fig.suptitle(title if title is not None else default, y=1.02)
         finish(axes[0, 0], None, None, ylabel)
         finish(axes[-1, 0], None, xlabel, None)
         fig.tight_layout(rect=(0, 0, 1, 0.93))

@@ -338,3 +338,37 @@ def test_chapter6_amalgamation_graph_is_legible(tmp_path, figures):
     fills = [_hex(p.get_facecolor()) for p in ax.patches if (p.get_gid() or "").startswith("state:")]
     assert len(fills) == 6
     assert min(_delta_e(a, b, STATE_ALPHA) for a, b in itertools.combinations(fills, 2)) > 20
+
+
+def test_trace_plot_colours_title_members_and_a_categorical_output(tmp_path, figures):
+    """Hormone lines in colours far from the state colours; a title from the model (not the CSV's
+    name); family members by their names; a categorical output (the area chosen) as bands."""
+    import itertools
+    import endocrine
+    from endocrine.sim.render import plot_trace_file
+    res = endocrine.check_file(ROOT / "models" / "ch5" / "hibas.endo")
+    states = [s.name for s in res.model.states]
+    trace = tmp_path / "trace_0.csv"
+    rows = ["tick,robot,food[0],food[1],preference[0],preference[1],collision_h,output:target_area,state"]
+    for t in range(60):
+        rows.append(f"{t},0,{t},{60 - t},{t / 2},{30 - t / 2},1.0,{(t // 20) % 2},{states[(t // 15) % 4]}")
+    trace.write_text("\n".join(rows) + "\n")
+    plot_trace_file(trace, tmp_path / "t.png", states=states, profile=res.profile, model=res.model,
+                    areas=["grass", "wood"])
+    fig = figures[-1]
+    assert fig._suptitle.get_text() == "hibas: robot 0, hormones and states over time"
+    assert "trace_0" not in fig._suptitle.get_text()
+    hormones = fig.axes[0]
+    names = [line.get_label() for line in hormones.get_lines()]
+    assert names == ["food[grass]", "food[wood]", "preference[grass]", "preference[wood]", "collision_h"]
+    shown = {state_colours(states)[s] for s in states[:4]}
+    for line, s in itertools.product(hormones.get_lines(), shown):
+        assert _delta_e(_hex(line.get_color()), s) > 25, (line.get_label(), s)
+    assert len({_hex(line.get_color()) for line in hormones.get_lines()}) == 5
+    # the area chosen: bands, one colour a value, no 0/0.5/1 line
+    band = next(ax for ax in fig.axes if ax.get_ylabel() == "target_area")
+    assert not band.get_lines()
+    spans = [p.get_gid() for p in band.patches if (p.get_gid() or "").startswith("output:target_area:")]
+    assert [g.split(":")[2] for g in spans] == ["0", "1", "0"]
+    assert [t.get_text() for t in band.get_legend().get_texts()] == ["grass", "wood"]
+    assert not any(ax.get_ylabel().startswith("output") for ax in fig.axes)   # no outputs panel left
