@@ -17,21 +17,26 @@ def _mpl():
     return plt
 
 
-def draw_arena(ax, sim, r=None):
+def draw_arena(ax, sim, r=None, items: bool = True):
+    """The floor, the regions (clipped to the arena: a nest rectangle drawn past the octagon's
+    walls is only the part inside), the walls, and (``items``) the items at the start."""
     from matplotlib.patches import Polygon, Rectangle
     sc = sim.scenario
-    ax.add_patch(Polygon(sim.boundary, closed=True, fc="#fafafa", ec="none", zorder=0))
+    floor = Polygon(sim.boundary, closed=True, fc="#fafafa", ec="none", zorder=0)
+    ax.add_patch(floor)
     for reg in sc.regions:
         x0, y0, x1, y1 = reg.rect
         colour = FLOOR_COLOURS.get(reg.floor if reg.kind == "area" else "nest", "#eeeeee")
-        ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fc=colour, ec="none", alpha=0.8, zorder=0.5))
+        patch = ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fc=colour, ec="none", alpha=0.8, zorder=0.5,
+                                       gid=f"region:{reg.name}"))
+        patch.set_clip_path(floor)
         ax.text((x0 + x1) / 2, (y0 + y1) / 2, reg.name, ha="center", va="center", fontsize=8, color="#777777",
-                zorder=0.6)
+                zorder=0.6, clip_on=True).set_clip_path(floor)
     for (x1, y1, x2, y2), g in zip(sim.W.walls, sim.W.wall_group):
         name = next((k for k, v in sim.wall_groups.items() if v == g), "")
         ax.plot([x1, x2], [y1, y2], color="#333333" if g != -2 else "black", lw=2.0 if g == -2 else 1.6,
                 ls="--" if name and any(e.remove_wall == name for e in sc.events) else "-", zorder=3)
-    if r is not None and r.items0 is not None and len(r.items0):
+    if items and r is not None and r.items0 is not None and len(r.items0):
         ax.scatter(r.items0[:, 0], r.items0[:, 1], s=6, c="#2e7d32", marker="s", zorder=2, label="items (start)")
     xs = [p[0] for p in sim.boundary]
     ys = [p[1] for p in sim.boundary]
@@ -70,7 +75,7 @@ def render_run(sim, r, path, seed=0, every: int | None = None, progress=None):
     P = r.paths
     title = f"{sim.ctl.model.name} in {sim.scenario.name}: {sim.n_robots} robots, seed {seed}"
     if path.suffix.lower() == ".gif":
-        _render_gif(sim, r, path, title, colours, lut, every or frame_every(sim.n_ticks), progress)
+        _render_gif(sim, r, path, title, colours, lut, every or frame_every(sim.n_ticks), progress, seed)
         return
     fig, ax = plt.subplots(figsize=(8, 8))
     draw_arena(ax, sim, r)
@@ -92,25 +97,33 @@ def render_run(sim, r, path, seed=0, every: int | None = None, progress=None):
     plt.close(fig)
 
 
-def _render_gif(sim, r, path, title, colours, lut, every, progress):
+def _render_gif(sim, r, path, title, colours, lut, every, progress, seed=0):
     """Blitting: the arena, the legend and the title are drawn once; each frame restores that
     background and draws only the robots and the clock, then Pillow writes every frame with one
     palette (taken from the background, which holds every state colour in its legend)."""
     from PIL import Image
     from endocrine.style import SIM_TICK_S
     plt = _mpl()
+    from matplotlib.collections import LineCollection
     P = r.paths
+    frames_idx = [k for k in range(P.shape[0]) if not np.all(np.isnan(P[k, :, 0]))]
+    views = gif_frames(sim, seed, every, len(frames_idx))
     fig, ax = plt.subplots(figsize=(8.4, 7), dpi=90)
-    draw_arena(ax, sim, r)
+    draw_arena(ax, sim, r, items=False)          # the free items are drawn per frame: pickups show
     ax.set_title(title, fontsize=10)
     from matplotlib.lines import Line2D
     handles = _state_handles(colours)
     if r.items0 is not None and len(r.items0):
-        handles.append(Line2D([0], [0], marker="s", ls="", color="#2e7d32", label="items at start"))
+        handles.append(Line2D([0], [0], marker="s", ls="", color="#2e7d32", label="free item"))
+    handles.append(Line2D([0], [0], color="black", lw=1.2, label="heading"))
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1), fontsize=9, title="state",
               frameon=False)
     fig.subplots_adjust(left=0.08, right=0.80, top=0.94, bottom=0.07)
     dots = ax.scatter([], [], s=30, zorder=4, edgecolors="black", linewidths=0.3, animated=True)
+    free = ax.scatter([], [], s=6, c="#2e7d32", marker="s", zorder=2, animated=True)
+    heads = LineCollection([], colors="black", linewidths=1.2, zorder=5, animated=True)
+    ax.add_collection(heads)
+    arrow = max(0.18, 2.5 * sim.scenario.robots.radius)
     label = ax.text(0.01, 0.99, "", transform=ax.transAxes, va="top", fontsize=9, animated=True,
                     bbox={"fc": "white", "ec": "none", "alpha": 0.8})
     canvas = fig.canvas
@@ -124,15 +137,25 @@ def _render_gif(sim, r, path, title, colours, lut, every, progress):
         swatch.paste(tuple(int(c[i:i + 2], 16) for i in (1, 3, 5)), (0, base.height + 8 * k, base.width,
                                                                       base.height + 8 * k + 8))
     palette = swatch.quantize(colors=255, method=Image.Quantize.MEDIANCUT)
-    frames_idx = [k for k in range(P.shape[0]) if not np.all(np.isnan(P[k, :, 0]))]
     frames = []
     for n, k in enumerate(frames_idx):
         ok = ~np.isnan(P[k, :, 0])
         canvas.restore_region(background)
+        v = views[n] if n < len(views) else None
+        if v is not None:
+            free.set_offsets(v["items"])
+            ax.draw_artist(free)
+            on = v["active"]
+            xy = np.column_stack([v["x"][on], v["y"][on]])
+            tip = xy + arrow * np.column_stack([np.cos(v["th"][on]), np.sin(v["th"][on])])
+            heads.set_segments(np.stack([xy, tip], axis=1))
         dots.set_offsets(P[k, ok, :2])
         dots.set_facecolor(lut[P[k, ok, 2].astype(int) % len(lut)])
-        label.set_text(f"t = {k * every * SIM_TICK_S:.0f} s")
+        label.set_text(f"t = {k * every * SIM_TICK_S:.0f} s" +
+                       (f", {v['delivered']} delivered" if v is not None else ""))
         ax.draw_artist(dots)
+        if v is not None:
+            ax.draw_artist(heads)
         ax.draw_artist(label)
         rgb = Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3])
         frames.append(rgb.quantize(palette=palette, dither=Image.Dither.NONE))
@@ -155,6 +178,28 @@ def model_family(model, profile, output: str, areas=None) -> list:
     if fam is not None and fam.members:
         return list(fam.members)
     return list(areas) if spec.type == "area" and areas else []
+
+
+def gif_frames(sim, seed: int, every: int, n: int) -> list[dict]:
+    """Replicate 0 again, a tick at a time (:class:`endocrine.viewer.Stepper`, which gives the
+    same replicate as ``run_replicate``, tick by tick), as the GIF's frames see it: each
+    robot's position, heading and activity, the free items and the items delivered, after tick
+    ``k * every`` (where ``run_replicate`` records path ``k``), for ``n`` frames."""
+    from endocrine.viewer import Stepper
+    s = Stepper(sim, seed)
+    out = []
+    done = 0
+    for k in range(n):
+        s.step(k * every + 1 - done)
+        done = k * every + 1
+        R = s.R
+        free = R.item_state == 0
+        out.append({"x": R.x.copy(), "y": R.y.copy(), "th": R.th.copy(), "active": R.active.astype(bool).copy(),
+                    "items": np.column_stack([R.item_x[free], R.item_y[free]]),
+                    "delivered": int(R.counters[s.E.CT_DELIVERED])})
+        if s.done:
+            break
+    return out
 
 
 def read_trace(path):

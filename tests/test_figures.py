@@ -250,7 +250,7 @@ def test_gif_render_has_a_legend_and_the_state_colours(tmp_path, monkeypatch):
     im = Image.open(gif)
     assert im.n_frames == 15                                         # ticks 0, 20, ..., 280
     legend = [f for f in closed if isinstance(f, Figure)][-1].axes[0].get_legend()
-    assert [t.get_text() for t in legend.get_texts()] == SLEEP_STATES + ["items at start"]
+    assert [t.get_text() for t in legend.get_texts()] == SLEEP_STATES + ["free item", "heading"]
     # every state colour survives the GIF's palette
     pal = np.array(im.getpalette()[:768]).reshape(-1, 3)
     for colour in state_colours(SLEEP_STATES).values():
@@ -372,3 +372,41 @@ def test_trace_plot_colours_title_members_and_a_categorical_output(tmp_path, fig
     assert [g.split(":")[2] for g in spans] == ["0", "1", "0"]
     assert [t.get_text() for t in band.get_legend().get_texts()] == ["grass", "wood"]
     assert not any(ax.get_ylabel().startswith("output") for ax in fig.axes)   # no outputs panel left
+
+
+def test_gif_frames_show_pickups_headings_and_the_nest_inside_the_arena(tmp_path, figures):
+    """The GIF's frames are the replicate's: the robots where its paths have them, each with its
+    heading, and the free items of that moment (items picked up disappear); the nest rectangle
+    is clipped to the octagon (its corners lie outside the walls)."""
+    import endocrine
+    from matplotlib.path import Path as MPath
+    from endocrine.sim.render import draw_arena, gif_frames
+    from endocrine.sim.runner import Simulation
+    from endocrine.sim.scenario import load
+    ctl = endocrine.compile_model(SLEEP, checked=True)
+    sim = Simulation(ctl, load("ch4/octagon"), ticks=1500)
+    r = sim.run_replicate(0, 3, path_every=50)
+    frames = [k for k in range(r.paths.shape[0]) if not np.all(np.isnan(r.paths[k, :, 0]))]
+    views = gif_frames(sim, 3, 50, len(frames))
+    assert len(views) == len(frames) == 30
+    for k, v in zip(frames, views):
+        xs = np.where(v["active"], v["x"], np.nan)
+        assert np.allclose(xs, r.paths[k, :, 0], equal_nan=True)
+        assert len(v["th"]) == len(xs) and np.all(np.isfinite(v["th"][v["active"]]))
+    n_items = [len(v["items"]) for v in views]
+    delivered = [v["delivered"] for v in views]
+    assert delivered[-1] == r.delivered > 0
+    assert n_items[0] > n_items[-1] and all(a >= b for a, b in zip(n_items, n_items[1:]))
+    assert n_items[0] - n_items[-1] >= delivered[-1]
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots()
+    draw_arena(ax, sim)
+    nest = next(p for p in ax.patches if p.get_gid() == "region:nest")
+    clip = nest.get_clip_path()
+    assert clip is not None
+    x0, y0, x1, y1 = next(reg.rect for reg in sim.scenario.regions if reg.name == "nest")
+    outside = [c for c in ((x0, y1), (x1, y1)) if not MPath(sim.boundary).contains_point(c)]
+    assert outside                                  # the rectangle does reach past the walls ...
+    poly = ax.transData.inverted().transform(clip.get_fully_transformed_path().vertices)
+    assert np.allclose(poly[:len(sim.boundary)], sim.boundary, atol=1e-6)       # ... and is clipped to them
+    plt.close(fig)
