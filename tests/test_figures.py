@@ -410,3 +410,10 @@ def test_gif_frames_show_pickups_headings_and_the_nest_inside_the_arena(tmp_path
     poly = ax.transData.inverted().transform(clip.get_fully_transformed_path().vertices)
     assert np.allclose(poly[:len(sim.boundary)], sim.boundary, atol=1e-6)       # ... and is clipped to them
     plt.close(fig)
+
+
+def test_the_viewer_draws_hormones_in_the_line_colours():
+    from endocrine.sim.render import LINE_COLOURS
+    html = (ROOT / "endocrine" / "viewer.html").read_text()
+    line = next(line for line in html.splitlines() if line.startswith("const LINES = ["))
+    assert re.findall(r'"(#[0-9a-f]{6})"', line) == list(LINE_COLOURS)

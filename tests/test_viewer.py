@@ -392,7 +392,7 @@ def test_thousand_robots_frame_rate():
     receives and draws, at 1 and at 10 ticks per frame (printed; docs/viewer.md quotes them)."""
     exe = _browser()
     from playwright.sync_api import sync_playwright
-    proc, url = _start("--scenario", "ch4/octagon", "--robots", "1000")
+    proc, url = _start("--scenario", "ch4/octagon", "--robots", "1000", "--scale-arena")
     try:
         with sync_playwright() as p:
             browser = p.chromium.launch(executable_path=exe, args=["--no-sandbox"])
