@@ -49,9 +49,10 @@ def _kernel(decay, tick="tick 0.1 s"):
 def test_profiles_show_units_and_ranges():
     code, out, _ = run_cli("profiles")
     assert code == 0
-    assert re.search(r"^    speed\s+float in 0\.\.60 cm/s$", out, re.M)
-    assert re.search(r"^    speed_now\s+float in 0\.\.60 cm/s$", out, re.M)
-    assert re.search(r"^    avoiding\s+bool$", out, re.M)
+    # the spec, then (since issue 25) what the value means
+    assert re.search(r"^    speed\s+float in 0\.\.60 cm/s  \S", out, re.M)
+    assert re.search(r"^    speed_now\s+float in 0\.\.60 cm/s  the robot's actual speed$", out, re.M)
+    assert re.search(r"^    avoiding\s+bool\s+the robot is avoiding", out, re.M)
 
 
 def test_output_constant_outside_the_host_range_is_a_warning_with_its_location():
