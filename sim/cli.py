@@ -475,7 +475,10 @@ def register(main: click.Group):
             check_metric(rows, metric, db)
         except ExperimentError as e:
             raise click.ClickException(str(e))
-        default_title = Path(db).stem if title is None else title
+        from .plots import default_title as _title
+        meta = dict(store.db.execute("SELECT key, value FROM meta").fetchall())
+        kind = "sweep" if sweeps else "time" if over_time else "box"
+        default_title = _title(meta, metric, kind) if title is None else title
         labels = {"xlabel": xlabel, "ylabel": ylabel, "style": style}
         try:
             with atomic_output(output, [db], "-o", force) as tmp:
@@ -545,25 +548,35 @@ def register(main: click.Group):
     @click.option("--model", "model", type=click.Path(exists=True, dir_okay=False), default=None,
                   help="the traced model: its state order fixes the state colours (as in graph and --render) "
                        "and its host gives the units")
+    @click.option("--scenario", "scenario", default=None,
+                  help="the trace's scenario: its areas name the members of the host's family 'area' "
+                       "(food[grass], not food[1])")
     @PLOT_OPTIONS
     @force_option
-    def plot_trace(trace, output, model, title, xlabel, ylabel, style, force=False):
+    def plot_trace(trace, output, model, scenario, title, xlabel, ylabel, style, force=False):
         """Draw a trace CSV written by `endocrine run --trace`: hormones over time, states shaded,
         outputs with their units in a panel of their own."""
         from .render import plot_trace_file
         from endocrine.outputs import atomic_output
         _check_plot_options(output, style)
-        states, profile = None, None
+        states, profile, traced = None, None, None
         if model:
             import endocrine
             res = endocrine.check_file(model)
             if res.model is None:
                 raise click.ClickException(f"{model} has errors; run `endocrine check {model}`")
-            states, profile = [s.name for s in res.model.states], res.profile
+            states, profile, traced = [s.name for s in res.model.states], res.profile, res.model
+        areas = None
+        if scenario:
+            from .scenario import ScenarioError, load
+            try:
+                areas = [r.name for r in load(scenario).areas]
+            except ScenarioError as e:
+                raise click.ClickException(str(e))
         try:
             with atomic_output(output, [trace] + ([model] if model else []), "-o", force) as tmp:
                 plot_trace_file(trace, tmp, states=states, profile=profile, title=title, xlabel=xlabel,
-                                ylabel=ylabel, style=style)
+                                ylabel=ylabel, style=style, model=traced, areas=areas)
         except ValueError as e:
             raise click.ClickException(str(e))
         click.echo(f"wrote {output}", err=True)
