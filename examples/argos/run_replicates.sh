@@ -26,7 +26,7 @@ while getopts "n:x:a:r:o:s:h" opt; do
     r) ROBOTS="$OPTARG" ;;
     o) OUT="$OPTARG" ;;
     s) FIRST="$OPTARG" ;;
-    h) sed -n '2,14p' "$0"; exit 0 ;;
+    h) sed -n '2,15p' "$0"; exit 0 ;;
     *) echo "run_replicates.sh: unknown option (try -h)" >&2; exit 2 ;;
   esac
 done
