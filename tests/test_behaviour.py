@@ -54,7 +54,7 @@ def test_ch3_system2_threshold_falls_with_contacts():
 
 
 def sleep_inputs(**kw):
-    base = {k: [0] for k in ("avoiding", "delivered", "item_visible", "holding", "at_nest")}
+    base = {k: [0] for k in ("avoiding", "collision", "delivered", "item_visible", "holding", "at_nest")}
     base.update({k: [v] for k, v in kw.items()})
     return base
 
@@ -63,8 +63,9 @@ def test_ch4_avoiding_robot_returns_then_sleeps_until_sleep_below_hunger():
     c = ctl("models/ch4/sleep.endo")
     st = c.init(1)
     names = c.layout.states
-    out = c.step(st, sleep_inputs(avoiding=1))
-    assert names[out["state"][0]] == "retreat"            # avoidance 0.2 > hunger 0.005
+    for _ in range(26):                                    # H_A passes H_h's settling point 5 on tick 26
+        out = c.step(st, sleep_inputs(avoiding=1))
+    assert names[out["state"][0]] == "retreat"
     for _ in range(300):                                   # keeps avoiding on the way home
         out = c.step(st, sleep_inputs(avoiding=1))
     out = c.step(st, sleep_inputs(at_nest=1))
@@ -85,12 +86,12 @@ def test_ch4_timer_baseline_counts_ticks():
     c = ctl("models/ch4/timer.endo", params={"Th_A": 10, "Th_S": 25})
     st = c.init(1)
     names = c.layout.states
-    states = [names[c.step(st, {"avoiding": [1], "delivered": [0], "item_visible": [0], "holding": [0],
-                                "at_nest": [0]})["state"][0]] for _ in range(12)]
+    states = [names[c.step(st, {"avoiding": [1], "collision": [0], "delivered": [0], "item_visible": [0],
+                                "holding": [0], "at_nest": [0]})["state"][0]] for _ in range(12)]
     # guards read a memory's start-of-tick value: avoid_ticks is 11 > 10 at the start of tick 12
     assert states[:11] == ["search"] * 11 and states[11] == "retreat"
-    states = [names[c.step(st, {"avoiding": [0], "delivered": [0], "item_visible": [0], "holding": [0],
-                                "at_nest": [1]})["state"][0]] for _ in range(30)]
+    states = [names[c.step(st, {"avoiding": [0], "collision": [0], "delivered": [0], "item_visible": [0],
+                                "holding": [0], "at_nest": [1]})["state"][0]] for _ in range(30)]
     assert states.count("rest") == 26 and states[-1] == "search"
 
 

@@ -19,7 +19,7 @@ HIBAS = ROOT / "models/ch5/hibas.endo"
 
 
 def sleep_inputs(n, **over):
-    base = {k: np.zeros(n, bool) for k in ("avoiding", "delivered", "item_visible", "holding", "at_nest")}
+    base = {k: np.zeros(n, bool) for k in ("avoiding", "delivered", "item_visible", "holding", "at_nest", "collision")}
     base.update({k: np.asarray(v) for k, v in over.items()})
     return base
 
@@ -69,7 +69,8 @@ def test_verify_catches_a_wrong_transition():
 
 def test_hand_computed_ticks_both_targets():
     for target in ("numba", "reference"):
-        ctl = compile_model(SLEEP, target=target)
+        # H_h(0) = 0 and A counted in every state: hormones by hand
+        ctl = compile_model(SLEEP, target=target, params={"hunger_init": 0, "A_in_search_only": False})
         st = ctl.init(n_robots=2, seed=1)
         for _ in range(3):
             out = ctl.step(st, sleep_inputs(2, avoiding=[1, 0]))
@@ -161,7 +162,7 @@ def test_compile_numba_cli_writes_module(tmp_path):
     code, _, err = run_cli("compile", SLEEP, "--target", "numba", "-o", tmp_path)
     assert code == 0
     text = (tmp_path / "sleep_arbitration_kernel.py").read_text()
-    assert "def step(" in text and "models/ch4/sleep.endo:36 hormone sleep" in text.replace(str(ROOT) + "/", "")
+    assert "def step(" in text and "models/ch4/sleep.endo:66 hormone sleep" in text.replace(str(ROOT) + "/", "")
 
 
 BAD_DIV = '''model div host foraging

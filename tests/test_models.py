@@ -62,5 +62,9 @@ def test_ch4_graph_edges():
     g = check_file("models/ch4/sleep.endo").graph
     e = g.edges["hormone:avoidance", "hormone:sleep"]
     assert (e["timing"], e["role"], e["sign"]) == ("prev", "stimulus", 1)
-    assert g.edges["input:avoiding", "hormone:avoidance"]["timing"] == "same"
+    # the avoiding input reaches H_A the same tick, through A (which input is a reading) and the
+    # state it counts in
+    assert g.edges["input:avoiding", "let:A"]["timing"] == "same"
+    assert g.edges["let:A", "let:counted"]["timing"] == "same"
+    assert g.edges["let:counted", "hormone:avoidance"]["timing"] == "same"
     assert g.has_edge("hormone:sleep", "state:search")  # rest -> search when sleep < hunger

@@ -14,7 +14,7 @@
  *     ... sensors and actuators ...
  *     <params>
  *       <behaviour max_speed="10" avoid_range="0.1" />
- *       <model gamma_A="0.2" sleep_check_after_deposit="1" />   (any of the model's parameters)
+ *       <model gamma_A="0.2" A_in_search_only="0" />   (any of the model's parameters)
  *     </params>
  */
 #include "endocrine_footbot.h"
@@ -48,6 +48,12 @@ protected:
          GetNodeAttributeOrDefault(tM, "gamma_S", m_sParams.gamma_S, m_sParams.gamma_S);
          GetNodeAttributeOrDefault(tM, "sleep_check_after_deposit", m_sParams.sleep_check_after_deposit,
                                    m_sParams.sleep_check_after_deposit);
+         /* the readings of models/ch4/readings.toml (docs/fidelity/ch4.md) */
+         GetNodeAttributeOrDefault(tM, "A_source", m_sParams.A_source, m_sParams.A_source);
+         GetNodeAttributeOrDefault(tM, "A_in_search_only", m_sParams.A_in_search_only, m_sParams.A_in_search_only);
+         GetNodeAttributeOrDefault(tM, "approach_is_search", m_sParams.approach_is_search,
+                                   m_sParams.approach_is_search);
+         GetNodeAttributeOrDefault(tM, "hunger_init", m_sParams.hunger_init, m_sParams.hunger_init);
       }
       sleep_arbitration_update_params(&m_sParams);
    }
@@ -66,6 +72,7 @@ protected:
       in.item_visible = sItems.Visible ? 1.0 : 0.0;   /* the item camera (loop functions) */
       in.holding = sItems.Holding ? 1.0 : 0.0;
       in.at_nest = m_bInNest ? 1.0 : 0.0;             /* back ground sensors on the nest grey */
+      in.collision = m_bContact ? 1.0 : 0.0;          /* the ring reads anything: within 0.1 m */
 
       /* 2. one tick of the hormone controller (Chapter 4 has no messages) */
       sleep_arbitration_outputs out;
