@@ -145,6 +145,7 @@ class Study:
     scalability: bool = False                              # a numeric table per swarm size
     #: further alarms, from the study's results: (the chapter's folder, its finals) -> flags
     checks: object = None
+    readings: bool = False   # run under every reading of models/<ch>/readings.toml (--readings)
 
 
 #: sweeps stop a point's replicates once its mean is consistent (Robinson's test, spec section 5):
@@ -221,7 +222,9 @@ def chapter3(quick: bool, reps: int | None) -> tuple[list[Study], list[str]]:
 
 
 #: the Chapter 4 GA (spec section 2): full size, and the tiny one of --quick
-GA_FULL = {"population": 30, "generations": 30, "trials": 3, "patience": 5, "finalists": 5, "reevaluate": 10}
+#: the thesis' GA (4.3.2): "an elitist genetic algorithm (GA) ... a fitness proportionate roulette wheel trained
+#: across 50 generations with a population of 30"; trials, patience and the finalists' re-evaluation are ours
+GA_FULL = {"population": 30, "generations": 50, "trials": 3, "patience": 5, "finalists": 5, "reevaluate": 10}
 GA_QUICK = {"population": 4, "generations": 1, "trials": 1, "patience": None, "finalists": 2, "reevaluate": 1}
 
 
@@ -269,7 +272,8 @@ def chapter4(quick: bool, reps: int | None, out: Path, workers: int, tune_budget
             return flags
         studies.append(Study(arena, f"Experiment {'4.1' if arena == 'octagon' else '4.2'}: hormone vs tuned timer", None,
                              later=build, compare=[("hormone", f"timer_n{n}", "energy_efficiency", True, n) for n in sizes],
-                             boxes=["energy_efficiency"], series=["items_delivered"], checks=tuned_holds))
+                             boxes=["energy_efficiency"], series=["items_delivered"], checks=tuned_holds,
+                             readings=True))
     stopping = (f", stopping early when the best fitness has not improved by 0.1% for {ga['patience']} generations"
                 if ga["patience"] else "")
     decisions = [f"The timer baseline is GA-tuned (population {ga['population']}, at most {ga['generations']} "
@@ -279,7 +283,11 @@ def chapter4(quick: bool, reps: int | None, out: Path, workers: int, tune_budget
                  (f" The {ga['finalists']} best of its last population are run again on {ga['reevaluate']} fresh seed{'s' if ga['reevaluate'] != 1 else ''} "
                   "and the best mean there is the tuned timer (the GA's best on its few trials is the luckiest, "
                   "not the best)." if ga.get("finalists") else ""),
-                 "Hormone and timer are compared at each swarm size with the rank-sum test on energy efficiency."]
+                 "Hormone and timer are compared at each swarm size with the rank-sum test on energy efficiency.",
+                 "Both systems run the default reading of models/ch4/readings.toml (docs/fidelity/ch4.md): A is the "
+                 "avoidance manoeuvre (walls and robots within 50 cm), counted while the robot searches (the random "
+                 "walk and the drive to a seen item); H_h starts at its settling point 5; a deposit goes straight back "
+                 "to searching; a return sleeps until H_S < H_h (the timer: Th_S ticks)."]
     if stop:
         decisions.append("Experiment 4.2 stops a condition's replicates once its mean energy efficiency is consistent "
                          "(Robinson's cumulative mean, as the thesis used to choose its 185: at least 20, then 10 more "

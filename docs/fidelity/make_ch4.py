@@ -11,7 +11,7 @@ hormone system (or ``--model``) at ``--robots`` robots on ch4/octagon for ``--re
 (seed ``--seed``) under each reading and prints a Markdown table: items delivered and energy
 efficiency (median, with the quartiles), the share of robot-time at rest, and per robot and run
 the sleeps (rest episodes of 50 ticks or more) after a return and after a deposit, their median
-length, and the ticks with A on while searching.
+length, the ticks with A on while searching, and the share of robots asleep at 100 s.
 """
 from __future__ import annotations
 
@@ -96,7 +96,8 @@ def episodes(sim, r, params: dict | None = None) -> dict:
     rest, carry, retreat = (states.index(n) for n in ("rest", "carry", "retreat"))
     searching = np.isin(st, [states.index("search"), states.index("approach")])
     a = r.trace[: r.stop_tick, :, cols.index("input:collision" if params["A_source"] == 1 else "input:avoiding")] > 0
-    out = {"after_return": 0, "after_deposit": 0, "lengths": [], "A_searching": int((a & searching).sum())}
+    out = {"after_return": 0, "after_deposit": 0, "lengths": [], "A_searching": int((a & searching).sum()),
+           "asleep_100s": float((st[min(1000, len(st) - 1)] == rest).mean())}
     for q in range(st.shape[1]):
         s = st[:, q]
         t = 0
@@ -123,7 +124,7 @@ def cmd_readings(args) -> None:
         readings = [r for r in readings if r["name"] in args.only]
     for rd in readings:
         sc = scenario_with("ch4/octagon", rd.get("set", {}))
-        items, eff, rest, ret, dep, cnt, lens = [], [], [], [], [], [], []
+        items, eff, rest, ret, dep, cnt, lens, early = [], [], [], [], [], [], [], []
         for k in range(args.reps):
             sim, r, cols = traced(args.model, sc, args.robots, k, args.seed, rd.get("params", {}))
             items.append(r.delivered)
@@ -134,12 +135,15 @@ def cmd_readings(args) -> None:
             dep.append(e["after_deposit"] / args.robots)
             cnt.append(e["A_searching"] / args.robots)
             lens += e["lengths"]
+            early.append(100 * e["asleep_100s"])
         q = lambda v, f="{:.0f}": f"{f.format(np.median(v))} ({f.format(np.percentile(v, 25))}-{f.format(np.percentile(v, 75))})"
         rows.append([rd["name"], q(items), q(eff, "{:.3f}"), f"{np.mean(rest):.1f}", f"{np.mean(ret):.2f}",
-                     f"{np.mean(dep):.2f}", f"{np.median(lens):.0f}" if lens else "-", f"{np.mean(cnt):.0f}"])
+                     f"{np.mean(dep):.2f}", f"{np.median(lens):.0f}" if lens else "-", f"{np.mean(cnt):.0f}",
+                     f"{np.mean(early):.0f}"])
         print(" | ".join(rows[-1]), file=sys.stderr, flush=True)
     head = ["reading", "items delivered", "energy efficiency", "rest %", "sleeps after a return / robot",
-            "sleeps after a deposit / robot", "sleep length (ticks, median)", "ticks with A on while searching / robot"]
+            "sleeps after a deposit / robot", "sleep length (ticks, median)", "ticks with A on while searching / robot",
+            "asleep at 100 s %"]
     print(f"\n{Path(args.model).name}, ch4/octagon, {args.robots} robots, {args.reps} replicates, seed {args.seed} "
           "(median and quartiles; the last four columns are means)\n")
     print("| " + " | ".join(head) + " |")
@@ -165,14 +169,17 @@ def plot_trace(sim, r, robot: int, path: Path, title: str, t1: int | None = None
         if t == t1 or st[t] != st[start]:
             ax.axvspan(start, t, color=colours.get(states[st[start]], "#eee"), lw=0)
             start = t
-    for name, c, lab in (("avoidance", "tab:red", "H_A avoidance"), ("hunger", "tab:green", "H_h hunger"),
-                         ("sleep", "tab:purple", "H_S sleep")):
+    for name, c, lab in (("avoidance", "tab:red", "H_A avoidance"), ("hunger", "tab:green", "H_h hunger")):
         ax.plot(T, tr[:, cols.index(name)], color=c, lw=1.2, label=lab)
-    ax.set_yscale("symlog", linthresh=10)
-    ax.set_ylabel("hormone (symlog)")
+    ax.set_ylabel("H_A, H_h")
+    ax.set_ylim(0, max(10.0, 1.1 * float(tr[:, [cols.index("avoidance"), cols.index("hunger")]].max())))
+    axs = ax.twinx()
+    axs.plot(T, tr[:, cols.index("sleep")], color="tab:purple", lw=1.2, label="H_S sleep (right axis)")
+    axs.set_ylabel("H_S", color="tab:purple")
+    axs.set_ylim(0, 260)
     ax.set_title(title, fontsize=10)
-    handles, labels = ax.get_legend_handles_labels()
     import matplotlib.patches as mpatches
+    handles = ax.get_legend_handles_labels()[0] + axs.get_legend_handles_labels()[0]
     handles += [mpatches.Patch(color=colours[s], label=s) for s in states if s in colours]
     ax.legend(handles=handles, fontsize=7, ncol=4, loc="upper right")
     ax2.plot(T, tr[:, cols.index("input:avoiding")] * 1.0, color="tab:red", lw=0.6, label="avoiding")
