@@ -352,7 +352,7 @@ def test_reprs(two, exp_db):
     ctl = endocrine.compile_model(SLEEP)
     r = repr(ctl)
     assert r.startswith("<Controller sleep_arbitration (numba)") and "hormones avoidance, hunger, sleep" in r
-    assert "(initial search)" in r and "9 parameters" in r
+    assert "(initial search)" in r and "13 parameters" in r
     assert ctl.state_names == ["search", "approach", "carry", "retreat", "rest"]
     assert ctl.hormone_names == ["avoidance", "hunger", "sleep"] and ctl.initial_state == "search"
     assert ctl.input_names[:2] == ["avoiding", "delivered"] and ctl.output_names == []
