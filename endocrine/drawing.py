@@ -304,7 +304,7 @@ class ModelGraph:
 
     >>> g = draw_model("models/ch4/sleep.endo")
     >>> g
-    <ModelGraph sleep_arbitration: 13 nodes, 24 edges; states search, approach, carry, retreat, rest>
+    <ModelGraph sleep_arbitration: 17 nodes, 31 edges; states search, approach, carry, retreat, rest>
     >>> g.svg.lstrip().startswith("<?xml") and "</svg>" in g.svg
     True
     """

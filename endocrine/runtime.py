@@ -381,12 +381,12 @@ class Controller:
     >>> import endocrine, numpy as np
     >>> ctl = endocrine.compile_model("models/ch4/sleep.endo", target="reference")
     >>> state = ctl.init(n_robots=3, seed=1)
-    >>> out = ctl.step(state, {"avoiding": [1, 0, 0], "delivered": [0, 0, 0], "item_visible": [0, 0, 0],
-    ...                        "holding": [0, 0, 0], "at_nest": [0, 0, 0]})
+    >>> out = ctl.step(state, {"avoiding": [1, 0, 0], "delivered": [0, 0, 0], "item_visible": [0, 1, 0],
+    ...                        "holding": [0, 0, 0], "at_nest": [0, 0, 0], "collision": [0, 0, 0]})
     >>> state.hormone("avoidance").tolist()
     [0.2, 0.0, 0.0]
     >>> [ctl.layout.states[s] for s in out["state"]]
-    ['retreat', 'search', 'search']
+    ['search', 'approach', 'search']
     """
 
     def __init__(self, model: ir.Model, kernel: Callable, target: str, params: Mapping[str, float] | None = None,

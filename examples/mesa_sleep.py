@@ -80,6 +80,7 @@ class Foraging(mesa.Model):
             "holding": np.array([a.carrying for a in self.robots]),
             "delivered": np.array([a.delivered_now for a in self.robots]),
             "at_nest": pos[:, 1] >= NEST_Y,
+            "collision": (d.min(axis=1) < 0.1) | (pos < 0.1).any(axis=1) | (pos > 9.9).any(axis=1),
         }
 
     def step(self):

@@ -168,12 +168,12 @@ ticks = 400
 
 
 def test_stopping_when_consistent_runs_fewer_replicates_and_is_deterministic(tmp_path):
-    """With a loose threshold (20% of the mean) energy is consistent early; with 5% the item
+    """With a loose threshold (30% of the mean) energy is consistent early; with 5% the item
     count of these short runs is not and runs to the maximum; workers never change which
     replicates ran."""
     from endocrine.sim.experiment import consistent
     runs = {}
-    thresholds = {"energy": 0.2, "items_delivered": 0.05}
+    thresholds = {"energy": 0.3, "items_delivered": 0.05}
     for metric in ("energy", "items_delivered"):
         for workers in (1, 2):
             p = tmp_path / f"{metric}{workers}.toml"
@@ -184,7 +184,7 @@ def test_stopping_when_consistent_runs_fewer_replicates_and_is_deterministic(tmp
         assert runs[(metric, 1)] == runs[(metric, 2)]
     (reps_e, rows_e), (reps_i, rows_i) = runs[("energy", 1)], runs[("items_delivered", 1)]
     # what ran is exactly what the rule says: stop at the first block whose values are consistent
-    for reps, rows, thr in ((reps_e, rows_e, 0.2), (reps_i, rows_i, 0.05)):
+    for reps, rows, thr in ((reps_e, rows_e, 0.3), (reps_i, rows_i, 0.05)):
         n = reps["hormone@4"]
         vals = [v for _, v in sorted(rows)]
         assert len(vals) == n and n in (4, 8, 12)

@@ -103,14 +103,14 @@ def test_graph_marks_the_initial_state_and_labels_guards(tmp_path, figures):
     res = endocrine.check_file(SLEEP)
     labels = guard_labels(res.model, res.sources)
     assert labels[("state:rest", "state:search")] == "1: sleep < hunger"
-    assert labels[("state:search", "state:retreat")] == "2: avoidance > hunger"
+    assert labels[("state:search", "state:retreat")] == "1: avoidance > hunger"     # "whenever": tried first
     dot = to_dot(res.graph, model=res.model, sources=res.sources)
     assert '"state:search" [label="search", shape=doublecircle' in dot
     assert '"__start__" -> "state:search"' in dot
     assert 'label="1: sleep < hunger"' in dot
     draw(res.graph, tmp_path / "g.png", "png", model=res.model, sources=res.sources)
     texts = [t.get_text() for t in figures[0].axes[0].texts]
-    assert "initial" in texts and "1: item_visible" in texts
+    assert "initial" in texts and "2: item_visible" in texts
 
 
 def test_graph_cli_title_and_style(tmp_path):
