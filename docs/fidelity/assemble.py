@@ -15,18 +15,34 @@ def anchor(title: str) -> str:
     return re.sub(r"[^\w\- ]", "", title.strip().lower()).replace(" ", "-")
 
 
+def demoted(text: str) -> str:
+    """Every heading one level down, outside code blocks.
+
+    >>> demoted("# A\n```\n# a comment\n```\n## B\n")
+    '## A\n```\n# a comment\n```\n### B\n'
+    """
+    out, fenced = [], False
+    for line in text.splitlines(keepends=True):
+        if line.startswith("```"):
+            fenced = not fenced
+        out.append("#" + line if not fenced and re.match(r"#+ ", line) else line)
+    return "".join(out)
+
+
 def assembled() -> str:
     parts = [(HERE / "_head.md").read_text(encoding="utf-8").rstrip() + "\n"]
     chapters = sorted(HERE.glob("ch[0-9].md"))
     titles = []
     for p in chapters:
-        first = next((ln for ln in p.read_text(encoding="utf-8").splitlines() if ln.startswith("## ")), None)
+        first = next((ln for ln in p.read_text(encoding="utf-8").splitlines() if ln.startswith("#")), None)
         if first:
-            titles.append(first[3:])
+            titles.append(first.lstrip("#").strip())
     parts.append("Contents: " + " · ".join(f"[{t.split(':')[0]}](#{anchor(t)})" for t in titles) + "\n")
     parts.append("<!-- written by docs/fidelity/assemble.py from docs/fidelity/_head.md and ch*.md: edit those -->\n")
     for p in chapters:
         text = p.read_text(encoding="utf-8")
+        if text.startswith("# "):             # a chapter's own page: its headings one level down
+            text = demoted(text)
         # links are relative to docs/fidelity/ there, to docs/ here
         text = re.sub(r"\]\(\.\./", "](", text)
         text = re.sub(r"\]\((?!https?:|#|/)([^)]+)\)", lambda m: m.group(0) if "/" in m.group(1) or m.group(1).endswith(".md")
