@@ -16,7 +16,7 @@ def anchor(title: str) -> str:
 
 
 def demoted(text: str) -> str:
-    """Every heading one level down, outside code blocks.
+    r"""Every heading one level down, outside code blocks.
 
     >>> demoted("# A\n```\n# a comment\n```\n## B\n")
     '## A\n```\n# a comment\n```\n### B\n'
