@@ -77,13 +77,6 @@ EXPLANATIONS = [
      "The engineered system steps its speed down on every return while the swarm is ahead of schedule and ends the "
      "run at 5-15 cm/s (docs/fidelity/ch6.md), so when a run ends at 500 s many robots are still on their way home "
      "with an item: slow robots, not a jam (its blocked time stays low)."),
-    ("ch4", r"^octagon: the timer tuned for 20 robots scored 0\.136 in the GA's trials", "full",
-     "The GA (seed 20) stopped after 5 generations on its first population's luckiest individual (Th_A = 526, "
-     "Th_S = 1418: 0.136 on its 3 trials, 0.017 mean on 10 fresh seeds): no offspring beat that lucky score, "
-     "so patience ended the search. The good region is narrow (Th_A near 50 of 0..15,000, which the GA found for 5 "
-     "and 15 robots): the 15-robot tuning (Th_A = 50, Th_S = 6618) gives 0.166 median at 20 robots, and the "
-     "5-robot one 0.183 (10 replicates each, seed 77, endocrine.run on ch4/timer.endo). So the timer baseline at "
-     "20 robots is badly tuned, and 'hormone better' at 20 robots in 4.1 says nothing against a tuned timer."),
     ("any", r"jam in [ab]: median \d+% of robots carrying at the end", "quick",
      "--quick runs last at most 150 s: robots are still on their way home with an item when a run ends."),
 ]

@@ -149,11 +149,11 @@ def test_flags_are_explained_only_where_a_known_cause_matches():
     assert explain_flag("ch5", f, False) is None                 # another chapter: not this cause
     jam = "octagon: hormone vs timer_n5 (energy_efficiency, 5 robots): jam in b: median 60% of robots carrying at the end"
     assert explain_flag("ch4", jam, True) and explain_flag("ch4", jam, False) is None
-    # a cause found for one tuning (the GA is deterministic) explains that tuning only
+    # the cause found for one GA tuning of the old Chapter 4 model was dropped with that model
+    # (issue 24): the same flag now is unexplained until a trace explains it again
     luck = ("octagon: the timer tuned for 20 robots scored 0.136 in the GA's trials, -0.0283 (median) on 10 fresh "
             "seeds and 0.0313 (median) in the experiment: the tuning does not hold beyond its trials")
-    assert "patience ended the search" in explain_flag("ch4", luck, False)
-    assert explain_flag("ch4", luck.replace("20 robots scored 0.136", "15 robots scored 0.2"), False) is None
+    assert explain_flag("ch4", luck, False) is None
 
 
 def test_a_tuned_timer_that_does_not_hold_beyond_its_trials_is_flagged(tmp_path):
