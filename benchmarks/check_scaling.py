@@ -2,7 +2,13 @@
 shapes that once were quadratic (many parameters, parameters and derived values defined in
 reverse order, many hormones), and where the time goes (parse, lower, the rest).
 
-    python benchmarks/check_scaling.py [--sizes 1000,3000,10000]
+Then inputs with syntax errors (issue 22: a 100,000-character doc string followed by a syntax
+error took over 59 s): a long doc string (in the header, a parameter, a state) followed by a
+stray quote, a half-typed line, a guard ending in 'and'; and many broken definitions. Each is
+timed through `check` and through the language server's analysis (the Workspace, as an editor's
+didChange runs it), at three sizes, to show the time grows linearly.
+
+    python benchmarks/check_scaling.py [--sizes 1000,3000,10000] [--doc-sizes 10000,30000,100000]
 
 Each figure is the best of 3 runs in one process (the parser is built before timing).
 """
@@ -32,6 +38,23 @@ def shapes(n: int) -> dict[str, str]:
     }
 
 
+def hostile(n: int) -> dict[str, str]:
+    """Models with syntax errors, about n characters long."""
+    doc = "x" * n
+    tail = "initial s\ns -> t when a\nt -> s when not a\n"
+    st = "states { s: idle, t: idle }\n"
+    k = max(1, n // 40)
+    return {
+        "doc in a state, then a stray quote": HDR + f'states {{ s: idle "{doc}", t: idle }}\n"\n' + tail,
+        "doc in the header, then 'param q = *'": f'model big "{doc}" host foraging\ninput a: bool\n' + st
+        + "param q = * 1\n" + tail,
+        "doc in a parameter, then 'input '": HDR + f'param p = 1 "{doc}"\ninput \n' + st + tail,
+        "doc in a parameter, then a guard ending in 'and'": HDR + f'param p = 1 "{doc}"\ninput a: bool\n' + st
+        + "s -> t when a and\nt -> s when not a\ninitial s\n",
+        "many broken parameters": HDR + "".join(f"param p{i} = * {i}\nparam q{i} = {i}\n" for i in range(k)),
+    }
+
+
 def best(f, k=3):
     out = []
     for _ in range(k):
@@ -44,6 +67,7 @@ def best(f, k=3):
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--sizes", default="1000,3000,10000")
+    ap.add_argument("--doc-sizes", default="10000,30000,100000")
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "check-scaling-result.json")
     a = ap.parse_args(argv)
     from endocrine.frontend import check_text
@@ -65,7 +89,29 @@ def main(argv=None):
                          "lower_s": round(t_lower, 3), "us_per_line": round(total / lines * 1e6, 1)})
             print(f"{name:<22} {lines:>6} lines  check {total:6.2f} s  (parse {t_parse:5.2f}, lower {t_lower:5.2f})"
                   f"  {total / lines * 1e6:6.0f} us/line", flush=True)
-    a.out.write_text(json.dumps({"python": platform.python_version(), "rows": rows}, indent=2) + "\n")
+    from endocrine.lsp import Workspace
+    import tempfile
+    bad = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for n in [int(x) for x in a.doc_sizes.split(",")]:
+            for name, text in hostile(n).items():
+                res = check_text(text)
+                assert res.errors, name
+                path = str(Path(tmp) / "big.endo")
+                Path(path).write_text(text)
+
+                def lsp():
+                    ws = Workspace([tmp])
+                    ws.open(path, text)
+                    ws.diagnostics(path)
+                total = best(lambda: check_text(text))
+                t_lsp = best(lsp)
+                bad.append({"shape": name, "chars": len(text), "errors": len(res.errors), "check_s": round(total, 3),
+                            "lsp_s": round(t_lsp, 3)})
+                print(f"{name:<48} {len(text):>7} chars  {len(res.errors):>4} errors  check {total:6.3f} s"
+                      f"  lsp analysis {t_lsp:6.3f} s", flush=True)
+    a.out.write_text(json.dumps({"python": platform.python_version(), "machine": platform.machine(),
+                                 "rows": rows, "syntax_errors": bad}, indent=2) + "\n")
 
 
 if __name__ == "__main__":

@@ -472,7 +472,7 @@ class Workspace:
         if p not in self._cache:
             text = self.docs.get(p)
             if text is None:
-                text = Path(p).read_text(encoding="utf-8", errors="replace")
+                text = self.text_of(p)          # "" for a file that cannot be read
             self._cache[p] = analyse_document(p, text, self.docs)
         return self._cache[p]
 
@@ -896,7 +896,11 @@ def make_server():
     ws = Workspace()
 
     def path_of(uri: str) -> str:
-        return to_fs_path(uri) or uri
+        path = to_fs_path(uri) if isinstance(uri, str) and uri.startswith("file:") else None
+        if not path or "\x00" in path:
+            from pygls.exceptions import JsonRpcInvalidParams
+            raise JsonRpcInvalidParams(f"not a file URI: {str(uri)[:200]!r}")
+        return path
 
     def rng(span: Span | None) -> T.Range:
         if span is None:
@@ -959,7 +963,8 @@ def make_server():
     @server.feature(T.INITIALIZED)
     def initialized(ls, params):
         folders = ls.workspace.folders if hasattr(ls.workspace, "folders") else {}
-        roots = [path_of(f.uri) for f in folders.values()] if folders else []
+        roots = [to_fs_path(f.uri) for f in folders.values() if f.uri.startswith("file:")] if folders else []
+        roots = [r for r in roots if r and "\x00" not in r]
         if not roots and ls.workspace.root_path:
             roots = [ls.workspace.root_path]
         ws.roots = [real(r) for r in roots]
@@ -1235,6 +1240,16 @@ def _dispatch(server, body: bytes, log) -> None:
     if not isinstance(raw, dict):
         proto._send_response(None, error=ResponseError(code=-32600, message="a message must be a JSON object"))
         return
+    method = raw.get("method")
+    if method in ("textDocument/didChange", "textDocument/didClose", "textDocument/didOpen", "textDocument/didSave"):
+        doc = raw.get("params", {}).get("textDocument") if isinstance(raw.get("params"), dict) else None
+        u = doc.get("uri") if isinstance(doc, dict) else None
+        if not (isinstance(u, str) and u.startswith("file:") and "%00" not in u):
+            log(f"ignored {method} for {str(u)[:100]!r}: not a file URI")
+            return
+        if method != "textDocument/didOpen" and u not in server.workspace.text_documents:
+            log(f"ignored {method} for {u[:200]}: the document is not open")
+            return
     try:
         message = json.loads(body, object_hook=proto.structure_message)
     except Exception as e:
@@ -1264,6 +1279,34 @@ def _validation_text(e: BaseException) -> str:
     return text or type(e).__name__
 
 
+def _quiet_pygls_logging() -> None:
+    """pygls logs a bad request (a position of -1, a parameter of the wrong type) with a
+    traceback, although it is answered with an error: an editor's log shows one line for it.
+    Tracebacks stay for what is not a protocol error (a handler that raised)."""
+    import logging
+    import sys
+
+    from pygls.exceptions import JsonRpcException, JsonRpcInternalError
+
+    class OneLine(logging.Formatter):
+        def format(self, record):
+            exc = record.exc_info[1] if record.exc_info else None
+            protocol_error = isinstance(exc, JsonRpcException) and not isinstance(exc, JsonRpcInternalError)
+            head = f"endocrine lsp: {record.levelname.lower()}: {record.getMessage().split(chr(10))[0]}"
+            if exc is not None and protocol_error:
+                return f"{head} ({type(exc).__name__}: {str(exc).split(chr(10))[0][:200]})"
+            if "Unable to deserialize message" in record.getMessage():
+                return head + " (answered with InvalidParams)"
+            return super().format(record) if exc is not None else head
+
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(OneLine())
+    log = logging.getLogger("pygls")
+    log.handlers[:] = [handler]
+    log.setLevel(logging.WARNING)
+    log.propagate = False
+
+
 def serve(stdin=None, stdout=None) -> None:
     """Run the server on stdin/stdout until the client says exit (or closes the stream).
 
@@ -1276,6 +1319,7 @@ def serve(stdin=None, stdout=None) -> None:
     from lsprotocol import types as T
     from pygls.io_ import StdoutWriter
 
+    _quiet_pygls_logging()
     server = make_server()
     stdin = stdin or sys.stdin.buffer
     stdout = stdout or sys.stdout.buffer

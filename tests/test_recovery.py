@@ -86,7 +86,10 @@ def test_language_server_features_on_damaged_models(tmp_path):
             col = rng.randrange(len(lines[ln - 1]) + 1) + 1
             ws.hover(str(target), ln, col)
             ws.definition(str(target), ln, col)
-            ws.references(str(target), ln, col)
+            try:
+                ws.references(str(target), ln, col)
+            except ValueError as e:             # a syntax error hides some occurrences
+                assert "syntax error hides" in str(e)
             ws.completions(str(target), ln, col)
             try:
                 ws.rename(str(target), ln, col, "renamed_x")
