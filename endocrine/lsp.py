@@ -356,7 +356,7 @@ _EXPR_BEFORE = {"=", "when", "unless", "stimulus", "inhibitor", "base", "decay",
 
 
 def completion_context(text: str, offset: int) -> str:
-    """What can stand at ``offset``, for completion: ``none`` (in a comment or a string, or
+    r"""What can stand at ``offset``, for completion: ``none`` (in a comment or a string, or
     where a new name is being defined), ``header``, ``host``, ``item`` (a new definition or a
     transition), ``field`` (after ``m.``), ``type``, ``input`` (after ``input``), ``behaviour``,
     ``state``, ``when``, ``operand`` / ``operand-in-call`` (a value inside an expression),
