@@ -31,7 +31,7 @@ def test_a_lone_input_line_is_one_diagnostic():
     assert "nothing follows 'input'" in d.message and "expected a name" in d.hint
     # every other definition parsed and was resolved
     assert res.model is not None and {"avoidance", "hunger", "sleep"} <= set(res.hormone_names)
-    assert len(res.model.transitions) == 8
+    assert len(res.model.transitions) == len(check(SLEEP.read_text()).model.transitions)
 
 
 def test_a_lone_input_line_keeps_the_semantic_diagnostics_of_the_rest():
@@ -64,7 +64,7 @@ def test_a_guard_ending_in_and_is_reported_at_the_and():
     # the two undefined names above it are still reported
     assert {m for c, m in ((x.code, x.message) for x in res.diagnostics) if c == "E104"} == {
         "undefined name 'deliverd'", "undefined name 'gamm_S'"}
-    assert len(res.model.transitions) == 7        # the other transitions are all there
+    assert len(res.model.transitions) == len(check(SLEEP.read_text()).model.transitions) - 1  # all the others
 
 
 def test_a_guard_ending_in_and_at_the_end_of_the_file():
