@@ -23,7 +23,7 @@ no such model file: no/such/model.endo
 ...     endocrine.experiment({"name": "x", "replicates": 0, "conditions": []})
 ... except endocrine.EndocrineError as e:
 ...     print(e)
-experiment: replicates: Input should be greater than or equal to 1
+experiment: replicates: Input should be greater than or equal to 1 (got 0)
 """
 from __future__ import annotations
 
