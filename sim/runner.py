@@ -18,7 +18,7 @@ import numpy as np
 from endocrine.ir import reads_messages
 from endocrine.runtime import Controller, _mix64
 from . import engine as E
-from .scenario import Scenario
+from .scenario import Scenario, point_in_polygon
 
 class ScenarioMismatch(ValueError):
     """The scenario cannot serve the model (a missing input, behaviour, output or family)."""
@@ -78,16 +78,6 @@ def _convex(poly) -> bool:
             signs.add(c > 0)
         turned += math.atan2(c, (x2 - x1) * (x3 - x2) + (y2 - y1) * (y3 - y2))
     return m >= 3 and len(signs) == 1 and abs(abs(turned) - 2 * math.pi) < 1e-6
-
-
-def _in_polygon(x, y, poly) -> bool:
-    inside = False
-    n = len(poly)
-    for a in range(n):
-        (x1, y1), (x2, y2) = poly[a], poly[(a + 1) % n]
-        if (y1 > y) != (y2 > y) and x < (x2 - x1) * (y - y1) / (y2 - y1) + x1:
-            inside = not inside
-    return inside
 
 
 @dataclass
@@ -420,7 +410,7 @@ class Simulation:
             d, _, _ = E.seg_point(x1, y1, x2, y2, x, y)
             if d < r + 0.01:
                 return False
-        return _in_polygon(x, y, self.boundary)
+        return point_in_polygon(x, y, self.boundary)
 
     def _place_items(self, rng) -> list[tuple[float, float]]:
         sc = self.scenario
@@ -437,7 +427,7 @@ class Simulation:
                     raise ValueError(f"scenario '{sc.name}': cannot place {count} items in {rects}")
                 a, b, c, d = rects[rng.choice(len(rects), p=areas / areas.sum())]
                 x, y = rng.uniform(a, c), rng.uniform(b, d)
-                if in_nest(x, y) or not self._free_of_walls(x, y, 0.02) or (polygon and not _in_polygon(x, y, polygon)):
+                if in_nest(x, y) or not self._free_of_walls(x, y, 0.02) or (polygon and not point_in_polygon(x, y, polygon)):
                     continue
                 out.append((x, y))
                 got += 1

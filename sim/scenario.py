@@ -168,6 +168,12 @@ def polygon_problem(pts) -> str | None:
 
 
 def point_in_polygon(x, y, poly) -> bool:
+    """Whether (x, y) lies inside the polygon (even-odd rule; the one test, used by the
+    scenario checks and the runner's placement).
+
+    >>> point_in_polygon(0.5, 0.5, [(0, 0), (1, 0), (1, 1), (0, 1)]), point_in_polygon(2, 0.5, [(0, 0), (1, 0), (1, 1), (0, 1)])
+    (True, False)
+    """
     inside = False
     n = len(poly)
     for a in range(n):
