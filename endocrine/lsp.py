@@ -612,7 +612,7 @@ class Workspace:
         kind = d.kind if d is not None else o.ns
         if kind not in RENAMABLE:
             raise ValueError(f"a {KIND_WORD.get(kind, kind)} is named by the host profile and cannot be renamed"
-                             if kind in ("input", "output", "family") else f"cannot rename a {kind}")
+                             if kind in ("input", "output", "family") else f"cannot rename a name of kind '{kind}' here")
         self._refuse_if_hidden(o.name, "rename")
         occs = idx.symbol(o, target)
         # 'emit NAME' (no expression) sends the value as field NAME: its readers (m.NAME) follow

@@ -1,6 +1,7 @@
 """One meaning per builtin: every target, the reference and constant folding agree with the
 table (endocrine/backend/builtins.py) on the edge cases (NaN, infinities, -0.0, lo > hi)."""
 import itertools
+import math
 
 import numpy as np
 import pytest
@@ -121,3 +122,46 @@ def test_the_table_is_what_the_front_end_knows():
     assert set(BUILTINS) <= set(FUNCTIONS)
     m = endocrine.check_text("model k\ninput x: float in 2..3\nlet y = clamp(x, 10, 1)\n", "k.endo").model
     assert IntervalEval(m, None, {})(m.lets[0].expr) == (1.0, 1.0)
+
+
+NAN, INF_ = float("nan"), float("inf")
+# Written by hand from the table's documented edge cases (the module docstring), not computed
+# from it: this is what keeps the reference target's rows and the folding honest, since the
+# test above compares them with the table itself.
+DOCUMENTED = [
+    ("min", (1.0, 2.0), 1.0), ("min", (NAN, 1.0), NAN), ("min", (1.0, NAN), 1.0), ("min", (-0.0, 0.0), -0.0),
+    ("min", (0.0, -0.0), 0.0), ("min", (3.0, -INF_, 2.0), -INF_), ("max", (NAN, 1.0), NAN), ("max", (1.0, NAN), 1.0),
+    ("max", (-0.0, 0.0), -0.0), ("max", (1.0, 5.0, 3.0), 5.0), ("clamp", (5.0, 10.0, 1.0), 1.0),
+    ("clamp", (NAN, 0.0, 1.0), NAN), ("clamp", (-3.0, 0.0, 1.0), 0.0), ("clamp", (INF_, 0.0, 1.0), 1.0),
+    ("sign", (-0.0,), 0.0), ("sign", (-2.5,), -1.0), ("sign", (INF_,), 1.0), ("sign", (NAN,), NAN),
+    ("exp", (1000.0,), INF_), ("exp", (-INF_,), 0.0), ("log", (0.0,), -INF_), ("log", (-1.0,), NAN),
+    ("sqrt", (-1.0,), NAN), ("sqrt", (4.0,), 2.0), ("floor", (-INF_,), -INF_), ("floor", (-2.5,), -3.0),
+    ("abs", (-0.0,), 0.0), ("relevance", (2.0, 0.0, 1.0), INF_), ("relevance", (2.0, 100.0, 1.0), 0.1),
+    ("weight_for", (10.0, 0.9, 2.0), 0.5), ("base_for", (10.0, 0.9), 1.0),
+]
+
+
+def _same_bits(a: float, b: float) -> bool:
+    if math.isnan(b):
+        return math.isnan(a)
+    return a == b and math.copysign(1.0, a) == math.copysign(1.0, b) or abs(a - b) <= 1e-14 * abs(b)
+
+
+@pytest.mark.parametrize("target", available_targets())
+def test_documented_edge_cases_on_every_target(target):
+    """Each documented edge case, on every target (the reference included) and in folding."""
+    lines = "".join(f"output o{k} = {f}({', '.join(f'i{k}_{j}' for j in range(len(a)))})\n"
+                    for k, (f, a, _) in enumerate(DOCUMENTED))
+    inputs = "".join(f"input i{k}_{j}: float\n" for k, (_, a, _) in enumerate(DOCUMENTED) for j in range(len(a)))
+    m = endocrine.check_text("model documented\n" + inputs + lines, "documented.endo").model
+    ctl = make_controller(m, target)
+    X = np.zeros((len(ctl.layout.X), 1))
+    for k, (_, args, _) in enumerate(DOCUMENTED):
+        for j, v in enumerate(args):
+            X[next(s.index for s in ctl.layout.X if s.name == f"i{k}_{j}"), 0] = v
+    O = np.zeros((len(ctl.layout.O), 1))
+    ctl.raw_step(ctl.init(1), X, O, Messages.none(1))
+    for k, (f, args, want) in enumerate(DOCUMENTED):
+        got = float(O[next(s.index for s in ctl.layout.O if s.name == f"o{k}"), 0])
+        assert _same_bits(got, want), f"{target}: {f}{args} = {got}, documented {want}"
+        assert _same_bits(BUILTINS[f].fold(*args), want), f"fold: {f}{args} = {BUILTINS[f].fold(*args)}, documented {want}"

@@ -92,9 +92,11 @@ def test_language_server_features_on_damaged_models(tmp_path):
                 assert "syntax error hides" in str(e)
             ws.completions(str(target), ln, col)
             try:
-                ws.rename(str(target), ln, col, "renamed_x")
-            except ValueError:
-                pass
+                edits = ws.rename(str(target), ln, col, "renamed_x")
+                assert edits is None or isinstance(edits, (list, dict))
+            except ValueError as e:                 # refused, with one of the documented reasons
+                assert any(w in str(e) for w in ("syntax error hides", "no defined name here", "host profile",
+                                                 "already defined", "not a name", "cannot rename a name of kind")), str(e)
 
 
 def test_recovery_stops_after_many_errors():
