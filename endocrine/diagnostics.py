@@ -106,7 +106,7 @@ CATALOG: dict[str, str] = {
     "W603": "hormone that nothing reads",
     "W604": "threshold never reached",
     "W605": "unused parameter",
-    "W606": "override of an identical definition",
+    # W606 (override of an identical definition) was never raised; its number is not reused
     "W607": "argument may leave the function's domain",
     "W608": "output constant outside the host's range",
     # E9xx: the compiler itself

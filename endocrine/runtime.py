@@ -24,7 +24,6 @@ F and I are updated in place. :class:`Controller` wraps a kernel for plain-Pytho
 """
 from __future__ import annotations
 
-import hashlib
 from dataclasses import dataclass
 from typing import Callable, Mapping
 
@@ -131,10 +130,6 @@ def is_param_only(e) -> bool:
     if isinstance(e, ir.Call):
         return e.func in PARAM_ONLY_FUNCS and all(is_param_only(a) for a in e.args)
     return False
-
-
-def const_key(e) -> str:
-    return e.model_dump_json(exclude={"span"}) if hasattr(e, "model_dump_json") else repr(e)
 
 
 def hoisted_constants(m: ir.Model) -> list[ir.Node]:
@@ -806,8 +801,3 @@ def _dtype_word(s: Slot) -> str:
     return {"bool": "bool", "float": "float"}.get(s.dtype, s.dtype)
 
 
-def ir_hash(m: ir.Model, *extra: str) -> str:
-    h = hashlib.sha256(m.model_dump_json().encode())
-    for x in extra:
-        h.update(b"\0" + x.encode())
-    return h.hexdigest()[:20]

@@ -187,7 +187,6 @@ _TABLE = [
 ]
 BUILTINS: dict[str, Builtin] = {b.name: b for b in _TABLE}
 PURE = {n for n, b in BUILTINS.items() if b.const}           # foldable, allowed in constants
-MATH1 = {n for n, b in BUILTINS.items() if b.kind == "math" and not b.variadic and len(b.params) == 1}
 HELPERS = {n: (b.params, b.defaults) for n, b in BUILTINS.items() if b.helper}
 
 
