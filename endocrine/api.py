@@ -157,7 +157,8 @@ def prepare(model, scenario, params: Mapping[str, float] | None = None, robots: 
 
 # ---- running ----------------------------------------------------------------------------------
 def run(model, scenario, robots: int | None = None, trials: int = 1, params: Mapping[str, float] | None = None,
-        seed: int = 0, ticks: int | None = None, workers: int = 1, trace=False, checked: bool = True) -> "RunResult":
+        seed: int = 0, ticks: int | None = None, workers: int = 1, trace=False, checked: bool = True,
+        reporters: Mapping[str, str] | None = None, trace_replicates: Iterable[int] | None = None) -> "RunResult":
     """Run a model in a scenario of the simulator: ``trials`` replicates with ``seed`` (the
     numbers of ``endocrine run --seed``; the same whatever ``workers``).
 
@@ -165,12 +166,18 @@ def run(model, scenario, robots: int | None = None, trials: int = 1, params: Map
     (``"ch4/octagon"``), a TOML file or a Scenario; ``robots``, ``ticks``: default the
     scenario's; ``params``: parameter overrides; ``trace``: True keeps every robot's hormones,
     state, inputs and outputs every tick of replicate 0 (``.trace``), or a list of robot numbers
-    to keep. Returns a :class:`RunResult`.
+    to keep; ``trace_replicates``: the replicates to trace (default ``[0]``; ``.traces``);
+    ``reporters``: swarm-level values to record at every sample and at the end, ``{name:
+    expression}`` such as ``{"mean_sleep": "mean(sleep)", "resting": "count(state == rest)"}``
+    (docs/experiments.md, "Reporters"), checked against the model before anything runs.
+    Returns a :class:`RunResult`.
     """
     _check_count("trials", trials)
     _check_count("workers", workers)
     _check_count("seed", seed, low=0)
     ctl, sim = prepare(model, scenario, params, robots, ticks, checked)
+    set_reporters(sim, reporters, "run(reporters=...)")
+    reps = _trace_replicates(trace_replicates, trials, "trace_replicates")
     if trace is True:
         tids = list(range(sim.n_robots))
     elif trace is False or trace is None:
@@ -180,8 +187,43 @@ def run(model, scenario, robots: int | None = None, trials: int = 1, params: Map
             tids = [int(t) for t in trace]
         except (TypeError, ValueError):
             raise EndocrineError(f"trace must be True, False or robot numbers, got {trace!r}", usage=True) from None
+    if trace_replicates is not None and not tids:
+        tids = list(range(sim.n_robots))        # replicates asked for, robots not: every robot
     return simulate(sim, seed=seed, trials=trials, workers=workers, trace_robots=tids,
-                    model=model if isinstance(model, (str, Path)) else None)
+                    model=model if isinstance(model, (str, Path)) else None, trace_replicates=reps)
+
+
+def set_reporters(sim, reporters, where: str = "reporters") -> None:
+    """Check ``reporters`` ({name: expression}) against the simulation's model and scenario and
+    set them on it (``sim.reporters``); an :class:`EndocrineError` naming ``where`` otherwise."""
+    from .sim.reporters import ReporterError, reporter_set
+    if reporters is not None and not isinstance(reporters, Mapping):
+        raise EndocrineError(f"{where}: reporters are a dict of name -> expression, got "
+                             f"{type(reporters).__name__}", usage=True)
+    try:
+        sim.reporters = reporter_set(sim, dict(reporters or {}), where)
+    except ReporterError as e:
+        raise EndocrineError(str(e), usage=True) from None
+
+
+def _trace_replicates(reps, trials: int, where: str) -> list[int]:
+    """The replicates to trace (default [0]), each a replicate of the run."""
+    if reps is None:
+        return [0]
+    try:
+        out = sorted({int(k) for k in reps}) if not isinstance(reps, (str, bytes)) else None
+    except (TypeError, ValueError):
+        out = None
+    if out is None or (not isinstance(reps, (str, bytes)) and any(isinstance(k, bool) or (isinstance(k, float)
+                                                                   and not k.is_integer()) for k in reps)):
+        raise EndocrineError(f"{where} must be replicate numbers such as [0, 2], got {reps!r}", usage=True)
+    bad = [k for k in out if not 0 <= k < trials]
+    if bad:
+        raise EndocrineError(f"{where}: replicate {bad[0]} is not among the {trials} replicates run (0.."
+                             f"{trials - 1})", usage=True)
+    if not out:
+        raise EndocrineError(f"{where}: no replicate given", usage=True)
+    return out
 
 
 def _check_count(name, v, low=1):
@@ -190,9 +232,10 @@ def _check_count(name, v, low=1):
 
 
 def simulate(sim, seed: int = 0, trials: int = 1, workers: int = 1, trace_robots: Iterable[int] = (),
-             path_every: int = 0, progress=None, model=None) -> "RunResult":
-    """Run a prepared simulation (:func:`prepare`): what :func:`run` and ``endocrine run`` do
-    after loading. ``progress()`` is called after each replicate."""
+             path_every: int = 0, progress=None, model=None, trace_replicates: Iterable[int] = (0,)) -> "RunResult":
+    """Run a prepared simulation (:func:`prepare`, with reporters set by :func:`set_reporters`):
+    what :func:`run` and ``endocrine run`` do after loading. ``progress()`` is called after
+    each replicate; ``trace_robots`` are traced in each of ``trace_replicates``."""
     from .sim.runner import engine_is_compiled
     tids = list(trace_robots)
     bad = [t for t in tids if not 0 <= t < sim.n_robots]
@@ -205,7 +248,8 @@ def simulate(sim, seed: int = 0, trials: int = 1, workers: int = 1, trace_robots
            f"{trials} replicate{'s' if trials != 1 else ''}, seed {seed}", at=VERBOSE)
     t0 = time.perf_counter()
     try:
-        results = sim.run(seed, trials, workers, tids, path_every, progress=progress)
+        results = sim.run(seed, trials, workers, tids, path_every, progress=progress,
+                          trace_replicates=tuple(trace_replicates))
     except ValueError as e:      # the scenario cannot hold this swarm (start region, items)
         raise EndocrineError(str(e)) from None
     wall = time.perf_counter() - t0
@@ -214,6 +258,10 @@ def simulate(sim, seed: int = 0, trials: int = 1, workers: int = 1, trace_robots
               "scenario": sim.scenario.name, "robots": sim.n_robots, "ticks": sim.n_ticks, "trials": trials,
               "seed": seed, "params": dict(ctl.params), "sample_every": sim.scenario.sample_every,
               "version": __version__}
+    if sim.reporters:
+        config["reporters"] = {r.name: r.text for r in sim.reporters.reporters}
+    if tids:
+        config["trace_replicates"] = [k for k in sorted(set(trace_replicates)) if k < trials]
     for r in results:
         status(f"  replicate {r.replicate}: {r.loop_seconds:.2f} s in the tick loop, stopped at tick {r.stop_tick}",
                at=VERBOSE)
@@ -250,7 +298,9 @@ class RunResult:
       ``time`` (s), ``tick``, ``metric``, ``value``;
     - ``trace`` (with ``trace=``): replicate 0's traced robots every tick, an xarray Dataset
       (dims ``tick``, ``robot``) when xarray is installed, else the DataFrame ``trace_frame``
-      (one row per tick and robot);
+      (one row per replicate, tick and robot); ``traces``: {replicate: trace} for every
+      replicate of ``trace_replicates``;
+    - reporters (``reporters=``): a column of ``final`` and a ``metric`` of ``series`` each;
     - ``config``: model, scenario, robots, ticks, trials, seed, parameters, endocrine version;
     - ``to_csv(path, table="final")``, ``to_json()`` (what ``endocrine run --json`` prints).
     """
@@ -283,9 +333,9 @@ class RunResult:
 
     def series_dict(self, r) -> dict:
         """One replicate's samples: {metric: [value per sample]} (the ``tick`` column included)."""
-        from .sim import engine as E
-        cols = list(E.METRICS) + [f"occupancy:{s}" for s in self.sim.ctl.layout.states]
-        return {c: r.samples[:, k].tolist() for k, c in enumerate(cols)}
+        from .sim.runner import metric_columns, sample_rows
+        rows = sample_rows(self.sim, r)
+        return {c: rows[:, k].tolist() for k, c in enumerate(metric_columns(self.sim))}
 
     def to_json(self) -> dict:
         """{"config": ..., "replicates": [{"replicate", "final", "series"}]}: ``endocrine run --json``."""
@@ -309,11 +359,11 @@ class RunResult:
         if self._series is None:
             pd = _pd()
             import numpy as np
-            from .sim import engine as E
-            metrics = [m for m in E.METRICS if m != "tick"] + [f"occupancy:{s}" for s in self.sim.ctl.layout.states]
+            from .sim.runner import metric_columns, sample_rows
+            metrics = metric_columns(self.sim)[1:]
             parts = []
             for r in self.replicates:
-                s = r.samples
+                s = sample_rows(self.sim, r)
                 n = s.shape[0]
                 ticks = s[:, 0].astype(np.int64)
                 parts.append(pd.DataFrame({
@@ -327,52 +377,83 @@ class RunResult:
             self._series = df.sort_values(["replicate", "metric", "tick"], kind="stable").reset_index(drop=True)
         return self._series
 
-    def _trace(self):
-        r = self.replicates[0] if self.replicates else None
-        if r is None or r.trace is None or not self.trace_robots:
+    @property
+    def traced_replicates(self) -> list[int]:
+        """The replicates that kept a trace (``trace_replicates``; none without ``trace=``)."""
+        if not self.trace_robots:
+            return []
+        return [r.replicate for r in self.replicates if r.trace is not None]
+
+    def _trace(self, k: int | None = None):
+        done = self.traced_replicates
+        if not done:
             raise EndocrineError("this run kept no trace; run it with trace=True (or trace=[robot numbers])")
-        return r.trace
+        if k is None:
+            k = done[0]
+        if k not in done:
+            raise EndocrineError(f"replicate {k} kept no trace; traced: {', '.join(map(str, done))} "
+                                 "(run it with trace_replicates=[...])")
+        return next(r.trace for r in self.replicates if r.replicate == k)
 
     @property
     def trace_frame(self) -> "pd.DataFrame":
-        """The trace as a DataFrame: one row per tick and traced robot (replicate 0): ``tick``,
-        ``time`` (s), ``robot``, each hormone (by name), ``memory:<m>``, ``prev:<let>``,
-        ``input:<x>``, ``output:<o>`` and ``state`` (the state's name)."""
+        """The traces as a DataFrame: one row per traced replicate, tick and traced robot:
+        ``tick``, ``time`` (s), ``robot``, ``replicate``, each hormone (by name),
+        ``memory:<m>``, ``prev:<let>``, ``input:<x>``, ``output:<o>`` and ``state`` (the
+        state's name)."""
         if self._trace_frame is None:
             pd = _pd()
             import numpy as np
-            tr = self._trace()
-            T, R, C = tr.shape
             cols = self.sim.trace_columns()
-            flat = tr.reshape(T * R, C)
-            data = {"tick": np.repeat(np.arange(T), R), "time": np.repeat(np.arange(T), R) * TICK_SECONDS,
-                    "robot": np.tile(np.asarray(self.trace_robots[:R], dtype=np.int64), T)}
-            for k, c in enumerate(cols[:-1]):
-                data[c] = flat[:, k]
             states = self.sim.ctl.layout.states
-            data["state"] = pd.Categorical.from_codes(flat[:, -1].astype(np.int64), categories=list(states)) \
-                if states else [""] * (T * R)
-            self._trace_frame = pd.DataFrame(data)
+            parts = []
+            for k in (self.traced_replicates or [None]):
+                tr = self._trace(k)
+                T, R, C = tr.shape
+                flat = tr.reshape(T * R, C)
+                data = {"tick": np.repeat(np.arange(T), R), "time": np.repeat(np.arange(T), R) * TICK_SECONDS,
+                        "robot": np.tile(np.asarray(self.trace_robots[:R], dtype=np.int64), T),
+                        "replicate": np.full(T * R, k, dtype=np.int64)}
+                for j, c in enumerate(cols[:-1]):
+                    data[c] = flat[:, j]
+                data["state"] = pd.Categorical.from_codes(flat[:, -1].astype(np.int64), categories=list(states)) \
+                    if states else [""] * (T * R)
+                parts.append(pd.DataFrame(data))
+            self._trace_frame = pd.concat(parts, ignore_index=True) if len(parts) > 1 else parts[0]
         return self._trace_frame
 
     @property
     def trace(self):
-        """An xarray Dataset (dims ``tick`` and ``robot``; a variable per hormone, memory, input,
-        output and ``state``; coordinate ``time`` in seconds) when xarray is installed
-        (``pip install "endocrine[data]"``), else :attr:`trace_frame`."""
+        """The trace of the first traced replicate (replicate 0 unless ``trace_replicates`` says
+        otherwise): an xarray Dataset (dims ``tick`` and ``robot``; a variable per hormone, memory,
+        input, output and ``state``; coordinate ``time`` in seconds; attribute ``replicate``)
+        when xarray is installed (``pip install "endocrine[data]"``), else :attr:`trace_frame`.
+        :attr:`traces` has every traced replicate."""
+        return self.trace_of(None)
+
+    @property
+    def traces(self) -> dict:
+        """{replicate: its trace} for every traced replicate (each as :attr:`trace` describes)."""
+        return {k: self.trace_of(k) for k in self.traced_replicates}
+
+    def trace_of(self, k: int | None):
+        """The trace of replicate ``k`` (see :attr:`trace`); None: the first traced replicate."""
         try:
             import xarray as xr
         except ImportError:
-            return self.trace_frame
+            self._trace(k)                     # no such trace: the error
+            f = self.trace_frame
+            return f[f["replicate"] == (self.traced_replicates[0] if k is None else k)].reset_index(drop=True)
         import numpy as np
-        tr = self._trace()
+        tr = self._trace(k)
+        rep = self.traced_replicates[0] if k is None else k
         T, R, _ = tr.shape
         cols = self.sim.trace_columns()
         kinds = {"memory:": "memory", "prev:": "previous value", "input:": "input", "output:": "output"}
         data = {}
-        for k, c in enumerate(cols[:-1]):
+        for j, c in enumerate(cols[:-1]):
             kind = next((v for p, v in kinds.items() if c.startswith(p)), "hormone")
-            data[c] = (("tick", "robot"), tr[:, :, k].copy(), {"kind": kind})
+            data[c] = (("tick", "robot"), tr[:, :, j].copy(), {"kind": kind})
         states = list(self.sim.ctl.layout.states)
         idx = tr[:, :, -1].astype(np.int64)
         data["state"] = (("tick", "robot"), np.asarray(states, dtype=object)[idx] if states else
@@ -380,7 +461,7 @@ class RunResult:
         return xr.Dataset(data, coords={"tick": np.arange(T), "robot": np.asarray(self.trace_robots[:R]),
                                         "time": ("tick", np.arange(T) * TICK_SECONDS, {"units": "s"})},
                           attrs={"model": self.model_name, "scenario": self.config["scenario"],
-                                 "seed": self.config["seed"], "replicate": 0, "endocrine": __version__})
+                                 "seed": self.config["seed"], "replicate": rep, "endocrine": __version__})
 
     def to_csv(self, path, table: str = "final") -> Path:
         """Write ``final`` (default), ``series`` or ``trace`` (the :attr:`trace_frame`) as CSV,

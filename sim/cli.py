@@ -154,6 +154,12 @@ def register(main: click.Group):
     @click.option("--json", "as_json", is_flag=True, help="one JSON object: config and every metric per replicate")
     @click.option("--trace", type=OutputPath(), default=None, help="CSV of chosen robots' values every tick (replicate 0)")
     @click.option("--trace-robots", default="0", show_default=True, help="robots to trace, e.g. 0,1,2")
+    @click.option("--trace-replicates", default="0", show_default=True, metavar="K,K,...",
+                  help="--trace: the replicates to trace, e.g. 0,3 (the CSV's replicate column)")
+    @click.option("--reporter", "reporter_pairs", multiple=True, metavar="NAME=EXPR",
+                  help="a swarm-level value recorded at every sample and at the end, e.g. "
+                       "'mean_sleep=mean(sleep)', 'resting=count(state == rest)', 'busy=fraction(holding)' "
+                       "(repeatable; docs/experiments.md, 'Reporters')")
     @click.option("--render", type=OutputPath(), default=None, help="picture (.png/.svg) or animation (.gif) of replicate 0")
     @click.option("--render-every", type=click.IntRange(1, 10_000_000), default=None, metavar="TICKS",
                   help="--render .gif: ticks between frames (default: at most 200 frames, at least 10 ticks apart)")
@@ -163,7 +169,7 @@ def register(main: click.Group):
     @force_option
     @_verbosity
     def run(model, scenario, robots, trials, seed, params, params_file, ticks, workers, as_json, trace, trace_robots,
-            render, unchecked, csv_out, render_every=None, force=False):
+            render, unchecked, csv_out, render_every=None, force=False, trace_replicates="0", reporter_pairs=()):
         """Run a model in a scenario of the simulator and print the metrics. A value becoming
         NaN or infinite stops the run with the robot, tick, value and .endo line (exit 1).
         The Python API does the same: ``endocrine.run(model, scenario, ...)`` (docs/python-api.md)."""
@@ -185,7 +191,15 @@ def register(main: click.Group):
             for opt_b, b in outs[i + 1:]:
                 if check_output(a).resolve() == check_output(b).resolve():
                     raise click.UsageError(f"{opt_a} and {opt_b} name the same file")
+        reporters = _reporters(reporter_pairs)
         ctl, sim = load_everything(model, scenario, values, robots, ticks, checked=not unchecked)
+        from endocrine.api import _trace_replicates, set_reporters
+        try:
+            set_reporters(sim, reporters, "--reporter")
+            trace_reps = _trace_replicates(_numbers(trace_replicates, "--trace-replicates"), trials,
+                                           "--trace-replicates")
+        except EndocrineError as e:
+            raise _click_error(e) from None
         inputs = ctl.input_files + [params_file]
         for opt, path in outs:
             check_output(path, inputs, opt, force=force)
@@ -203,7 +217,7 @@ def register(main: click.Group):
             from .render import frame_every
             path_every = 10 if Path(render).suffix.lower() != ".gif" else frame_every(sim.n_ticks, render_every)
         try:
-            result = _run_with_progress(simulate, sim, seed, trials, workers, tids, path_every, model)
+            result = _run_with_progress(simulate, sim, seed, trials, workers, tids, path_every, model, trace_reps)
         except RUNTIME_ERRORS as e:
             raise click.ClickException(f"the model failed while running: {e}")
         except EndocrineError as e:      # the scenario cannot hold this swarm (start region, items)
@@ -211,7 +225,7 @@ def register(main: click.Group):
         results = result.replicates
         if trace:
             with atomic_output(trace, inputs, "--trace", force) as tmp:
-                write_trace(sim, results[0], tids, tmp)
+                write_trace(sim, [r for r in results if r.trace is not None], tids, tmp)
             _say(f"wrote {trace}")
         if render:
             from .render import render_run
@@ -229,8 +243,8 @@ def register(main: click.Group):
             return
         keys = ["items_delivered", "energy", "energy_efficiency", "food_per_energy", "target_pct", "mapped_points",
                 "correct_pct", "stop_tick"]
-        shown = [k for k in keys if k in ("items_delivered", "energy", "stop_tick") or
-                 any(rep["final"][k] for rep in reps)]
+        # the metrics that apply to this model in this scenario (sim.runner.metrics_that_apply)
+        shown = [k for k in keys if all(k in rep["final"] for rep in reps)]
         head = ["replicate"] + shown
         rows = [[str(rep["replicate"])] + [_fmt(rep["final"][k]) for k in shown] for rep in reps]
         if len(reps) > 1:
@@ -241,6 +255,8 @@ def register(main: click.Group):
         for r in rows:
             click.echo("  ".join(c.rjust(w) for c, w in zip(r, widths)))
         _print_jam(sim, reps)
+        if sim.reporters:
+            _print_reporters(sim, reps)
         _say(f"({result.seconds:.1f} s)")
 
     @main.command()
@@ -325,7 +341,9 @@ def register(main: click.Group):
     def experiment(file, out, workers, scheduler):
         """Run an experiment file: conditions x swarm sizes x values x replicates, into SQLite.
         Running the same command again resumes: only what is missing runs. Progress: a bar on
-        a terminal, else a line every 10% or 30 s. Python: ``endocrine.experiment(file)``."""
+        a terminal, else a line every 10% or 30 s. A [reporters] table declares swarm-level
+        values recorded like the metrics (resting = "count(state == rest)"; docs/experiments.md).
+        Python: ``endocrine.experiment(file)``."""
         from endocrine.api import EndocrineError, _experiment_of, experiment as run_experiment
         try:
             exp, _, _ = _experiment_of(file)
@@ -628,6 +646,40 @@ def register(main: click.Group):
             click.echo(f"scaling exponent of time per tick, {n0} -> {n1} robots: {exp:.2f} (1.00 = linear)")
 
 
+def _reporters(pairs) -> dict:
+    """{name: expression} from --reporter NAME=EXPR options (checked against the model later)."""
+    out = {}
+    for p in pairs:
+        name, eq, text = p.partition("=")
+        name = name.strip()
+        if not eq or not name or not text.strip():
+            raise click.UsageError(f"--reporter wants NAME=EXPRESSION (e.g. mean_sleep=mean(sleep)), got '{p}'")
+        if name in out:
+            raise click.UsageError(f"--reporter {name} given twice")
+        out[name] = text.strip()
+    return out
+
+
+def _numbers(text: str, option: str) -> list[int]:
+    try:
+        return [int(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise click.UsageError(f"{option} wants numbers like 0,2, got '{text}'") from None
+
+
+def _print_reporters(sim, reps):
+    """The reporters' final values, one row per replicate."""
+    names = list(sim.reporters.names)
+    head = ["replicate"] + names
+    rows = [[str(rep["replicate"])] + [_fmt(round(rep["final"][k], 6)) if math.isfinite(rep["final"][k]) else
+                                      str(rep["final"][k]) for k in names] for rep in reps]
+    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(head)]
+    click.echo("reporters at the end:")
+    click.echo("  ".join(h.rjust(w) for h, w in zip(head, widths)))
+    for r in rows:
+        click.echo("  ".join(c.rjust(w) for c, w in zip(r, widths)))
+
+
 def _tune_with_progress(run_tune, sim, bounds, population, generations, trials, seed, objective, minimize,
                         workers, elite, total):
     from endocrine.progress import QUIET, level
@@ -668,15 +720,16 @@ def _fmt(v: float) -> str:
     return f"{v:.4g}"
 
 
-def _run_with_progress(simulate, sim, seed, trials, workers, tids, path_every, model):
+def _run_with_progress(simulate, sim, seed, trials, workers, tids, path_every, model, trace_reps=(0,)):
     from endocrine.progress import QUIET, level
     if level() == QUIET or not sys.stderr.isatty() or trials * sim.n_robots * sim.n_ticks < 2e6:
-        return simulate(sim, seed, trials, workers, tids, path_every, model=model)
+        return simulate(sim, seed, trials, workers, tids, path_every, model=model, trace_replicates=trace_reps)
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
     with Progress(TextColumn("replicates"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                   TimeRemainingColumn(), transient=True) as prog:
         task = prog.add_task("run", total=trials)
-        return simulate(sim, seed, trials, workers, tids, path_every, progress=lambda: prog.advance(task), model=model)
+        return simulate(sim, seed, trials, workers, tids, path_every, progress=lambda: prog.advance(task), model=model,
+                        trace_replicates=trace_reps)
 
 
 def _render_with_progress(render_run, sim, r, path, seed, every):
@@ -694,13 +747,19 @@ def _render_with_progress(render_run, sim, r, path, seed, every):
         return render_run(sim, r, path, seed, every, progress=lambda done, total: prog.update(task, completed=done))
 
 
-def write_trace(sim, r, tids, path):
+def write_trace(sim, results, tids, path):
+    """The traces of ``results`` (ReplicateResults that kept one; a single one is taken too) as
+    CSV: tick, robot, replicate, every traced value, state."""
+    if not isinstance(results, (list, tuple)):
+        results = [results]
     cols = sim.trace_columns()
     states = sim.ctl.layout.states
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["tick", "robot"] + cols[:-1] + ["state"])
-        for t in range(r.trace.shape[0]):
-            for q, rid in enumerate(tids):
-                vals = r.trace[t, q]
-                w.writerow([t, rid] + [repr(float(v)) for v in vals[:-1]] + [states[int(vals[-1])] if states else ""])
+        w.writerow(["tick", "robot", "replicate"] + cols[:-1] + ["state"])
+        for r in results:
+            for t in range(r.trace.shape[0]):
+                for q, rid in enumerate(tids):
+                    vals = r.trace[t, q]
+                    w.writerow([t, rid, r.replicate] + [repr(float(v)) for v in vals[:-1]] +
+                               [states[int(vals[-1])] if states else ""])

@@ -27,6 +27,10 @@ before anything runs)::
     param = "Th_b"
     values = { from = 0, to = 500, step = 10 }
 
+A ``[reporters]`` table (``resting = "count(state == rest)"``) declares swarm-level values
+recorded with the metrics of every condition (:mod:`sim.reporters`); each is checked against
+every condition's model and scenario.
+
 Replicate k of a job uses the simulator's replicate k with the experiment's seed: the numbers
 are those of ``endocrine run --seed S`` and do not depend on the executor or the number of
 workers. Every replicate is written in one transaction (its row and its samples); a rerun of
@@ -52,8 +56,8 @@ from pathlib import Path
 from typing import Annotated, Optional, Union
 
 import numpy as np
-from pydantic import (BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError, field_validator,
-                      model_validator)
+from pydantic import (BaseModel, ConfigDict, Discriminator, Field, PrivateAttr, Tag, ValidationError,
+                      field_validator, model_validator)
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from . import engine as E
@@ -174,6 +178,11 @@ class Experiment(_S):
     sweeps: list[Sweep] = Field(default_factory=list, max_length=MAX_LIST)
     record_samples: bool = True
     stop_when_consistent: Optional[Stopping] = None
+    reporters: dict[str, Annotated[str, Field(min_length=1, max_length=500)]] = Field(
+        default_factory=dict, max_length=MAX_LIST,
+        description="swarm-level values recorded at every sample and at the end: { mean_sleep = 'mean(sleep)' }")
+    _source: Optional[str] = PrivateAttr(None)        # the TOML file and its text, for messages
+    _text: Optional[str] = PrivateAttr(None)
 
     @field_validator("name")
     @classmethod
@@ -231,6 +240,7 @@ class Job:
     replicate: int
     seed: int
     set: tuple = ()              # sorted (scenario key, value) pairs
+    reporters: tuple = ()        # (name, expression) pairs, in the experiment's order
 
 
 class ExperimentError(Exception):
@@ -251,9 +261,11 @@ def load(path: str | Path) -> tuple[Experiment, Path]:
     except RecursionError:           # [[[[ ... ]]]] thousands deep: the TOML reader recurses
         raise ExperimentError(f"{path}: arrays or tables nested too deeply to read") from None
     try:
-        return Experiment.model_validate(data), path.resolve().parent
+        exp = Experiment.model_validate(data)
     except ValidationError as e:
         raise ExperimentError(validation_message(e, path, text)) from None
+    exp._source, exp._text = str(path), text
+    return exp, path.resolve().parent
 
 
 def validation_message(e: ValidationError, path, text: str | None = None) -> str:
@@ -291,7 +303,7 @@ def jobs_of(exp: Experiment, base: Path) -> list[Job]:
             for k in range(exp.replicates):
                 key = json.dumps([name, n, k], separators=(",", ":"))
                 out.append(Job(key, name, model_path, scenario, n, ticks, tuple(sorted(params.items())), k, exp.seed,
-                               tuple(sorted(sets.items()))))
+                               tuple(sorted(sets.items())), tuple(exp.reporters.items())))
     return out
 
 
@@ -330,11 +342,12 @@ def validate(exp: Experiment, base: Path) -> list[str]:
     from .scenario import ScenarioError
     problems = []
     seen = {}
-    if exp.stop_when_consistent and exp.stop_when_consistent.metric not in E.METRICS[1:]:
+    known_metrics = list(E.METRICS[1:]) + list(exp.reporters)
+    if exp.stop_when_consistent and exp.stop_when_consistent.metric not in known_metrics:
         m = exp.stop_when_consistent.metric
-        close = difflib.get_close_matches(m, E.METRICS[1:], n=1)
+        close = difflib.get_close_matches(m, known_metrics, n=1)
         problems.append(f"stop_when_consistent: no metric '{m}'" + (f"; did you mean '{close[0]}'?" if close else
-                        f"; metrics: {', '.join(E.METRICS[1:])}"))
+                        f"; metrics: {', '.join(known_metrics)}"))
     entries = [(c.name, c.model, c.scenario, c.params, None, c.set, None) for c in exp.conditions] + \
               [(s.name, s.model, s.scenario, s.params, s.param if not s.param.startswith("set.") else None,
                 {**s.set, **({s.param[4:]: s.points()[0]}
@@ -358,7 +371,8 @@ def validate(exp: Experiment, base: Path) -> list[str]:
             sc = scenario_with(scenario, sets)
             ctl = endocrine.compile_model(res.model) if (model, scenario) not in seen else seen[(model, scenario)]
             seen[(model, scenario)] = ctl
-            Simulation(ctl, sc, ticks=1)
+            probe = Simulation(ctl, sc, ticks=1)
+            problems += _reporter_problems(exp, name, probe)
             known = all(k in names for k in list(params) + ([swept] if swept else []))
             if known:
                 ctl.param_vector_for(dict(params))
@@ -368,6 +382,31 @@ def validate(exp: Experiment, base: Path) -> list[str]:
         if sweep is not None and known:          # every value of a sweep, not only its first
             problems += _sweep_problems(sweep, scenario, ctl, params)
     return problems
+
+
+def reporter_where(exp: Experiment) -> dict:
+    """{reporter name: where it is declared}: ``FILE:LINE: reporters.NAME`` for an experiment read
+    from a file, else ``experiment: reporters.NAME``."""
+    from .scenario import _line_of
+    src, text = getattr(exp, "_source", None), getattr(exp, "_text", None)
+    out = {}
+    for name in exp.reporters:
+        line = _line_of(text, ("reporters", name)) if text else None
+        out[name] = f"{src or 'experiment'}{':' + str(line) if src and line else ''}: reporters.{name}"
+    return out
+
+
+def _reporter_problems(exp: Experiment, condition: str, sim) -> list[str]:
+    """The experiment's reporters that this condition's model and scenario cannot serve."""
+    from .reporters import ReporterError, parse_reporter
+    out = []
+    where = reporter_where(exp)
+    for name, text in exp.reporters.items():
+        try:
+            parse_reporter(sim, name, text, f"{where[name]} (condition {condition})")
+        except ReporterError as e:
+            out.append(str(e))
+    return out
 
 
 def _sweep_problems(sweep, scenario: str, ctl, params) -> list[str]:
@@ -392,11 +431,14 @@ def _sweep_problems(sweep, scenario: str, ctl, params) -> list[str]:
 
 # ---- running one job (in a worker process, a thread or on a Dask worker) ----------------
 @lru_cache(maxsize=64)
-def _simulation(model: str, scenario: str, robots, ticks, sets: tuple = ()):
+def _simulation(model: str, scenario: str, robots, ticks, sets: tuple = (), reporters: tuple = ()):
     import endocrine
+    from .reporters import reporter_set
     from .runner import Simulation
     ctl = endocrine.compile_model(model, checked=True)     # a NaN is an error with its .endo line
-    return Simulation(ctl, short_run(scenario_with(scenario, dict(sets)), ticks), robots=robots, ticks=ticks)
+    sim = Simulation(ctl, short_run(scenario_with(scenario, dict(sets)), ticks), robots=robots, ticks=ticks)
+    sim.reporters = reporter_set(sim, dict(reporters))
+    return sim
 
 
 def short_run(sc, ticks):
@@ -413,14 +455,14 @@ def run_jobs(jobs: list[Job]) -> list[dict]:
 
 
 def run_job(job: Job) -> dict:
-    sim = _simulation(job.model, job.scenario, job.robots, job.ticks, job.set)
+    sim = _simulation(job.model, job.scenario, job.robots, job.ticks, job.set, job.reporters)
     P = sim.ctl.param_vector_for(dict(job.params))
     t0 = time.perf_counter()
     r = sim.run_replicate(job.replicate, job.seed, P=P)
-    from .runner import final_metrics
-    cols = list(E.METRICS) + [f"occupancy:{s}" for s in sim.ctl.layout.states]
+    from .runner import final_metrics, metric_columns, sample_rows
+    cols = metric_columns(sim)           # the metrics that apply, then the reporters
     final = final_metrics(sim, r)
-    return {"key": job.key, "final": final, "samples": r.samples.tolist(), "columns": cols,
+    return {"key": job.key, "final": final, "samples": sample_rows(sim, r).tolist(), "columns": cols,
             "robots": sim.n_robots, "ticks": sim.n_ticks, "seconds": time.perf_counter() - t0,
             "robot_ticks": r.stop_tick * sim.n_robots}
 
@@ -616,7 +658,9 @@ class Store:
         import numba
 
         from endocrine import __version__
-        meta = {"experiment": exp.model_dump_json(by_alias=True), "base": str(base), "endocrine": __version__,
+        # without reporters the experiment is stored as before they existed (so older results resume)
+        dumped = exp.model_dump_json(by_alias=True, exclude=None if exp.reporters else {"reporters"})
+        meta = {"experiment": dumped, "base": str(base), "endocrine": __version__,
                 "numba": numba.__version__, "numpy": np.__version__, "python": platform.python_version()}
         old = dict(self.db.execute("SELECT key, value FROM meta").fetchall())
         if old.get("experiment") and old["experiment"] != meta["experiment"]:

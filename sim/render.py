@@ -203,22 +203,38 @@ def gif_frames(sim, seed: int, every: int, n: int) -> list[dict]:
 
 
 def read_trace(path):
+    """(header, {robot: [(values, state) per tick]}) of a trace CSV; with a ``replicate`` column
+    (third, as ``endocrine run --trace`` writes it) naming a replicate other than 0, the keys are
+    (replicate, robot)."""
     with open(path, newline="") as fh:
         rows = list(csv.reader(fh))
     if not rows or rows[0][:2] != ["tick", "robot"] or rows[0][-1] != "state":
         raise ValueError(f"{path}: not a trace written by `endocrine run --trace` (header tick,robot,...,state)")
     head, body = rows[0], rows[1:]
+    has_rep = len(head) > 3 and head[2] == "replicate"
     data = {}
     for line_no, row in enumerate(body, 2):
         if len(row) != len(head):
             raise ValueError(f"{path}:{line_no}: {len(row)} values, the header has {len(head)}")
         try:
             robot = int(row[1])
+            rep = int(row[2]) if has_rep else 0
             vals = [float(v) for v in row[:-1]]
         except ValueError:
             raise ValueError(f"{path}:{line_no}: not a number") from None
-        data.setdefault(robot, []).append((vals, row[-1]))
+        data.setdefault((rep, robot), []).append((vals, row[-1]))
+    if {k[0] for k in data} <= {0}:        # replicate 0 alone (or no replicate column): keyed by robot
+        data = {k[1]: v for k, v in data.items()}
     return head, data
+
+
+def _who(key) -> str:
+    """'robot 3', or 'replicate 2, robot 3' for a (replicate, robot) key of :func:`read_trace`."""
+    return f"replicate {key[0]}, robot {key[1]}" if isinstance(key, tuple) else f"robot {key}"
+
+
+def _gid(key) -> str:
+    return f"rep{key[0]}robot{key[1]}" if isinstance(key, tuple) else f"robot{key}"
 
 
 #: candidate colours of hormone and output lines (Paul Tol's "muted" and "dark" sets); a figure
@@ -314,7 +330,8 @@ def plot_trace_file(path, out, states=None, profile=None, title=None, xlabel=Non
     head, data = read_trace(path)
     if not data:
         raise ValueError(f"{path}: no rows")
-    value_cols = [k for k, h in enumerate(head[:-1]) if k >= 2 and not h.startswith(("input:", "output:", "memory:", "prev:"))]
+    first = 3 if len(head) > 3 and head[2] == "replicate" else 2
+    value_cols = [k for k, h in enumerate(head[:-1]) if k >= first and not h.startswith(("input:", "output:", "memory:", "prev:"))]
     all_out = [k for k, h in enumerate(head[:-1]) if h.startswith("output:")]
     robots = sorted(data)
     seen = list(dict.fromkeys(s for rid in robots for _, s in data[rid]))
@@ -347,7 +364,7 @@ def plot_trace_file(path, out, states=None, profile=None, title=None, xlabel=Non
             for k in range(1, len(st) + 1):
                 if k == len(st) or st[k] != st[start]:
                     strip.axvspan(t[start], t[min(k, len(t) - 1)], color=colour_of(colours, st[start]), lw=0,
-                                  gid=f"state:{st[start]}:robot{rid}:{start}")
+                                  gid=f"state:{st[start]}:{_gid(rid)}:{start}")
                     start = k
             strip.set_yticks([])
             strip.set_ylabel("state", rotation=0, ha="right", va="center", fontsize=8)
@@ -366,7 +383,7 @@ def plot_trace_file(path, out, states=None, profile=None, title=None, xlabel=Non
                     if k == len(seq) or seq[k] != seq[start]:
                         band.axvspan(t[start], t[min(k, len(t) - 1)], lw=0,
                                      color=band_colours[values.index(seq[start]) % len(band_colours)],
-                                     gid=f"output:{name}:{seq[start]}:robot{rid}:{start}")
+                                     gid=f"output:{name}:{seq[start]}:{_gid(rid)}:{start}")
                         start = k
                 band.set_yticks([])
                 band.set_ylabel(name, rotation=0, ha="right", va="center", fontsize=8)
@@ -376,7 +393,7 @@ def plot_trace_file(path, out, states=None, profile=None, title=None, xlabel=Non
                 band.legend(handles=[Patch(color=band_colours[k % len(band_colours)], label=f"{nm}")
                                      for k, nm in enumerate(names)], loc="upper left", bbox_to_anchor=(1.01, 1.4),
                             fontsize=7, ncol=min(4, len(names)), title=name, title_fontsize=7, frameon=False)
-            ax.set_ylabel(f"robot {rid}\nhormone level")
+            ax.set_ylabel(f"{_who(rid)}\nhormone level".replace(", robot", ",\nrobot"))
             ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1), fontsize=8, title="hormones", title_fontsize=8)
             if out_cols:
                 ao = panel["outputs"]
@@ -393,7 +410,13 @@ def plot_trace_file(path, out, states=None, profile=None, title=None, xlabel=Non
         axes[-1, 0].set_xlabel("time (s)")
         fig.legend(handles=[Patch(color=colour_of(colours, s), label=s) for s in shown], loc="upper center",
                    ncol=min(len(shown), 8), fontsize=8, title="state", title_fontsize=8, bbox_to_anchor=(0.5, 0.985))
-        who = f"robot {robots[0]}" if len(robots) == 1 else f"robots {', '.join(map(str, robots))}"
+        if any(isinstance(k, tuple) for k in robots):
+            reps = sorted({k[0] for k in robots})
+            rids = sorted({k[1] for k in robots})
+            who = (f"replicates {', '.join(map(str, reps))}, " +
+                   (f"robot {rids[0]}" if len(rids) == 1 else f"robots {', '.join(map(str, rids))}"))
+        else:
+            who = f"robot {robots[0]}" if len(robots) == 1 else f"robots {', '.join(map(str, robots))}"
         default = (f"{model.name}: " if model is not None else "") + f"{who}, hormones and states over time"
         fig.suptitle(title if title is not None else default, y=1.02)
         finish(axes[0, 0], None, None, ylabel)

@@ -96,6 +96,7 @@ class ReplicateResult:
     items_left: np.ndarray | None = None  # item state at the end (0 free, 1 carried, 2 delivered)
     loop_seconds: float = 0.0            # wall time of the compiled tick loop alone
     jam: dict = field(default_factory=dict)  # blocked time, carrying at the end, distance, time per state
+    reporters: np.ndarray | None = None  # (n_samples, reporters): the declared reporters (sim.reporters)
 
 
 @dataclass
@@ -118,6 +119,8 @@ class Simulation:
             if f.members is not None:
                 self.families.pop(f.name, None)
         self.uses_messages = bool(L.E) or reads_messages(self.ctl.model)
+        #: the declared reporters (a :class:`sim.reporters.ReporterSet`), or None
+        self.reporters = None
         self._static()
 
     # -- can this scenario serve the model? --
@@ -457,7 +460,8 @@ class Simulation:
 
     def run_replicate(self, k: int, seed: int, trace_ids=(), path_every: int = 0, P=None) -> ReplicateResult:
         """Replicate k of a run with this seed. ``P``: a parameter vector to use instead of the
-        controller's (``ctl.param_vector_for(...)``), so that threads can run different ones."""
+        controller's (``ctl.param_vector_for(...)``), so that threads can run different ones.
+        With :attr:`reporters` set, the result's ``reporters`` holds their value at every sample."""
         ctl = self.ctl
         L = ctl.layout
         kernel = runner_module(ctl)
@@ -484,11 +488,16 @@ class Simulation:
         paths = np.full((self.n_ticks // path_every + 1 if path_every else 1, n, 3), np.nan)
         err = np.zeros(4, dtype=np.int64)
         state_row = int(st.off[L.I[0].index])
+        rep = self.reporters
+        snap_src = rep.sources if rep else np.zeros((0, 2), dtype=np.int64)
+        snap = np.zeros((samples.shape[0], len(snap_src), n) if rep else (1, 0, 1))
+        PV = ctl.param_vector() if P is None else P
         t0 = time.perf_counter()
         stop = E.run(kernel, self.W, self.S, R, st.F, st.I, X, O, st.EP, st.EN, st.off, fam,
-                          ctl.param_vector() if P is None else P, xmap, omap,
+                          PV, xmap, omap,
                           bmap, *self.events, self.start_rect, self.n_ticks, self.scenario.sample_every, samples,
-                          tids, trace, path_every, paths, state_row, n_states, self.uses_messages, err)
+                          tids, trace, path_every, paths, state_row, n_states, self.uses_messages, err,
+                          snap_src, snap)
         loop_seconds = time.perf_counter() - t0
         if err[3] != 0:
             ctl._raise(err, st)
@@ -498,12 +507,19 @@ class Simulation:
         if 0 < n_rec < len(samples):          # stopped early: later samples hold the final values
             samples[n_rec:] = samples[n_rec - 1]
             samples[n_rec:, 0] = (np.arange(n_rec, len(samples)) + 1) * self.scenario.sample_every
+        values = None
+        if rep:
+            m = min(max(n_rec, 0), len(samples))
+            values = np.full((len(samples), len(rep.names)), np.nan)
+            if m:
+                values[:m] = rep.values(snap[:m], PV, samples[:m, 0])
+                values[m:] = values[m - 1]
         return ReplicateResult(replicate=k, seed=seed, samples=samples, stop_tick=int(stop),
                                delivered=int(R.counters[E.CT_DELIVERED]), energy=float(R.energy.sum()),
                                mapped=int(R.counters[E.CT_NMAP]), messages_dropped=bool(R.counters[E.CT_DROPPED] > 0),
                                trace=trace[:stop] if len(tids) else None, paths=paths if path_every else None,
                                items0=items0, items_left=R.item_state.copy(), loop_seconds=loop_seconds,
-                               jam=self._jam(R, int(stop)))
+                               jam=self._jam(R, int(stop)), reporters=values)
 
     def _jam(self, R, stop: int) -> dict:
         """The jam figures of a replicate (spec section 4b): how long robots that wanted to drive
@@ -535,21 +551,23 @@ class Simulation:
         return out
 
     def run(self, seed: int = 0, replicates: int = 1, workers: int = 1, trace_ids=(), path_every: int = 0,
-            progress=None) -> list[ReplicateResult]:
+            progress=None, trace_replicates=(0,)) -> list[ReplicateResult]:
         """Run replicates 0..replicates-1 (in threads when workers > 1); the same numbers whatever
-        the number of workers."""
+        the number of workers. ``trace_ids`` are traced in the replicates ``trace_replicates``
+        (default replicate 0); ``path_every`` (the render's paths) is kept for replicate 0."""
         runner_module(self.ctl)     # compile (or load) once, before the threads start
         jobs = range(replicates)
+        traced = set(trace_replicates)
+        args = lambda k: (k, seed, trace_ids if k in traced else (), path_every if k == 0 else 0)
         if workers <= 1:
             out = []
             for k in jobs:
-                out.append(self.run_replicate(k, seed, trace_ids if k == 0 else (), path_every if k == 0 else 0))
+                out.append(self.run_replicate(*args(k)))
                 if progress:
                     progress()
             return out
         with ThreadPoolExecutor(max_workers=workers) as pool:
-            futs = [pool.submit(self.run_replicate, k, seed, trace_ids if k == 0 else (), path_every if k == 0 else 0)
-                    for k in jobs]
+            futs = [pool.submit(self.run_replicate, *args(k)) for k in jobs]
             out = []
             for f in futs:
                 out.append(f.result())
@@ -573,9 +591,66 @@ JAM_FIGURES = {
 }
 
 
+#: the metrics that apply only to some models or scenarios, and when (:func:`metrics_that_apply`)
+METRIC_APPLIES = {
+    "items_delivered": "the scenario has items",
+    "energy_efficiency": "the scenario has items",
+    "food_per_energy": "the scenario has items",
+    "target_pct": "the scenario has items",
+    "mapped_points": "a state of the model runs the behaviour wall_follow (the only one that records map points)",
+    "correct_pct": "the scenario has foraging areas and more than one wheel type (else no robot is ever correct)",
+    "carrying_end": "the scenario has items",
+    "carrying_end_pct": "the scenario has items",
+}
+
+
+def metrics_that_apply(sim: "Simulation") -> set[str]:
+    """The names of :data:`METRIC_APPLIES` that apply to this model in this scenario, decided from
+    the model (the behaviours its states run) and the scenario (items, areas, wheel types), never
+    from the values a run produced.
+
+    >>> import endocrine
+    >>> from endocrine.sim.scenario import load
+    >>> sim = Simulation(endocrine.compile_model("models/ch4/sleep.endo"), load("ch4/octagon"), robots=2, ticks=1)
+    >>> sorted(set(METRIC_APPLIES) - metrics_that_apply(sim))
+    ['correct_pct', 'mapped_points']
+    """
+    sc = sim.scenario
+    items = sc.item_total() > 0
+    out = {m for m, why in METRIC_APPLIES.items() if why == "the scenario has items" and items}
+    if "wall_follow" in sim.ctl.layout.behaviours:
+        out.add("mapped_points")
+    if sc.areas and len(sc.robots.types) > 1:
+        out.add("correct_pct")
+    return out
+
+
+def metric_columns(sim: "Simulation") -> list[str]:
+    """The sampled metrics of this simulation's tables: ``tick``, the engine's metrics that apply
+    (:func:`metrics_that_apply`), the occupancy of each state, then the declared reporters."""
+    ok = metrics_that_apply(sim)
+    cols = [m for m in E.METRICS if m not in METRIC_APPLIES or m in ok]
+    cols += [f"occupancy:{s}" for s in sim.ctl.layout.states]
+    if sim.reporters:
+        cols += list(sim.reporters.names)
+    return cols
+
+
+def sample_rows(sim: "Simulation", r: ReplicateResult) -> np.ndarray:
+    """The replicate's samples with one column per :func:`metric_columns` entry."""
+    ok = metrics_that_apply(sim)
+    keep = [k for k, m in enumerate(E.METRICS) if m not in METRIC_APPLIES or m in ok]
+    keep += list(range(len(E.METRICS), len(E.METRICS) + len(sim.ctl.layout.states)))
+    rows = r.samples[:, keep]
+    if sim.reporters:
+        vals = r.reporters if r.reporters is not None else np.full((len(rows), len(sim.reporters.names)), np.nan)
+        rows = np.concatenate([rows, vals[:len(rows)]], axis=1)
+    return rows
+
+
 def final_metrics(sim: "Simulation", r: ReplicateResult) -> dict:
-    """The final value of every metric, the occupancy of each state at the end, the stop tick and
-    the jam figures of a replicate."""
+    """The final value of every metric that applies (:func:`metrics_that_apply`), the occupancy of
+    each state at the end, the stop tick, the jam figures and the declared reporters of a replicate."""
     n_m = len(E.METRICS)
     row = r.samples[-1] if len(r.samples) else np.zeros(n_m + max(1, len(sim.ctl.layout.states)))
     out = {m: float(row[k]) for k, m in enumerate(E.METRICS) if m != "tick"}
@@ -587,4 +662,13 @@ def final_metrics(sim: "Simulation", r: ReplicateResult) -> dict:
     for k, s in enumerate(sim.ctl.layout.states):
         out[f"occupancy:{s}"] = float(row[n_m + k])
     out.update(r.jam)
+    ok = metrics_that_apply(sim)
+    for m in METRIC_APPLIES:
+        if m not in ok:
+            out.pop(m, None)
+    if sim.reporters:
+        vals = r.reporters[-1] if r.reporters is not None and len(r.reporters) else \
+            np.full(len(sim.reporters.names), np.nan)
+        for name, v in zip(sim.reporters.names, vals):
+            out[name] = float(v)
     return out

@@ -60,7 +60,10 @@ def tune(sim: Simulation, bounds: dict[str, tuple[float, float]], population: in
 
     if objective not in E.METRICS or objective == "tick":
         raise ValueError(f"unknown objective '{objective}'; choose from {', '.join(m for m in E.METRICS if m != 'tick')}")
-    from .runner import runner_module
+    from .runner import METRIC_APPLIES, metrics_that_apply, runner_module
+    if objective in METRIC_APPLIES and objective not in metrics_that_apply(sim):
+        raise ValueError(f"objective '{objective}' does not apply to model '{sim.ctl.model.name}' in scenario "
+                         f"'{sim.scenario.name}': it counts only where {METRIC_APPLIES[objective]}")
     runner_module(sim.ctl)          # compile or load once, before any thread starts
     names = list(bounds)
     col = E.METRICS.index(objective)

@@ -26,8 +26,10 @@ def two():
 def test_final_has_one_row_per_replicate_and_a_column_per_metric(two):
     f = two.final
     assert list(f["replicate"]) == [0, 1] and list(f["seed"]) == [3, 3]
-    metrics = [m for m in E.METRICS if m != "tick"]
+    # the engine's metrics that apply to a foraging model without areas (no mapped_points, correct_pct)
+    metrics = [m for m in E.METRICS if m not in ("tick", "mapped_points", "correct_pct")]
     assert list(f.columns[2:2 + len(metrics)]) == metrics
+    assert "mapped_points" not in f.columns and "correct_pct" not in f.columns
     states = ["search", "approach", "carry", "retreat", "rest"]
     for c in ["stop_tick", "blocked_pct", "blocked_pct_max", "carrying_end", "max_dist_from_nest"] + \
              [f"occupancy:{s}" for s in states] + [f"time:{s}" for s in states]:
@@ -61,7 +63,8 @@ def test_same_seed_same_dataframe_and_workers_do_not_matter(two):
 def test_series_is_long_form(two):
     s = two.series
     assert list(s.columns) == ["replicate", "time", "tick", "metric", "value"]
-    metrics = [m for m in E.METRICS if m != "tick"] + [f"occupancy:{x}" for x in two.state_names]
+    metrics = [m for m in E.METRICS if m not in ("tick", "mapped_points", "correct_pct")] + \
+        [f"occupancy:{x}" for x in two.state_names]
     assert sorted(s["metric"].unique()) == sorted(metrics)
     assert len(s) == 2 * 3 * len(metrics)          # replicates x samples (every 100 of 300 ticks) x metrics
     assert np.allclose(s["time"], s["tick"] * 0.1)
@@ -80,7 +83,8 @@ def test_trace_per_robot_per_tick():
     assert set(np.unique(ds["state"].values)) <= set(r.state_names)
     assert np.allclose(ds["time"].values, np.arange(300) * 0.1)
     tf = r.trace_frame
-    assert len(tf) == 300 * 5 and list(tf.columns[:3]) == ["tick", "time", "robot"]
+    assert len(tf) == 300 * 5 and list(tf.columns[:4]) == ["tick", "time", "robot", "replicate"]
+    assert (tf["replicate"] == 0).all() and ds.attrs["replicate"] == 0
     one = tf[(tf.robot == 2)].set_index("tick")["hunger"]
     assert np.allclose(one.values, ds["hunger"].sel(robot=2).values)
     # hormones stay in their declared range; avoidance is stimulated only while avoiding

@@ -243,7 +243,7 @@ def test_run_table_and_trace(tmp_path):
     assert code == 0, err
     assert "items_delivered" in out and "sleep_arbitration in octagon" in out
     lines = trace.read_text().splitlines()
-    assert lines[0].startswith("tick,robot,avoidance,hunger,sleep,input:avoiding") and lines[0].endswith(",state")
+    assert lines[0].startswith("tick,robot,replicate,avoidance,hunger,sleep,input:avoiding") and lines[0].endswith(",state")
     assert len(lines) == 1 + 2 * 300
     assert (tmp_path / "a.png").read_bytes()[:4] == b"\x89PNG"
     code, _, err = run_cli("plot-trace", trace, "-o", tmp_path / "t.png")

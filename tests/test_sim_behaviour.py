@@ -236,6 +236,9 @@ def test_metric_formulas_on_a_hand_computed_run(tmp_path):
     assert final["food_per_energy"] == pytest.approx(1 / e_c)
     assert final["target_pct"] == pytest.approx(100 * 1 / 2)     # no demand: the target is every item
     assert final["mapped_points"] == 0 and final["correct_pct"] == 0   # no walls followed, no areas
+    from endocrine.sim.runner import final_metrics
+    shown = final_metrics(sim, r)                # ... so they are left out of the tables: they do not apply
+    assert "mapped_points" not in shown and "correct_pct" not in shown and shown["items_delivered"] == 1
     assert r.samples[0][0] == 100 and final["tick"] == 600
 
 

@@ -172,9 +172,30 @@ def act(W, S, R, tick, O, omap, state, bmap):
             r_state_ticks[st] += 1
 
 
+@njit(cache=True, nogil=True, error_model='numpy')
+def snapshot(snap, si, snap_src, F, I, HX, O, active):
+    """The per-robot values the declared reporters need, at sample ``si`` (sim.reporters):
+    row q of ``snap[si]`` is row ``snap_src[q, 1]`` of F (kind 0), I (1), the host inputs HX (2),
+    the outputs O (3), or whether each robot is active (kind 4)."""
+    n = F.shape[1]
+    for q in range(snap_src.shape[0]):
+        kind, row = snap_src[q, 0], snap_src[q, 1]
+        for i in range(n):
+            if kind == 0:
+                snap[si, q, i] = F[row, i]
+            elif kind == 1:
+                snap[si, q, i] = I[row, i]
+            elif kind == 2:
+                snap[si, q, i] = HX[row, i]
+            elif kind == 3:
+                snap[si, q, i] = O[row, i]
+            else:
+                snap[si, q, i] = 1.0 if active[i] else 0.0
+
+
 def _run(kernel, W, S, R, F, I, X, O, EP, EN, off, fam, P, xmap, omap, bmap, ev_tick, ev_kind, ev_a, ev_b,
          start_rect, ticks, sample_every, samples, trace_ids, trace, path_every, paths, state_row, n_states,
-         need_msgs, err):
+         need_msgs, err, snap_src, snap):
     n = F.shape[1]
     si = 0
     # R's arrays read once: a tuple's array read inside the loop costs atomic reference counts
@@ -218,10 +239,14 @@ def _run(kernel, W, S, R, F, I, X, O, EP, EN, off, fam, P, xmap, omap, bmap, ev_
                 paths[k, i, 2] = state[i]
         if (t + 1) % sample_every == 0 and si < samples.shape[0]:
             record(W, S, R, t + 1, samples[si], state, n_states, O, omap)
+            if snap_src.shape[0] > 0:
+                snapshot(snap, si, snap_src, F, I, HX, O, R.active)
             si += 1
         if finished(S, counters):
             if si < samples.shape[0]:
                 record(W, S, R, t + 1, samples[si], state, n_states, O, omap)
+                if snap_src.shape[0] > 0:
+                    snapshot(snap, si, snap_src, F, I, HX, O, R.active)
                 si += 1
             return t + 1
     return ticks
