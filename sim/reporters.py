@@ -395,12 +395,23 @@ def _builtin_names(sim) -> set:
     return names
 
 
+def _interpreter(model):
+    """The reference interpreter for the model's names, evaluating a reporter's expressions: its
+    parameters are read by name (the run's values), so the model's hoisted-constant lookup,
+    which keys every node by its JSON, is skipped."""
+    from endocrine.reference import Reference
+
+    class Interp(Reference):
+        def ev(self, e, t, d, late=False):
+            return getattr(self, "ev_" + e.kind)(e, t, d, late)
+    return Interp(model)
+
+
 class ReporterSet:
     """The reporters of a run, checked against its simulation; what the engine must copy at each
     sample (:attr:`sources`, the ``snap_src`` rows) and how the values are computed from it."""
 
     def __init__(self, sim, reporters: dict, where: dict | str = "reporters"):
-        from endocrine.reference import Reference
         self.names: list[str] = []
         self.reporters: list[Reporter] = []
         for name, text in dict(reporters).items():
@@ -442,7 +453,7 @@ class ReporterSet:
         src.append((4, 0))           # which robots are active
         self.sources = np.asarray(src, dtype=np.int64).reshape(-1, 2) if self.reporters else \
             np.zeros((0, 2), dtype=np.int64)
-        self.ref = Reference(ctl.model)
+        self.ref = _interpreter(ctl.model)
         self.ref.inputs = dict(self.inputs)
 
     def __bool__(self) -> bool:
