@@ -289,3 +289,16 @@ def test_the_experiments_doc_example_runs_as_written(tmp_path):
     for name in ("mean_sleep", "resting", "hungry", "speed"):
         assert name in f.columns and f[name].notna().all()
     assert (f["resting"] == f["resting"].round()).all() and ((f["hungry"] >= 0) & (f["hungry"] <= 1)).all()
+
+
+def test_an_experiment_dict_with_reporters_gives_the_same_numbers_on_two_workers(tmp_path):
+    spec = {"name": "two", "replicates": 2, "seed": 4, "reporters": {"h": "mean(hunger)", "r": "fraction(state == rest)"},
+            "conditions": [{"name": "a", "model": SLEEP, "scenario": "ch4/octagon", "robots": [3], "ticks": 150}]}
+    one = endocrine.experiment(spec, tmp_path / "one")
+    two = endocrine.experiment(spec, tmp_path / "two", workers=2)
+    cols = ["condition", "robots", "replicate", "h", "r"]
+    pd.testing.assert_frame_equal(one.final[cols], two.final[cols])
+    pd.testing.assert_frame_equal(one.series[["replicate", "tick", "h", "r"]], two.series[["replicate", "tick", "h", "r"]])
+    bad = {**spec, "reporters": {"h": "mean(hungr)"}}
+    with pytest.raises(endocrine.EndocrineError, match=r"experiment: reporters.h \(condition a\): reporter 'h'"):
+        endocrine.experiment(bad, tmp_path / "bad")
