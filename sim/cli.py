@@ -152,7 +152,8 @@ def register(main: click.Group):
     @click.option("--ticks", type=click.IntRange(1, 10_000_000), default=None, help="default: the scenario's")
     @click.option("--workers", type=click.IntRange(1, 256), default=1, show_default=True, help="threads over replicates")
     @click.option("--json", "as_json", is_flag=True, help="one JSON object: config and every metric per replicate")
-    @click.option("--trace", type=OutputPath(), default=None, help="CSV of chosen robots' values every tick (replicate 0)")
+    @click.option("--trace", type=OutputPath(), default=None,
+                  help="CSV of chosen robots' values every tick (replicate 0, or --trace-replicates)")
     @click.option("--trace-robots", default="0", show_default=True, help="robots to trace, e.g. 0,1,2")
     @click.option("--trace-replicates", default="0", show_default=True, metavar="K,K,...",
                   help="--trace: the replicates to trace, e.g. 0,3 (the CSV's replicate column)")
@@ -573,7 +574,8 @@ def register(main: click.Group):
     @force_option
     def plot_trace(trace, output, model, scenario, title, xlabel, ylabel, style, force=False):
         """Draw a trace CSV written by `endocrine run --trace`: hormones over time, states shaded,
-        outputs with their units in a panel of their own."""
+        outputs with their units in a panel of their own; a panel per robot and traced replicate
+        (`run --trace-replicates`), each labelled with its replicate."""
         from .render import plot_trace_file
         from endocrine.outputs import atomic_output
         _check_plot_options(output, style)
@@ -700,6 +702,7 @@ def _print_jam(sim, reps):
     jam = [("blocked %", "blocked_pct"), ("worst robot blocked %", "blocked_pct_max"), ("turning on the spot %", "turning_pct"),
            ("carrying at end", "carrying_end"), ("furthest from nest (m)", "max_dist_from_nest"),
            ("median furthest (m)", "median_max_dist_from_nest")]
+    jam = [(h, k) for h, k in jam if all(k in rep["final"] for rep in reps)]     # those that apply
     head = ["replicate"] + [h for h, _ in jam] + [f"time in {s} %" for s in states]
     rows = [[str(rep["replicate"])] + [_fmt(round(rep["final"][k], 2)) for _, k in jam]
             + [_fmt(round(100 * rep["final"].get(f"time:{s}", 0.0), 1)) for s in states] for rep in reps]

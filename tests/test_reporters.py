@@ -265,6 +265,11 @@ def test_a_mapping_model_has_map_points_but_no_item_metrics():
     for m in ("items_delivered", "energy_efficiency", "food_per_energy", "target_pct", "correct_pct", "carrying_end"):
         assert m not in r.final.columns, m
     assert "energy" in r.final.columns
+    code, out, err = run_cli("run", SYSTEM1, "--scenario", "ch3/obstacles", "--robots", 3, "--ticks", 100)
+    assert code == 0, err
+    head = out.splitlines()[1].split()
+    assert head == ["replicate", "energy", "mapped_points", "stop_tick"]
+    assert "carrying at end" not in out and "blocked %" in out
 
 
 def test_an_area_model_with_two_wheel_types_has_correct_pct():
