@@ -307,3 +307,26 @@ def test_an_experiment_dict_with_reporters_gives_the_same_numbers_on_two_workers
     bad = {**spec, "reporters": {"h": "mean(hungr)"}}
     with pytest.raises(endocrine.EndocrineError, match=r"experiment: reporters.h \(condition a\): reporter 'h'"):
         endocrine.experiment(bad, tmp_path / "bad")
+
+
+def test_a_run_that_stops_early_keeps_its_last_reporter_values(tmp_path):
+    """One robot starts in the nest carrying the only item: it deposits it in tick 0 and the run
+    stops (stop = all_items). The one sample recorded holds tick 0's values (holding, at the
+    nest, still in state home); the later samples repeat them, as the metrics do."""
+    from endocrine.api import set_reporters
+    from endocrine.sim.runner import Simulation
+    from test_sim_behaviour import NEST_MODEL, compiled, placed, scene
+    ctl = compiled(NEST_MODEL, tmp_path)
+    sc = scene(boundary={"rect": [0, 0, 4, 6]}, regions=[{"name": "nest", "kind": "nest", "rect": [0, 4.0, 4, 6]}],
+               items={"count": 1, "place": [[1.9, 1.0, 2.1, 1.2]]}, robots={"count": 1, "start": [0.2, 0.2, 3.8, 3.0]},
+               ticks=600, sample_every=100, stop="all_items")
+
+    def where(R):
+        R.x[0], R.y[0] = 2.0, 5.0
+        R.carry[0] = 0
+        R.item_state[0] = 1
+    sim = placed(Simulation(ctl, sc), where)
+    set_reporters(sim, {"resting": "count(state == rest)", "carrying": "fraction(holding)", "home": "count(at_nest)"})
+    r = sim.run_replicate(0, 0)
+    assert r.stop_tick == 1 and len(r.samples) == 6
+    assert r.reporters.tolist() == [[0.0, 1.0, 1.0]] * 6
