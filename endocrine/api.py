@@ -338,9 +338,14 @@ class RunResult:
         return {c: rows[:, k].tolist() for k, c in enumerate(metric_columns(self.sim))}
 
     def to_json(self) -> dict:
-        """{"config": ..., "replicates": [{"replicate", "final", "series"}]}: ``endocrine run --json``."""
+        """{"config": ..., "replicates": [{"replicate", "final", "series"}]}: ``endocrine run --json``.
+        A value that is not a number (a reporter's mean over no active robot) is null."""
+        import math
+        clean = lambda d: {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
+        cleans = lambda d: {k: [None if isinstance(x, float) and not math.isfinite(x) else x for x in v]
+                            for k, v in d.items()}
         return {"config": self.config,
-                "replicates": [{"replicate": r.replicate, "final": f, "series": self.series_dict(r)}
+                "replicates": [{"replicate": r.replicate, "final": clean(f), "series": cleans(self.series_dict(r))}
                                for r, f in zip(self.replicates, self.finals())]}
 
     @property

@@ -330,3 +330,21 @@ def test_a_run_that_stops_early_keeps_its_last_reporter_values(tmp_path):
     r = sim.run_replicate(0, 0)
     assert r.stop_tick == 1 and len(r.samples) == 6
     assert r.reporters.tolist() == [[0.0, 1.0, 1.0]] * 6
+
+
+def test_a_reporter_that_is_not_a_number_is_null_in_the_json():
+    """0 / 0 at the swarm level is NaN (a reporter over no active robot is too): NaN in .final,
+    null in `run --json`, which stays strict JSON."""
+    code, out, _ = run_cli("run", SLEEP, "--scenario", "ch4/octagon", "--robots", 3, "--ticks", 100,
+                           "--reporter", "none=mean(sleep) * 0 / 0", "--reporter", "n=count(at_nest or not at_nest)",
+                           "--json")
+    assert code == 0
+
+    def strict(name):
+        raise ValueError(name)
+    doc = json.loads(out, parse_constant=strict)
+    rep = doc["replicates"][0]
+    assert rep["final"]["none"] is None and rep["series"]["none"] == [None]
+    assert rep["final"]["n"] == 3
+    r = endocrine.run(SLEEP, "ch4/octagon", robots=3, ticks=100, reporters={"none": "mean(sleep) * 0 / 0"})
+    assert np.isnan(r.final.loc[0, "none"])
