@@ -188,6 +188,12 @@ def test_an_experiment_records_reporters_in_the_database_and_exports(tmp_path):
     assert "resting" in series.columns and "mapped_points" not in series.columns
     code, out_text, _ = run_cli("stats", db, "--metric", "mean_sleep", "--consistency")
     assert code == 0
+    code, _, _ = run_cli("export", db, "-o", tmp_path / "final.parquet")
+    assert code == 0
+    assert list(pd.read_parquet(tmp_path / "final.parquet")["resting"]) == list(df["resting"])
+    code, _, err = run_cli("plot", db, "--metric", "resting", "--over-time", "-o", tmp_path / "resting.png")
+    assert code == 0, err
+    assert (tmp_path / "resting.png").read_bytes()[:4] == b"\x89PNG"
 
 
 def test_an_experiment_refuses_a_bad_reporter_with_file_line_and_key(tmp_path):
