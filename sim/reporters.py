@@ -277,7 +277,6 @@ class _Checker:
             self.needs.add(("slot", "hormone", name))
             return ir.Ref(target="hormone", name=name, prev=True, type="float", span=sp)
         if name in c.memories:
-            s = c.slots[("memory", name)]
             self.needs.add(("slot", "memory", name))
             return ir.Ref(target="memory", name=name, type=c.memories[name].type, span=sp)
         if name in c.lets:
