@@ -188,6 +188,12 @@ def test_an_experiment_records_reporters_in_the_database_and_exports(tmp_path):
     assert "resting" in series.columns and "mapped_points" not in series.columns
     code, out_text, _ = run_cli("stats", db, "--metric", "mean_sleep", "--consistency")
     assert code == 0
+    code, _, _ = run_cli("export", db, "-o", tmp_path / "final.parquet")
+    assert code == 0
+    assert list(pd.read_parquet(tmp_path / "final.parquet")["resting"]) == list(df["resting"])
+    code, _, err = run_cli("plot", db, "--metric", "resting", "--over-time", "-o", tmp_path / "resting.png")
+    assert code == 0, err
+    assert (tmp_path / "resting.png").read_bytes()[:4] == b"\x89PNG"
 
 
 def test_an_experiment_refuses_a_bad_reporter_with_file_line_and_key(tmp_path):
@@ -330,3 +336,21 @@ def test_a_run_that_stops_early_keeps_its_last_reporter_values(tmp_path):
     r = sim.run_replicate(0, 0)
     assert r.stop_tick == 1 and len(r.samples) == 6
     assert r.reporters.tolist() == [[0.0, 1.0, 1.0]] * 6
+
+
+def test_a_reporter_that_is_not_a_number_is_null_in_the_json():
+    """0 / 0 at the swarm level is NaN (a reporter over no active robot is too): NaN in .final,
+    null in `run --json`, which stays strict JSON."""
+    code, out, _ = run_cli("run", SLEEP, "--scenario", "ch4/octagon", "--robots", 3, "--ticks", 100,
+                           "--reporter", "none=mean(sleep) * 0 / 0", "--reporter", "n=count(at_nest or not at_nest)",
+                           "--json")
+    assert code == 0
+
+    def strict(name):
+        raise ValueError(name)
+    doc = json.loads(out, parse_constant=strict)
+    rep = doc["replicates"][0]
+    assert rep["final"]["none"] is None and rep["series"]["none"] == [None]
+    assert rep["final"]["n"] == 3
+    r = endocrine.run(SLEEP, "ch4/octagon", robots=3, ticks=100, reporters={"none": "mean(sleep) * 0 / 0"})
+    assert np.isnan(r.final.loc[0, "none"])
