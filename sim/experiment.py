@@ -27,6 +27,16 @@ before anything runs)::
     param = "Th_b"
     values = { from = 0, to = 500, step = 10 }
 
+    [[grids]]                                # the full product of its axes, one condition each
+    name = "size_x_gamma"
+    model = "../models/ch4/sleep.endo"
+    scenario = "ch4/octagon"
+    axes = { gamma_A = [0.1, 0.4], "robots.count" = [2, 4] }   # a parameter; a dotted scenario key
+
+A ``set`` table (at the top, or in a condition, sweep or grid) changes scenario keys, each
+checked by the scenario's schema; a condition's own ``set`` wins over the top one, and an axis
+or a swept key over both.
+
 Replicate k of a job uses the simulator's replicate k with the experiment's seed: the numbers
 are those of ``endocrine run --seed S`` and do not depend on the executor or the number of
 workers. Every replicate is written in one transaction (its row and its samples); a rerun of
@@ -64,6 +74,8 @@ MAX_SWEEP_POINTS = 10_000     # values of one sweep
 MAX_JOBS = 1_000_000          # replicates of an experiment in all (conditions x sizes x values x replicates)
 MAX_LIST = 1_000              # conditions, sweeps, swarm sizes of one condition, parameters, scenario keys
 MAX_SEED = 2 ** 63 - 1        # what SQLite's INTEGER holds
+MAX_GRID_POINTS = 10_000      # conditions of one grid (the product of its axes' lengths)
+MAX_AXES = 32                 # axes of one grid
 
 
 class _S(BaseModel):
@@ -89,7 +101,7 @@ class Range(_S):
         n = self._steps()
         if not math.isfinite(n) or n + 1 > MAX_SWEEP_POINTS:
             raise ValueError(f"from {self.from_:g} to {self.to:g} by {self.step:g} is "
-                             f"{'too many' if not math.isfinite(n) else f'{int(n) + 1:,}'} values; a sweep has at "
+                             f"{'too many' if not math.isfinite(n) else f'{int(n) + 1:,}'} values; a sweep or a grid axis has at "
                              f"most {MAX_SWEEP_POINTS:,}")
         return self
 
@@ -152,6 +164,123 @@ class Sweep(_S):
         return self.values.values() if isinstance(self.values, Range) else list(self.values)
 
 
+def axis_key(name: str) -> tuple[str, str]:
+    """("set", scenario key) or ("param", parameter name) for a grid axis: ``set.KEY`` or a
+    dotted name (``robots.count``) is a scenario key, any other name a model parameter.
+
+    >>> axis_key("gamma_A"), axis_key("robots.count"), axis_key("set.stop")
+    (('param', 'gamma_A'), ('set', 'robots.count'), ('set', 'stop'))
+    """
+    if name.startswith("set."):
+        return "set", name[4:]
+    return ("set", name) if "." in name else ("param", name)
+
+
+def stored_name(name: str) -> str:
+    """The name an axis is stored under in the database (``param:<it>`` in exports): a
+    parameter's name, ``set.KEY`` for a scenario key."""
+    kind, key = axis_key(name)
+    return key if kind == "param" else f"set.{key}"
+
+
+def show_value(v) -> str:
+    """A value in a condition's name: numbers with 6 significant digits, true/false, text."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    return f"{v:g}" if isinstance(v, (int, float)) else str(v)
+
+
+AxisValues = Annotated[Union[Annotated[list[SetValue], Field(min_length=1, max_length=MAX_SWEEP_POINTS), Tag("list")],
+                             Annotated[Range, Tag("range")]],
+                       Discriminator(lambda v: "range" if isinstance(v, (dict, Range)) else "list")]
+
+
+class Grid(_S):
+    """A full-factorial grid: one condition per combination of its axes' values (the first
+    axis varies slowest), each named ``NAME[axis=value,...]`` and stored with its value per
+    axis. An axis is a model parameter, or a scenario key (dotted, or ``set.KEY``); its values
+    a list or ``{ from, to, step }``."""
+    name: Name
+    model: Name
+    scenario: Name
+    axes: dict[Name, AxisValues] = Field(min_length=1, max_length=MAX_AXES,
+                                         description="axis -> values: a list, or { from, to, step }")
+    params: dict[str, float] = Field(default_factory=dict, max_length=MAX_LIST)
+    robots: list[RobotCount] = Field(default_factory=list, max_length=MAX_LIST)
+    ticks: Optional[int] = Field(None, ge=1, le=10_000_000)
+    set: dict[str, SetValue] = Field(default_factory=dict, max_length=MAX_LIST)
+
+    @model_validator(mode="after")
+    def _axes(self):
+        problems = []
+        keys: dict[tuple, str] = {}
+        size = 1
+        for name, vals in self.axes.items():
+            kind, key = axis_key(name)
+            if (kind, key) in keys:
+                problems.append((("axes", name), f"'{name}' and '{keys[(kind, key)]}' are the same scenario key"))
+            keys.setdefault((kind, key), name)
+            if kind == "set" and not key:
+                problems.append((("axes", name), "'set.' names no scenario key (set.KEY, e.g. set.robots.count)"))
+            if kind == "param" and key in self.params:
+                problems.append((("axes", name), f"'{name}' is an axis and also a fixed value in params; give it "
+                                 "one way"))
+            if kind == "set" and key in self.set:
+                problems.append((("axes", name), f"'{name}' is an axis and also a fixed value in set; give it one way"))
+            if kind == "set" and key == "robots.count" and self.robots:
+                problems.append((("axes", name), "the grid has swarm sizes (robots = [...]) and a robots.count axis; "
+                                 "give the swarm sizes one way"))
+            points = self.axis_values(name)
+            if kind == "param":
+                for i, v in enumerate(points):
+                    if isinstance(v, (bool, str)):
+                        hint = f"; for the scenario key write 'set.{name}'" if name in _scenario_tables() else ""
+                        problems.append((("axes", name, i), f"a model parameter takes numbers (got {v!r}){hint}"))
+                        break
+            labels: dict[str, object] = {}
+            for v in points:
+                label = show_value(v)
+                if label in labels:
+                    problems.append((("axes", name), f"the values {labels[label]!r} and {v!r} both show as "
+                                     f"'{label}' in a condition's name (6 significant digits); each value once"))
+                    break
+                labels[label] = v
+            size *= len(points)
+        if size > MAX_GRID_POINTS:
+            lengths = " x ".join(str(len(self.axis_values(n))) for n in self.axes)
+            problems.append((("axes",), f"the grid is {lengths} = {size:,} conditions; a grid has at most "
+                             f"{MAX_GRID_POINTS:,} (split it, or use coarser steps)"))
+        if problems:
+            raise ValidationError.from_exception_data("Grid", [
+                InitErrorDetails(type=PydanticCustomError("experiment", msg), loc=loc, input=None)
+                for loc, msg in problems])
+        return self
+
+    def axis_values(self, name: str) -> list:
+        v = self.axes[name]
+        return v.values() if isinstance(v, Range) else list(v)
+
+    def size(self) -> int:
+        return math.prod(len(self.axis_values(n)) for n in self.axes)
+
+    def points(self) -> list[tuple[str, dict, dict]]:
+        """(condition name, parameters, scenario keys) for every combination, in order."""
+        import itertools
+        names = list(self.axes)
+        out = []
+        for combo in itertools.product(*(self.axis_values(n) for n in names)):
+            params, sets = dict(self.params), dict(self.set)
+            for n, v in zip(names, combo):
+                kind, key = axis_key(n)
+                if kind == "param":
+                    params[key] = float(v)
+                else:
+                    sets[key] = v
+            label = f"{self.name}[{','.join(f'{n}={show_value(v)}' for n, v in zip(names, combo))}]"
+            out.append((label, params, sets))
+        return out
+
+
 class Stopping(_S):
     """Stop a condition's replicates early once its mean is known well enough: replicates run in
     blocks (``min_replicates``, then ``block`` more at a time, up to the experiment's
@@ -172,6 +301,9 @@ class Experiment(_S):
     seed: int = Field(0, ge=0, le=MAX_SEED)
     conditions: list[Condition] = Field(default_factory=list, max_length=MAX_LIST)
     sweeps: list[Sweep] = Field(default_factory=list, max_length=MAX_LIST)
+    grids: list[Grid] = Field(default_factory=list, max_length=MAX_LIST)
+    set: dict[str, SetValue] = Field(default_factory=dict, max_length=MAX_LIST,
+                                     description="scenario keys changed for every condition, sweep and grid")
     record_samples: bool = True
     stop_when_consistent: Optional[Stopping] = None
 
@@ -186,9 +318,9 @@ class Experiment(_S):
     @model_validator(mode="after")
     def _names(self):
         problems = []
-        names = [c.name for c in self.conditions] + [s.name for s in self.sweeps]
+        names = [c.name for c in self.conditions] + [s.name for s in self.sweeps] + [g.name for g in self.grids]
         if not names:
-            raise ValueError("an experiment needs at least one condition or sweep")
+            raise ValueError("an experiment needs at least one condition, sweep or grid")
         seen: dict[str, tuple] = {}
         for k, c in enumerate(self.conditions):
             if c.name in seen:
@@ -209,9 +341,22 @@ class Experiment(_S):
                                      "significant digits)"))
                     break
                 seen[label] = ("sweeps", k, "values")
+        for k, g in enumerate(self.grids):
+            if g.name in seen:
+                problems.append((("grids", k, "name"), f"two conditions, sweeps or grids share the name '{g.name}'"))
+            seen.setdefault(g.name, ("grids", k, "name"))
+            jobs += g.size() * (len(g.robots) or 1) * self.replicates
+            if jobs > MAX_JOBS:
+                continue
+            for label, _, _ in g.points():
+                if label in seen:
+                    problems.append((("grids", k, "name"), f"the grid makes the condition '{label}', which another "
+                                     "condition already is"))
+                    break
+                seen[label] = ("grids", k, "axes")
         if jobs > MAX_JOBS:
             problems.append((("replicates",), f"{jobs:,} replicates in all (conditions x swarm sizes x sweep values "
-                             f"x replicates); an experiment runs at most {MAX_JOBS:,}"))
+                             f"x grid points x replicates); an experiment runs at most {MAX_JOBS:,}"))
         if problems:
             raise ValidationError.from_exception_data("Experiment", [
                 InitErrorDetails(type=PydanticCustomError("experiment", msg), loc=loc, input=None)
@@ -275,16 +420,20 @@ def validation_message(e: ValidationError, path, text: str | None = None) -> str
 def jobs_of(exp: Experiment, base: Path) -> list[Job]:
     out = []
     units = []
+    top = dict(exp.set)
     for c in exp.conditions:
-        units.append((c.name, c.model, c.scenario, dict(c.params), dict(c.set), c.robots or [None], c.ticks))
+        units.append((c.name, c.model, c.scenario, dict(c.params), {**top, **c.set}, c.robots or [None], c.ticks))
     for s in exp.sweeps:
         for v in s.points():
             if s.param.startswith("set."):
-                units.append((f"{s.name}={v:g}", s.model, s.scenario, dict(s.params), {**s.set, s.param[4:]: v},
-                              s.robots or [None], s.ticks))
+                units.append((f"{s.name}={v:g}", s.model, s.scenario, dict(s.params),
+                              {**top, **s.set, s.param[4:]: v}, s.robots or [None], s.ticks))
             else:
-                units.append((f"{s.name}={v:g}", s.model, s.scenario, {**s.params, s.param: v}, dict(s.set),
+                units.append((f"{s.name}={v:g}", s.model, s.scenario, {**s.params, s.param: v}, {**top, **s.set},
                               s.robots or [None], s.ticks))
+    for g in exp.grids:
+        for label, params, sets in g.points():
+            units.append((label, g.model, g.scenario, params, {**top, **sets}, g.robots or [None], g.ticks))
     for name, model, scenario, params, sets, robots, ticks in units:
         model_path = str((base / model).resolve()) if not Path(model).is_absolute() else model
         for n in robots:
@@ -295,31 +444,72 @@ def jobs_of(exp: Experiment, base: Path) -> list[Job]:
     return out
 
 
+def _flat_keys(data: dict, prefix: str = "") -> list[str]:
+    out = []
+    for k, v in data.items():
+        out.append(prefix + str(k))
+        if isinstance(v, dict):
+            out += _flat_keys(v, f"{prefix}{k}.")
+    return out
+
+
 def scenario_with(name: str, sets: dict, base=None):
     """A scenario with dotted keys changed (``demand.target_items``, ``robots.wear_zeta``);
-    ``base``: the scenario ``name`` already loaded."""
-    from .scenario import Scenario, ScenarioError, load as load_scenario
+    ``base``: the scenario ``name`` already loaded. The changed scenario is validated whole by
+    the scenario's schema (:class:`sim.scenario.Scenario`), as a scenario file is: an unknown
+    key, a table given a value, or a value the schema refuses is a ScenarioError naming the key.
+
+    >>> scenario_with("ch4/octagon", {"sensors.contact_range": 0.2}).sensors.contact_range
+    0.2
+    >>> try:
+    ...     scenario_with("ch4/octagon", {"sensors.contact_range": -1})
+    ... except Exception as e:
+    ...     print(e)
+    scenario 'octagon': sensors.contact_range = -1: Input should be greater than 0
+    >>> try:
+    ...     scenario_with("ch4/octagon", {"sensors.contact_rang": 1})
+    ... except Exception as e:
+    ...     print(e)
+    scenario 'octagon' has no key 'sensors.contact_rang'; did you mean 'sensors.contact_range'?
+    """
+    from .scenario import Scenario, ScenarioError, load as load_scenario, printable
     sc = base if base is not None else load_scenario(name)
     if not sets:
         return sc
     data = sc.model_dump()
+
+    def unknown(key):
+        close = difflib.get_close_matches(key, _flat_keys(data), n=1)
+        return ScenarioError(f"scenario '{sc.name}' has no key '{printable(key)}'"
+                             + (f"; did you mean '{close[0]}'?" if close else ""))
     for key, value in sets.items():
         node = data
         parts = key.split(".")
         for part in parts[:-1]:
             if not isinstance(node, dict) or part not in node:
-                raise ScenarioError(f"scenario '{sc.name}' has no key '{key}'")
+                raise unknown(key)
             node = node[part]
         if not isinstance(node, dict) or parts[-1] not in node:
-            raise ScenarioError(f"scenario '{sc.name}' has no key '{key}'")
+            raise unknown(key)
+        if isinstance(node[parts[-1]], dict) and not isinstance(value, dict):
+            inner = ", ".join(f"{key}.{k}" for k in list(node[parts[-1]])[:6])
+            raise ScenarioError(f"scenario '{sc.name}': '{printable(key)}' is a table, not a value; set one of "
+                                f"its keys" + (f" ({inner}{', ...' if len(node[parts[-1]]) > 6 else ''})"
+                                               if inner else ""))
         node[parts[-1]] = value
     try:
         return Scenario.model_validate(data)
     except ValidationError as e:
-        err = e.errors()[0]
-        key = ".".join(map(str, err["loc"])) or "(top level)"
-        raise ScenarioError(f"scenario '{sc.name}' with set {', '.join(f'{k} = {v!r}' for k, v in sets.items())}: "
-                            f"{key}: {err['msg'].removeprefix('Value error, ')}") from None
+        msgs = []
+        for err in e.errors():
+            key = ".".join(map(str, err["loc"])) or "(top level)"
+            detail = err["msg"].removeprefix("Value error, ")
+            if key in sets:
+                msgs.append(f"{printable(key)} = {sets[key]!r}: {detail}")
+            else:
+                given = ", ".join(f"{k} = {v!r}" for k, v in sets.items())
+                msgs.append(f"{printable(key)}: {detail} (with {printable(given)[:200]})")
+        raise ScenarioError(f"scenario '{sc.name}': " + "; ".join(msgs[:5])) from None
 
 
 def validate(exp: Experiment, base: Path) -> list[str]:
@@ -335,10 +525,12 @@ def validate(exp: Experiment, base: Path) -> list[str]:
         close = difflib.get_close_matches(m, E.METRICS[1:], n=1)
         problems.append(f"stop_when_consistent: no metric '{m}'" + (f"; did you mean '{close[0]}'?" if close else
                         f"; metrics: {', '.join(E.METRICS[1:])}"))
-    entries = [(c.name, c.model, c.scenario, c.params, None, c.set, None) for c in exp.conditions] + \
+    top = dict(exp.set)
+    entries = [(c.name, c.model, c.scenario, c.params, None, {**top, **c.set}, None) for c in exp.conditions] + \
               [(s.name, s.model, s.scenario, s.params, s.param if not s.param.startswith("set.") else None,
-                {**s.set, **({s.param[4:]: s.points()[0]}
-                             if s.param.startswith("set.") else {})}, s) for s in exp.sweeps]
+                {**top, **s.set, **({s.param[4:]: s.points()[0]}
+                                    if s.param.startswith("set.") else {})}, s) for s in exp.sweeps] + \
+              [(g.name, g.model, g.scenario, g.points()[0][1], None, {**top, **g.points()[0][2]}, g) for g in exp.grids]
     for name, model, scenario, params, swept, sets, sweep in entries:
         path = (base / model) if not Path(model).is_absolute() else Path(model)
         if not path.is_file():
@@ -352,8 +544,10 @@ def validate(exp: Experiment, base: Path) -> list[str]:
         for k in list(params) + ([swept] if swept else []):
             if k not in names:
                 close = difflib.get_close_matches(k, names, n=1)
-                problems.append(f"{name}: model '{res.model.name}' has no parameter '{k}'" +
-                                (f"; did you mean '{close[0]}'?" if close else ""))
+                hint = f"; did you mean '{close[0]}'?" if close else ""
+                if not close and isinstance(sweep, Grid) and k in _scenario_tables():
+                    hint = f"; a scenario key is dotted ({k}.KEY, e.g. robots.count) or set.KEY"
+                problems.append(f"{name}: model '{res.model.name}' has no parameter '{k}'" + hint)
         try:
             sc = scenario_with(scenario, sets)
             ctl = endocrine.compile_model(res.model) if (model, scenario) not in seen else seen[(model, scenario)]
@@ -365,9 +559,84 @@ def validate(exp: Experiment, base: Path) -> list[str]:
         except (ScenarioError, ScenarioMismatch, ValueError) as e:
             problems.append(f"{name}: {e}")
             continue
-        if sweep is not None and known:          # every value of a sweep, not only its first
+        if isinstance(sweep, Grid):
+            if known:
+                problems += _grid_problems(sweep, scenario, ctl, top)
+        elif sweep is not None and known:          # every value of a sweep, not only its first
             problems += _sweep_problems(sweep, scenario, ctl, params)
     return problems
+
+
+def _scenario_tables() -> set:
+    from .scenario import Scenario
+    return set(Scenario.model_fields)
+
+
+def _grid_problems(grid, scenario: str, ctl, top: dict) -> list[str]:
+    """The values of a grid the model or the scenario refuses: each parameter value as the
+    model's parameter, each combination of scenario-key values as the scenario it makes (the
+    schema, then whether it can serve the model)."""
+    import itertools
+    from .runner import ScenarioMismatch, Simulation
+    from .scenario import ScenarioError, load as load_scenario
+    out = []
+    names = list(grid.axes)
+    first = grid.points()[0][1]
+    for n in names:
+        kind, key = axis_key(n)
+        if kind != "param":
+            continue
+        for v in grid.axis_values(n)[1:]:
+            try:
+                ctl.param_vector_for({**first, key: float(v)})
+            except ValueError as e:
+                out.append(f"{grid.name}: {n} = {show_value(v)}: {e}")
+                break
+    set_axes = [n for n in names if axis_key(n)[0] == "set"]
+    if not set_axes:
+        return out
+    base = load_scenario(scenario)
+    for k, combo in enumerate(itertools.product(*(grid.axis_values(n) for n in set_axes))):
+        if k == 0:
+            continue                    # the first combination was checked with the grid
+        sets = {**top, **grid.set, **{axis_key(n)[1]: v for n, v in zip(set_axes, combo)}}
+        try:
+            Simulation(ctl, scenario_with(scenario, sets, base), ticks=1)
+        except (ScenarioError, ScenarioMismatch, ValueError) as e:
+            shown = ",".join(f"{n}={show_value(v)}" for n, v in zip(set_axes, combo))
+            out.append(f"{grid.name}[{shown}]: {e}")
+        if len(out) >= 5:
+            out.append(f"{grid.name}: (further values not listed)")
+            break
+    return out
+
+
+def with_overrides(exp: Experiment, sets: dict, where: str = "--set") -> Experiment:
+    """The experiment with scenario keys changed for every condition, sweep and grid (what
+    ``endocrine experiment --set KEY=VALUE`` does): these win over the file's ``set`` tables; a
+    key that a sweep or a grid varies is refused. The result is validated as a whole again (and
+    stored with the results, so a resume with other values is refused as another experiment)."""
+    if not sets:
+        return exp
+    for s in exp.sweeps:
+        if s.param.startswith("set.") and s.param[4:] in sets:
+            raise ExperimentError(f"{where} {s.param[4:]}: the sweep '{s.name}' varies this key; leave it out or "
+                                  "change the sweep")
+    for g in exp.grids:
+        for n in g.axes:
+            kind, key = axis_key(n)
+            if kind == "set" and key in sets:
+                raise ExperimentError(f"{where} {key}: the grid '{g.name}' varies this key (axis '{n}'); leave it "
+                                      "out or change the grid")
+    data = exp.model_dump(by_alias=True)
+    data["set"] = {**data.get("set", {}), **sets}
+    for kind in ("conditions", "sweeps", "grids"):
+        for unit in data[kind]:
+            unit["set"] = {**unit.get("set", {}), **sets}
+    try:
+        return Experiment.model_validate(data)
+    except ValidationError as e:
+        raise ExperimentError(validation_message(e, where)) from None
 
 
 def _sweep_problems(sweep, scenario: str, ctl, params) -> list[str]:
@@ -616,7 +885,10 @@ class Store:
         import numba
 
         from endocrine import __version__
-        meta = {"experiment": exp.model_dump_json(by_alias=True), "base": str(base), "endocrine": __version__,
+        # grids and a top-level set are left out when empty: a database written before they existed
+        # holds the same experiment
+        empty = {k for k in ("grids", "set") if not getattr(exp, k)}
+        meta = {"experiment": exp.model_dump_json(by_alias=True, exclude=empty), "base": str(base), "endocrine": __version__,
                 "numba": numba.__version__, "numpy": np.__version__, "python": platform.python_version()}
         old = dict(self.db.execute("SELECT key, value FROM meta").fetchall())
         if old.get("experiment") and old["experiment"] != meta["experiment"]:
