@@ -65,7 +65,7 @@ class EndocrineError(ValueError):
 
 
 # ---- loading ------------------------------------------------------------------------------
-def _scenario(scenario, ticks):
+def _scenario(scenario, ticks, sets=None):
     from .sim.experiment import short_run
     from .sim.scenario import Scenario, ScenarioError, load
     if isinstance(scenario, Scenario):
@@ -77,7 +77,27 @@ def _scenario(scenario, ticks):
             raise EndocrineError(str(e)) from None
         except UnicodeDecodeError:
             raise EndocrineError(f"scenario {scenario}: not UTF-8 text") from None
+    if sets:
+        sc = _scenario_set(sc, sets)
     return short_run(sc, ticks)
+
+
+def _scenario_set(sc, sets):
+    """The scenario with dotted keys changed, the result validated whole by the scenario's schema
+    (never ``model_copy(update=...)``, which skips validation)."""
+    from .sim.experiment import scenario_with
+    from .sim.scenario import ScenarioError
+    if not isinstance(sets, Mapping):
+        raise EndocrineError(f"set must be a dict of scenario keys, e.g. {{'robots.count': 20}}, got "
+                             f"{type(sets).__name__}", usage=True)
+    bad = [k for k in sets if not isinstance(k, str) or not k]
+    if bad:
+        raise EndocrineError(f"set: a scenario key is a dotted name such as 'sensors.contact_range', got {bad[0]!r}",
+                             usage=True)
+    try:
+        return scenario_with(sc.name, dict(sets), base=sc)
+    except ScenarioError as e:
+        raise EndocrineError(f"set: {e}") from None
 
 
 def _controller(model, params, checked):
@@ -132,17 +152,18 @@ def _scenario_files(scenario) -> list[str]:
 
 
 def prepare(model, scenario, params: Mapping[str, float] | None = None, robots: int | None = None,
-            ticks: int | None = None, checked: bool = True):
+            ticks: int | None = None, checked: bool = True, set: Mapping[str, object] | None = None):
     """(controller, simulation) ready to run: the model checked and compiled (or a compiled
     Controller taken as it is, with ``params`` applied to a copy), the scenario loaded (a name
-    such as ``"ch4/octagon"``, a TOML file or a Scenario), and the two checked against each
-    other. ``checked``: a value becoming NaN or infinite stops the run with robot, tick, value
-    and .endo line. The controller's ``input_files`` lists the files read."""
+    such as ``"ch4/octagon"``, a TOML file or a Scenario) with the scenario keys in ``set``
+    changed (dotted, ``{"robots.count": 20}``; validated by the scenario's schema), and the two
+    checked against each other. ``checked``: a value becoming NaN or infinite stops the run with
+    robot, tick, value and .endo line. The controller's ``input_files`` lists the files read."""
     from .sim.runner import ScenarioMismatch, Simulation
     for name, v in (("robots", robots), ("ticks", ticks)):
         if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
             raise EndocrineError(f"{name} must be a whole number >= 1, got {v!r}", usage=True)
-    sc = _scenario(scenario, ticks)
+    sc = _scenario(scenario, ticks, set)
     ctl, files = _controller(model, dict(params or {}), checked)
     if ctl.target != "numba":
         raise EndocrineError(f"the simulator runs compiled (numba) controllers; got target '{ctl.target}' "
@@ -157,20 +178,30 @@ def prepare(model, scenario, params: Mapping[str, float] | None = None, robots: 
 
 # ---- running ----------------------------------------------------------------------------------
 def run(model, scenario, robots: int | None = None, trials: int = 1, params: Mapping[str, float] | None = None,
-        seed: int = 0, ticks: int | None = None, workers: int = 1, trace=False, checked: bool = True) -> "RunResult":
+        seed: int = 0, ticks: int | None = None, workers: int = 1, trace=False, checked: bool = True,
+        set: Mapping[str, object] | None = None) -> "RunResult":
     """Run a model in a scenario of the simulator: ``trials`` replicates with ``seed`` (the
     numbers of ``endocrine run --seed``; the same whatever ``workers``).
 
     ``model``: a .endo path or a compiled :class:`~endocrine.Controller`; ``scenario``: a name
     (``"ch4/octagon"``), a TOML file or a Scenario; ``robots``, ``ticks``: default the
-    scenario's; ``params``: parameter overrides; ``trace``: True keeps every robot's hormones,
-    state, inputs and outputs every tick of replicate 0 (``.trace``), or a list of robot numbers
-    to keep. Returns a :class:`RunResult`.
+    scenario's; ``params``: parameter overrides; ``set``: scenario keys to change, dotted
+    (``{"robots.count": 20, "sensors.contact_range": 0.2}``, what ``endocrine run --set`` does;
+    the changed scenario is validated by its schema, and a bad key or value raises
+    :class:`EndocrineError` naming it); ``trace``: True keeps every robot's hormones, state,
+    inputs and outputs every tick of replicate 0 (``.trace``), or a list of robot numbers to
+    keep. Returns a :class:`RunResult`.
+
+    >>> try:
+    ...     run("models/ch4/sleep.endo", "ch4/octagon", set={"sensors.contact_range": -1})
+    ... except EndocrineError as e:
+    ...     print(e)
+    set: scenario 'octagon': sensors.contact_range = -1: Input should be greater than 0
     """
     _check_count("trials", trials)
     _check_count("workers", workers)
     _check_count("seed", seed, low=0)
-    ctl, sim = prepare(model, scenario, params, robots, ticks, checked)
+    ctl, sim = prepare(model, scenario, params, robots, ticks, checked, set=set)
     if trace is True:
         tids = list(range(sim.n_robots))
     elif trace is False or trace is None:
@@ -418,8 +449,18 @@ class RunResult:
 
 
 # ---- experiments -------------------------------------------------------------------------------
-def _experiment_of(spec):
-    """(Experiment, base folder, input file or None) from a TOML path, a dict or an Experiment."""
+def _experiment_of(spec, sets=None, where: str = "set"):
+    """(Experiment, base folder, input file or None) from a TOML path, a dict or an Experiment;
+    ``sets``: scenario keys changed for every condition (:func:`sim.experiment.with_overrides`)."""
+    if sets:
+        from .sim.experiment import ExperimentError, with_overrides
+        exp, base, file = _experiment_of(spec)
+        if not isinstance(sets, Mapping):
+            raise EndocrineError(f"set must be a dict of scenario keys, got {type(sets).__name__}", usage=True)
+        try:
+            return with_overrides(exp, dict(sets), where), base, file
+        except ExperimentError as e:
+            raise EndocrineError(str(e)) from None
     from pydantic import ValidationError
     from .sim.experiment import Experiment, ExperimentError, load
     if isinstance(spec, Experiment):
@@ -441,18 +482,21 @@ def _experiment_of(spec):
     return exp, base, str(spec)
 
 
-def experiment(spec, out=None, workers: int = 1, scheduler: str | None = None, progress=None) -> "ExperimentResult":
-    """Run (or resume) an experiment: conditions x swarm sizes x values x replicates, stored in
-    ``out/results.sqlite`` (default ``out/<name>``). ``spec``: a TOML file (models relative to
-    it) or a dict of the same keys (models relative to the current folder). Only what is not
-    stored yet runs. ``progress``: a callback ``(n, total)``, or True for progress lines on
-    stderr. Returns an :class:`ExperimentResult`; its ``final`` and ``series`` load the
-    database.
+def experiment(spec, out=None, workers: int = 1, scheduler: str | None = None, progress=None,
+               set: Mapping[str, object] | None = None) -> "ExperimentResult":
+    """Run (or resume) an experiment: conditions, sweeps and grids x swarm sizes x replicates,
+    stored in ``out/results.sqlite`` (default ``out/<name>``). ``spec``: a TOML file (models
+    relative to it) or a dict of the same keys (models relative to the current folder). Only
+    what is not stored yet runs. ``set``: scenario keys changed for every condition, sweep and
+    grid (``endocrine experiment --set``; they win over the file's ``set`` tables, and a key a
+    sweep or grid varies is refused). ``progress``: a callback ``(n, total)``, or True for
+    progress lines on stderr. Returns an :class:`ExperimentResult`; its ``final`` and
+    ``series`` load the database.
     """
     from .outputs import OutputError, check_output
     from .sim.experiment import ExperimentError, run_study
     _check_count("workers", workers)
-    exp, base, file = _experiment_of(spec)
+    exp, base, file = _experiment_of(spec, set)
     out = Path(out) if out is not None else Path("out") / exp.name
     try:
         check_output(out, [file] if file else [], "out", folder=True)

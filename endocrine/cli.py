@@ -410,12 +410,14 @@ def lsp():
               help="with --robots: scale the arena and items to keep the scenario's density")
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.option("--param", "params", multiple=True, metavar="NAME=VALUE", help="override a model parameter")
+@click.option("--set", "sets", multiple=True, metavar="KEY=VALUE",
+              help="change a scenario key, dotted (robots.count=20; repeatable), as for `run`")
 @click.option("--ticks", type=click.IntRange(1, 10_000_000), default=None, help="default: the scenario's")
 @click.option("--port", type=click.IntRange(0, 65535), default=8765, show_default=True,
               help="port on 127.0.0.1 (0: any free one)")
 @click.option("--no-browser", is_flag=True, help="do not open a browser; print the address")
 @click.option("--paused", is_flag=True, help="the page opens paused at tick 0 (default: it plays)")
-def view(model, scenario, robots, scale_arena, seed, params, ticks, port, no_browser, paused):
+def view(model, scenario, robots, scale_arena, seed, params, ticks, port, no_browser, paused, sets=()):
     """Watch MODEL run in SCENARIO in the browser: the arena, the robots coloured by state,
     play/pause/step/speed, click a robot to plot its hormones, the state machine.
 
@@ -444,10 +446,17 @@ def view(model, scenario, robots, scale_arena, seed, params, ticks, port, no_bro
             raise click.UsageError(f"--param wants NAME=VALUE with a number, got '{p}'") from None
     if not Path(model).exists():
         raise click.UsageError(f"no such model file: {model}")
+    from endocrine.sim.cli import parse_sets
+    from endocrine.sim.experiment import scenario_with
+    scenario_sets = parse_sets(sets)
     try:
         sc = load(scenario)
     except ScenarioError as e:
         raise click.ClickException(str(e))
+    try:
+        sc = scenario_with(sc.name, scenario_sets, base=sc)       # validated by the scenario's schema
+    except ScenarioError as e:
+        raise click.ClickException(f"--set: {e}")
     if scale_arena and not robots:
         raise click.UsageError("--scale-arena scales the scenario to --robots N; give --robots")
     if scale_arena and robots != sc.robots.count:

@@ -41,13 +41,45 @@ def _params(pairs) -> dict:
     return out
 
 
-def load_everything(model, scenario, params, robots=None, ticks=None, checked=True):
+def parse_sets(pairs) -> dict:
+    """``--set KEY=VALUE`` pairs as {dotted scenario key: value}: the value is read as a TOML
+    value (``20``, ``0.5``, ``true``, ``[0, 0, 1, 1]``, ``"text"``), else taken as text
+    (``--set stop=target``). The scenario's schema checks them when they are applied."""
+    import tomllib
+    out = {}
+    for p in pairs:
+        key, eq, value = p.partition("=")
+        key, value = key.strip(), value.strip()
+        if not eq or not key:
+            raise click.UsageError(f"--set wants KEY=VALUE (a dotted scenario key, e.g. robots.count=20), got '{p}'")
+        if not value:
+            raise click.UsageError(f"--set {key}: no value after '='")
+        if key in out:
+            raise click.UsageError(f"--set {key} given twice")
+        try:
+            out[key] = tomllib.loads(f"v = {value}")["v"]
+        except (tomllib.TOMLDecodeError, RecursionError):
+            out[key] = value
+    return out
+
+
+def SET_OPTION(f):
+    """``--set KEY=VALUE`` (repeatable) on every command that takes a scenario."""
+    return click.option("--set", "sets", multiple=True, metavar="KEY=VALUE",
+                        help="change a scenario key, dotted (robots.count=20, sensors.contact_range=0.2; "
+                             "repeatable); checked by the scenario's schema")(f)
+
+
+def load_everything(model, scenario, params, robots=None, ticks=None, checked=True, sets=None):
     """(controller, simulation), or a click error naming what is wrong (:func:`endocrine.api.prepare`).
-    ``checked``: a value becoming NaN or infinite stops the run with robot, tick, value and .endo line."""
+    ``checked``: a value becoming NaN or infinite stops the run with robot, tick, value and .endo line;
+    ``sets``: scenario keys to change ({dotted key: value})."""
     from endocrine.api import EndocrineError, prepare
     try:
-        return prepare(model, scenario, params, robots, ticks, checked)
+        return prepare(model, scenario, params, robots, ticks, checked, set=sets or None)
     except EndocrineError as e:
+        if sets and e.args and str(e.args[0]).startswith("set: "):       # the option's own name
+            e = EndocrineError("--set: " + e.args[0][5:], e.details, e.usage)
         raise _click_error(e) from None
 
 
@@ -149,6 +181,7 @@ def register(main: click.Group):
     @click.option("--param", "params", multiple=True, metavar="NAME=VALUE", help="override a model parameter")
     @click.option("--params-file", type=click.Path(exists=True, dir_okay=False), default=None,
                   help="parameters from a TOML [params] table (what `endocrine tune` writes); --param wins")
+    @SET_OPTION
     @click.option("--ticks", type=click.IntRange(1, 10_000_000), default=None, help="default: the scenario's")
     @click.option("--workers", type=click.IntRange(1, 256), default=1, show_default=True, help="threads over replicates")
     @click.option("--json", "as_json", is_flag=True, help="one JSON object: config and every metric per replicate")
@@ -163,7 +196,7 @@ def register(main: click.Group):
     @force_option
     @_verbosity
     def run(model, scenario, robots, trials, seed, params, params_file, ticks, workers, as_json, trace, trace_robots,
-            render, unchecked, csv_out, render_every=None, force=False):
+            render, unchecked, csv_out, render_every=None, force=False, sets=()):
         """Run a model in a scenario of the simulator and print the metrics. A value becoming
         NaN or infinite stops the run with the robot, tick, value and .endo line (exit 1).
         The Python API does the same: ``endocrine.run(model, scenario, ...)`` (docs/python-api.md)."""
@@ -177,6 +210,7 @@ def register(main: click.Group):
             except ValueError as e:
                 raise click.ClickException(str(e))
         values.update(_params(params))
+        scenario_sets = parse_sets(sets)
         early = [model, scenario, params_file]
         outs = [(opt, path) for opt, path in (("--trace", trace), ("--render", render), ("--csv", csv_out)) if path]
         for opt, path in outs:
@@ -185,7 +219,7 @@ def register(main: click.Group):
             for opt_b, b in outs[i + 1:]:
                 if check_output(a).resolve() == check_output(b).resolve():
                     raise click.UsageError(f"{opt_a} and {opt_b} name the same file")
-        ctl, sim = load_everything(model, scenario, values, robots, ticks, checked=not unchecked)
+        ctl, sim = load_everything(model, scenario, values, robots, ticks, checked=not unchecked, sets=scenario_sets)
         inputs = ctl.input_files + [params_file]
         for opt, path in outs:
             check_output(path, inputs, opt, force=force)
@@ -256,6 +290,7 @@ def register(main: click.Group):
     @click.option("--minimize", is_flag=True, help="minimise the objective instead")
     @click.option("--robots", type=click.IntRange(1, 100_000), default=None)
     @click.option("--ticks", type=click.IntRange(1, 10_000_000), default=None)
+    @SET_OPTION
     @click.option("--workers", type=click.IntRange(1, 256), default=1, show_default=True)
     @click.option("--elite", type=click.IntRange(0, 1000), default=1, show_default=True, help="individuals kept unchanged")
     @click.option("-o", "--output", type=OutputPath(), default=None, help="write the best values for `run --params-file`")
@@ -263,7 +298,7 @@ def register(main: click.Group):
     @force_option
     @_verbosity
     def tune(model, scenario, ranges, population, generations, trials, seed, objective, minimize, robots, ticks,
-             workers, elite, output, as_json, force=False):
+             workers, elite, output, as_json, force=False, sets=()):
         """Tune parameters with an elitist genetic algorithm (DEAP; roulette-wheel selection),
         evaluating each individual by simulation; prints the best values and the history."""
         from .tune import params_file_text, tune as run_tune
@@ -283,7 +318,7 @@ def register(main: click.Group):
         from endocrine.outputs import atomic_write, check_output
         if output is not None:
             check_output(output, [model, scenario], "-o", force=force)
-        ctl, sim = load_everything(model, scenario, {}, robots, ticks)
+        ctl, sim = load_everything(model, scenario, {}, robots, ticks, sets=parse_sets(sets))
         try:
             ctl.param_vector_for({k: v[0] for k, v in bounds.items()})
             ctl.param_vector_for({k: v[1] for k, v in bounds.items()})
@@ -321,14 +356,19 @@ def register(main: click.Group):
                   help="results folder (default: out/<experiment name>)")
     @click.option("--workers", type=click.IntRange(1, 256), default=1, show_default=True, help="local processes")
     @click.option("--scheduler", default=None, metavar="tcp://HOST:PORT", help="run on a Dask distributed cluster")
+    @click.option("--set", "sets", multiple=True, metavar="KEY=VALUE",
+                  help="change a scenario key for every condition, sweep and grid (dotted, repeatable; wins over "
+                       "the file's set tables; a key a sweep or grid varies is refused)")
     @_verbosity
-    def experiment(file, out, workers, scheduler):
-        """Run an experiment file: conditions x swarm sizes x values x replicates, into SQLite.
-        Running the same command again resumes: only what is missing runs. Progress: a bar on
-        a terminal, else a line every 10% or 30 s. Python: ``endocrine.experiment(file)``."""
+    def experiment(file, out, workers, scheduler, sets=()):
+        """Run an experiment file: conditions, sweeps and full-factorial grids x swarm sizes x
+        replicates, into SQLite. Running the same command again resumes: only what is missing
+        runs (with the same --set values). Progress: a bar on a terminal, else a line every 10%
+        or 30 s. Format: docs/experiments.md. Python: ``endocrine.experiment(file, set={...})``."""
         from endocrine.api import EndocrineError, _experiment_of, experiment as run_experiment
+        scenario_sets = parse_sets(sets)
         try:
-            exp, _, _ = _experiment_of(file)
+            exp, _, _ = _experiment_of(file, scenario_sets, "--set")
         except EndocrineError as e:
             raise _click_error(e) from None
         out = Path(out or Path("out") / exp.name)
@@ -336,7 +376,7 @@ def register(main: click.Group):
         check_output(out, [file], "--out", folder=True)
         progress, stop = _progress(exp.name)
         try:
-            res = run_experiment(file, out, workers, scheduler, progress).summary
+            res = run_experiment(file, out, workers, scheduler, progress, set=scenario_sets or None).summary
         except EndocrineError as e:
             raise _click_error(e) from None
         except RUNTIME_ERRORS as e:
@@ -447,14 +487,20 @@ def register(main: click.Group):
     @click.option("--over-time", is_flag=True, help="the metric over time, mean and 95% band, instead")
     @click.option("--sweep", "sweeps", multiple=True, metavar="PARAM",
                   help="a parameter sweep instead: once for the median with its IQR band over PARAM, twice for a "
-                       "heatmap of the median over two parameters (a model parameter, set.KEY, or robots)")
+                       "heatmap of the median over two parameters (a model parameter, a scenario key as set.KEY "
+                       "or dotted, or robots); where other axes vary, one panel per combination of them "
+                       "(at most 16), or an error naming them: pick with --where")
+    @click.option("--where", "wheres", multiple=True, metavar="AXIS=VALUE",
+                  help="only the replicates whose AXIS (a parameter, a scenario key, robots, or group: the sweep "
+                       "or grid) has VALUE (repeatable)")
     @click.option("--robots", type=click.IntRange(1, 100_000), default=None,
                   help="--sweep with two parameters: the swarm size to show")
     @PLOT_OPTIONS
     @force_option
-    def plot(db, metric, output, over_time, sweeps, robots, title, xlabel, ylabel, style, force=False):
+    def plot(db, metric, output, over_time, sweeps, robots, title, xlabel, ylabel, style, force=False, wheres=()):
         """Plot a results database without rerunning anything: box plots per condition (default),
-        the metric over time (--over-time), or a parameter sweep (--sweep)."""
+        the metric over time (--over-time), or a parameter sweep (--sweep: never pooled over
+        the other axes of a grid; they make panels, or --where picks their values)."""
         from .experiment import ExperimentError, Store
         from .plots import PlotError, box_plot, sweep_heatmap, sweep_line, sweep_rows, time_series
         from endocrine.outputs import atomic_output, check_output
@@ -465,6 +511,14 @@ def register(main: click.Group):
             raise click.UsageError("--sweep and --over-time draw different figures; choose one")
         if len(sweeps) == 2 and sweeps[0] == sweeps[1]:
             raise click.UsageError(f"--sweep {sweeps[0]} given twice; a heatmap needs two different parameters")
+        where = {}
+        for w in wheres:
+            k, eq, v = w.partition("=")
+            if not eq or not k.strip() or not v.strip():
+                raise click.UsageError(f"--where wants AXIS=VALUE (e.g. gamma_A=0.4, robots.count=4), got '{w}'")
+            where[k.strip()] = v.strip()
+        if where and not sweeps:
+            raise click.UsageError("--where picks the values of a sweep's other axes; give --sweep PARAM")
         check_output(output, [db], "-o", force=force)
         from .experiment import check_metric
         try:
@@ -483,7 +537,7 @@ def register(main: click.Group):
         try:
             with atomic_output(output, [db], "-o", force) as tmp:
                 if sweeps:
-                    srows = sweep_rows(store)
+                    srows = sweep_rows(store, where)
                     if len(sweeps) == 1:
                         sweep_line(srows, sweeps[0], metric, tmp, default_title, **labels)
                     else:
@@ -586,8 +640,9 @@ def register(main: click.Group):
     @click.option("--scenario", default="ch4/octagon", show_default=True)
     @click.option("--robots", "sizes", multiple=True, type=click.IntRange(1, 200_000), help="sizes (repeatable)")
     @click.option("--ticks", type=click.IntRange(10, 1_000_000), default=None, help="ticks per size (default: ~2e6 robot-ticks)")
+    @SET_OPTION
     @_verbosity
-    def bench(model, scenario, sizes, ticks):
+    def bench(model, scenario, sizes, ticks, sets=()):
         """Robot-ticks per second per core for growing swarms at constant density, and the
         scaling exponent of the cost per tick from the smallest to the largest size.
 
@@ -603,7 +658,8 @@ def register(main: click.Group):
         from .scenario import ScenarioError
         sizes = sorted(sizes or (20, 200, 2000, 20000))
         try:
-            sc0 = load(scenario)
+            from .experiment import scenario_with
+            sc0 = scenario_with(scenario, parse_sets(sets), load(scenario))
             ctl = endocrine.compile_model(model)
         except (ScenarioError, ValueError) as e:
             raise click.ClickException(str(e))

@@ -5,6 +5,7 @@ defaults) and ``style`` (a matplotlib style name or file, endocrine.style.check_
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 
@@ -182,22 +183,112 @@ def a_test_curve(values, As, baseline, param: str, path, title: str = ""):
 
 
 # ---- parameter sweeps -----------------------------------------------------------------------
-def sweep_rows(store) -> list[dict]:
+#: ``plot --sweep P`` draws one panel per combination of the other axes that vary, up to this
+#: many; more is refused with the axes named (pick with --where AXIS=VALUE)
+MAX_FACETS = 16
+
+
+def condition_group(name: str, groups: dict | None = None) -> str:
+    """The sweep, grid or condition a stored condition came from: the experiment's own record
+    (``groups``, :func:`condition_groups`), else its name (``NAME=VALUE`` of a sweep,
+    ``NAME[a=1,b=2]`` of a grid).
+
+    >>> condition_group("th_b=150"), condition_group("g[gamma_A=0.1,robots.count=2]"), condition_group("timer")
+    ('th_b', 'g', 'timer')
+    """
+    import re
+    if groups and name in groups:
+        return groups[name]
+    m = re.fullmatch(r"(.+?)\[.*\]", name) or re.fullmatch(r"(.+)=[^=]*", name)
+    return m.group(1) if m else name
+
+
+def condition_groups(meta: dict) -> dict:
+    """{condition: the sweep, grid or condition it came from} from a results database's stored
+    experiment ({} when it cannot be read)."""
+    try:
+        from .experiment import Experiment
+        exp = Experiment.model_validate_json(meta.get("experiment") or "")
+    except Exception:          # a database of another version: the names are read instead
+        return {}
+    out = {c.name: c.name for c in exp.conditions}
+    for sw in exp.sweeps:
+        out.update({f"{sw.name}={v:g}": sw.name for v in sw.points()})
+    for g in exp.grids:
+        if g.size() <= 100_000:
+            out.update({label: g.name for label, _, _ in g.points()})
+    return out
+
+
+def sweep_rows(store, where: dict | None = None) -> list[dict]:
     """Every replicate of a results database with its parameter values:
-    [{condition, robots, replicate, params: {...}, final: {...}}]. A swept parameter is in
-    ``params`` under its name (``set.KEY`` for a scenario key); ``robots`` is a dimension too."""
+    [{condition, group, robots, replicate, params: {...}, final: {...}}]. A swept parameter is in
+    ``params`` under its name (``set.KEY`` for a scenario key); ``robots`` is a dimension too,
+    and ``group`` (the sweep or grid a condition came from). ``where``: {axis: value} keeps only
+    the replicates with those values (:func:`select`)."""
     with store.reading():
+        meta = dict(store.db.execute("SELECT key, value FROM meta").fetchall())
         rows = store.db.execute("SELECT condition, robots, replicate, params, final FROM replicates "
                                 "ORDER BY condition, robots, replicate").fetchall()
-        return [{"condition": c, "robots": n, "replicate": k, "params": json.loads(p), "final": json.loads(f)}
-                for c, n, k, p, f in rows]
+        groups = condition_groups(meta)
+        out = [{"condition": c, "group": condition_group(c, groups), "robots": n, "replicate": k,
+                "params": json.loads(p), "final": json.loads(f)} for c, n, k, p, f in rows]
+    return select(out, where) if where else out
+
+
+def axis_name(name: str) -> str:
+    """The stored name of an axis as a user writes it: ``robots``, ``group``, a parameter, or a
+    scenario key (``robots.count`` or ``set.robots.count``: stored as ``set.robots.count``)."""
+    if name in ("robots", "group"):
+        return name
+    from .experiment import stored_name
+    return stored_name(name)
 
 
 def _value(row: dict, param: str):
-    if param == "robots":
-        return row["robots"]
+    if param in ("robots", "group"):
+        return row[param]
     v = row["params"].get(param)
     return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else v
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, float) and isinstance(b, (int, float)) and not isinstance(b, bool):
+        return math.isclose(a, float(b), rel_tol=1e-9, abs_tol=1e-12)
+    return str(a).lower() == str(b).lower() if isinstance(a, bool) or isinstance(b, bool) else a == b
+
+
+def select(rows: list[dict], where: dict) -> list[dict]:
+    """The rows whose axes have the given values (``{"Th_A": 800, "robots.count": 4}``; a value
+    may be text, as ``--where`` gives it); a PlotError names an axis nobody set, or the values it
+    takes when none matches."""
+    out = rows
+    for name, want in where.items():
+        key = axis_name(name)
+        known = sorted({k for r in rows for k in r["params"]} | {"robots", "group"})
+        if not any(_value(r, key) is not None for r in rows):
+            raise PlotError(f"--where {name}: no replicate in the database sets '{key}'; the axes it holds are: "
+                            + ", ".join(known))
+        if isinstance(want, str):
+            try:
+                want = float(want)
+            except ValueError:
+                pass
+        kept = [r for r in out if _value(r, key) is not None and _same(_value(r, key), want)]
+        if not kept:
+            values = sorted({_show(_value(r, key)) for r in out if _value(r, key) is not None}, key=natural_key)
+            raise PlotError(f"--where {name}={_show(want)}: no replicate has this value; '{key}' takes "
+                            + ", ".join(values[:20]) + (" ..." if len(values) > 20 else ""))
+        out = kept
+    return out
+
+
+def _show(v) -> str:
+    if v is None:
+        return "(not set)"
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    return f"{v:g}" if isinstance(v, (int, float)) else str(v)
 
 
 def _swept(rows, param):
@@ -212,47 +303,124 @@ def _swept(rows, param):
     return have
 
 
+def other_axes(rows: list[dict], shown: tuple) -> dict:
+    """{axis: sorted distinct values} of the axes other than ``shown`` that vary among ``rows``
+    (a parameter or scenario key that some rows leave unset counts as one more value; the
+    sweep or grid a row came from is the axis ``group``)."""
+    keys = sorted({k for r in rows for k in r["params"]} | {"robots"})
+    out = {}
+    for k in keys:
+        if k in shown:
+            continue
+        vals = {_value(r, k) for r in rows}
+        if len(vals) > 1:
+            out[k] = sorted(vals, key=lambda v: natural_key(_show(v)))
+    # the sweep or grid a row came from is an axis only where it would pool: rows with the same
+    # values of every other axis from two sweeps (the same parameter swept for two models)
+    cells: dict = {}
+    for r in rows:
+        cells.setdefault(tuple(_value(r, k) for k in list(shown) + list(out)), set()).add(r["group"])
+    if "group" not in shown and any(len(g) > 1 for g in cells.values()):
+        out["group"] = sorted({r["group"] for r in rows}, key=natural_key)
+    return out
+
+
+def _facet_problem(others: dict, what: str, limit: int | None) -> str:
+    listed = "; ".join(f"{k} ({len(v)} values: {', '.join(_show(x) for x in v[:6])}{' ...' if len(v) > 6 else ''})"
+                       for k, v in others.items())
+    first = next(iter(others))
+    example = f"--where {first}={_show(others[first][0])}" if _show(others[first][0]) != "(not set)" else \
+        f"--where {first}=VALUE"
+    n = math.prod(len(v) for v in others.values())
+    why = f"{n:,} panels, more than the {limit} drawn at most" if limit else "they would be pooled"
+    return (f"{what}: other axes vary in the data ({listed}): {why}; pick their values with --where AXIS=VALUE "
+            f"(repeatable), e.g. {example}")
+
+
 def sweep_line(rows: list[dict], param: str, metric: str, path, title: str = "", *, xlabel: str | None = None,
-               ylabel: str | None = None, style: str | None = None, group: str = "robots"):
+               ylabel: str | None = None, style: str | None = None, group: str = "robots",
+               max_facets: int = MAX_FACETS) -> list[str]:
     """The median of ``metric`` over the replicates at each value of ``param``, with the
-    interquartile range as a band; one line per swarm size (``group``)."""
+    interquartile range as a band; one line per swarm size (``group``). When other axes vary
+    (another parameter or scenario key of a grid, another sweep over the same parameter), one
+    panel per combination of their values, each labelled with them; more than ``max_facets``
+    panels is a PlotError naming the axes (never a silent pool). Returns the panels' labels."""
+    param = axis_name(param)
     have = _swept(rows, param)
+    lines_by = None if param in (group, "set.robots.count") else group
+    # the swarm size is the robots column and, where a grid or sweep sets it, set.robots.count
+    same = ("robots", "set.robots.count") if param in ("robots", "set.robots.count") else ()
+    others = other_axes(have, (param,) + same + ((lines_by,) if lines_by else ()))
+    facets: dict = {}
+    for r in have:
+        facets.setdefault(tuple(_value(r, k) for k in others), []).append(r)
+    if len(facets) > max_facets:
+        raise PlotError(_facet_problem(others, f"--sweep {param}", max_facets))
+    keys = sorted(facets, key=lambda t: tuple(natural_key(_show(v)) for v in t))
+    labels = [", ".join(f"{k}={_show(v)}" for k, v in zip(others, key)) for key in keys]
+    if lines_by is not None and all(len({r[lines_by] for r in f}) == 1 for f in facets.values()):
+        lines_by = None        # one swarm size per panel (its label or title says which): one line
+    line_keys = sorted({r[lines_by] for r in have} if lines_by else {None}, key=lambda x: (x is None, x))
     plt = _plt()
+    n = len(keys)
+    cols = min(n, 4 if n > 4 else n)
+    nrows = -(-n // cols)
     with style_context(style):
-        fig, ax = plt.subplots(figsize=(7, 4))
-        groups: dict = {}
-        for r in have:
-            gk = None if param == group else r[group]
-            groups.setdefault(gk, {}).setdefault(_value(r, param), []).append(r["final"][metric])
-        for k, gk in enumerate(sorted(groups, key=lambda x: (x is None, x))):
-            xs = sorted(groups[gk])
-            ys = [np.asarray(groups[gk][x], float) for x in xs]
-            med = [float(np.median(y)) for y in ys]
-            q1 = [float(np.percentile(y, 25)) for y in ys]
-            q3 = [float(np.percentile(y, 75)) for y in ys]
-            label = "median" if gk is None else f"{gk} robots"
-            ax.plot(xs, med, "o-", ms=3, color=f"C{k % 10}", label=label)
-            ax.fill_between(xs, q1, q3, color=f"C{k % 10}", alpha=0.2, lw=0)
-        ax.set_xlabel("swarm size (robots)" if param == "robots" else param)
-        ax.set_ylabel(metric_label(metric))
-        ax.set_title(title, fontsize=10)
-        ax.legend(title="median, IQR band", title_fontsize=7)
-        finish(ax, None, xlabel, ylabel)
+        fig, axes = plt.subplots(nrows, cols, figsize=(7 if n == 1 else 3.6 * cols + 0.6, 4 if n == 1 else
+                                                       3.0 * nrows + 0.8), sharey=True, squeeze=False)
+        for a in axes.ravel()[n:]:
+            a.remove()
+        for ax, key, label in zip(axes.ravel(), keys, labels):
+            groups: dict = {}
+            for r in facets[key]:
+                gk = None if lines_by is None else r[lines_by]
+                groups.setdefault(gk, {}).setdefault(_value(r, param), []).append(r["final"][metric])
+            for gk in sorted(groups, key=lambda x: (x is None, x)):
+                k = line_keys.index(gk)
+                xs = sorted(groups[gk])
+                ys = [np.asarray(groups[gk][x], float) for x in xs]
+                med = [float(np.median(y)) for y in ys]
+                q1 = [float(np.percentile(y, 25)) for y in ys]
+                q3 = [float(np.percentile(y, 75)) for y in ys]
+                line = "median" if gk is None else f"{gk} robots"
+                ax.plot(xs, med, "o-", ms=3, color=f"C{k % 10}", label=line)
+                ax.fill_between(xs, q1, q3, color=f"C{k % 10}", alpha=0.2, lw=0)
+            ax.set_xlabel("swarm size (robots)" if param in ("robots", "set.robots.count") else param)
+            if n > 1:
+                ax.set_title(label, fontsize=8)
+            finish(ax, None, xlabel, None)
+        for row in axes:
+            row[0].set_ylabel(metric_label(metric) if ylabel is None else ylabel)
+        from matplotlib.lines import Line2D
+        handles = [Line2D([0], [0], color=f"C{k % 10}", marker="o", ms=3,
+                          label="median" if gk is None else f"{gk} robots") for k, gk in enumerate(line_keys)]
+        axes.ravel()[0].legend(handles=handles, title="median, IQR band", title_fontsize=7, fontsize=7)
+        if n == 1:
+            axes[0][0].set_title(title, fontsize=10)
+        else:
+            fig.suptitle(f"{title}\n(one panel per {', '.join(others)})" if title else
+                         f"one panel per {', '.join(others)}", fontsize=10)
         fig.tight_layout()
         _save(fig, path)
+    return labels if n > 1 else [""]
 
 
 def sweep_grid(rows: list[dict], px: str, py: str, metric: str, robots=None):
-    """(x values, y values, median matrix [len(y), len(x)] with NaN where nothing ran)."""
+    """(x values, y values, median matrix [len(y), len(x)] with NaN where nothing ran). Other
+    axes that vary are a PlotError naming them (pick them with --where)."""
+    px, py = axis_name(px), axis_name(py)
     have = [r for r in _swept(_swept(rows, px), py)]
     if robots is not None:
         have = [r for r in have if r["robots"] == robots]
         if not have:
             raise PlotError(f"no replicate with {robots} robots sets both '{px}' and '{py}'")
     sizes = {r["robots"] for r in have}
-    if "robots" not in (px, py) and len(sizes) > 1:
+    if "robots" not in (px, py) and "set.robots.count" not in (px, py) and len(sizes) > 1:
         raise PlotError(f"the sweep of '{px}' x '{py}' ran with {len(sizes)} swarm sizes "
                         f"({', '.join(map(str, sorted(sizes, key=lambda s: (s is None, s))))}); choose one with --robots")
+    others = other_axes(have, (px, py, "robots") + (("set.robots.count",) if "robots" in (px, py) else ()))
+    if others:
+        raise PlotError(_facet_problem(others, f"--sweep {px} --sweep {py}", None))
     cells: dict = {}
     for r in have:
         cells.setdefault((_value(r, px), _value(r, py)), []).append(r["final"][metric])
@@ -267,6 +435,7 @@ def sweep_grid(rows: list[dict], px: str, py: str, metric: str, robots=None):
 def sweep_heatmap(rows: list[dict], px: str, py: str, metric: str, path, title: str = "", *, robots=None,
                   xlabel: str | None = None, ylabel: str | None = None, style: str | None = None):
     """The median of ``metric`` over the replicates for each pair of values of two parameters."""
+    px, py = axis_name(px), axis_name(py)
     xs, ys, z = sweep_grid(rows, px, py, metric, robots)
     plt = _plt()
     with style_context(style):
@@ -276,8 +445,8 @@ def sweep_heatmap(rows: list[dict], px: str, py: str, metric: str, path, title: 
         ax.set_xticklabels([f"{x:g}" for x in xs], rotation=45 if len(xs) > 8 else 0)
         ax.set_yticks(range(len(ys)))
         ax.set_yticklabels([f"{y:g}" for y in ys])
-        ax.set_xlabel("swarm size (robots)" if px == "robots" else px)
-        ax.set_ylabel("swarm size (robots)" if py == "robots" else py)
+        ax.set_xlabel("swarm size (robots)" if px in ("robots", "set.robots.count") else px)
+        ax.set_ylabel("swarm size (robots)" if py in ("robots", "set.robots.count") else py)
         if z.size <= 150:
             lo, hi = np.nanmin(z), np.nanmax(z)
             for i in range(len(ys)):

@@ -685,10 +685,13 @@ def _line_of(text: str, loc: tuple) -> int | None:
             if table == keys[: len(table)] and best is None and len(table) == len(keys):
                 best = i
             continue
-        m = re.match(r"^([A-Za-z0-9_\"']+)\s*=", line)
+        m = re.match(r"^(\"[^\"]*\"|'[^']*'|[A-Za-z0-9_\-]+(?:\s*\.\s*[A-Za-z0-9_\-]+)*)\s*=", line)
         if m:
-            key = m.group(1).strip("\"'")
-            path = (table or []) + [key]
+            raw_key = m.group(1)
+            # a quoted key is one key, dots and all ("robots.count" in a grid's axes); a bare
+            # dotted key is a path of tables (a.b = 1)
+            keys_here = [raw_key[1:-1]] if raw_key[0] in "\"'" else [k.strip() for k in raw_key.split(".")]
+            path = (table or []) + keys_here
             if path == keys[: len(path)] and (len(path) == len(keys) or best is None):
                 if len(path) == len(keys):
                     return i
