@@ -326,3 +326,12 @@ def test_a_plain_sweep_with_swarm_sizes_stays_one_panel(tmp_path, figures):
     assert code == 0, err
     ax, = figures[0].axes
     assert [line.get_label() for line in ax.get_lines()] == ["5 robots", "10 robots"]
+
+
+def test_the_experiment_modules_examples_run():
+    """The docstring examples of sim/experiment.py (axis names, scenario_with's messages)."""
+    import doctest
+
+    import endocrine.sim.experiment
+    res = doctest.testmod(endocrine.sim.experiment)
+    assert res.attempted >= 5 and res.failed == 0
