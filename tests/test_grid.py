@@ -85,6 +85,26 @@ def test_grid_numbers_do_not_depend_on_workers_and_resume_runs_nothing(grid):
     assert (again["ran"], again["skipped"]) == (0, 8)
 
 
+def test_an_interrupted_grid_resumes_to_the_same_database(grid, tmp_path):
+    """Stopped after 3 of its 8 replicates (an exception in the write loop, as Ctrl-C raises),
+    the rerun runs the 5 missing ones and the database equals the uninterrupted one."""
+    from endocrine.sim.experiment import run_experiment
+    p, tmp, _, _ = grid
+    stored = []
+
+    def progress(n, total):
+        if total is None:
+            stored.append(n)
+            if len(stored) == 3:
+                raise KeyboardInterrupt
+    with pytest.raises(KeyboardInterrupt):
+        run_experiment(p, tmp_path / "cut", progress=progress)
+    assert len(rows_of(tmp_path / "cut" / "results.sqlite")[0]) == 3
+    res = run_experiment(p, tmp_path / "cut")
+    assert (res["ran"], res["skipped"]) == (5, 3)
+    assert rows_of(tmp_path / "cut" / "results.sqlite") == rows_of(tmp / "w1" / "results.sqlite")
+
+
 def test_export_has_a_column_per_axis(grid):
     import endocrine
     _, tmp, _, _ = grid
