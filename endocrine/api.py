@@ -173,6 +173,7 @@ def prepare(model, scenario, params: Mapping[str, float] | None = None, robots: 
         sim = Simulation(ctl, sc, robots=robots, ticks=ticks)
     except (ScenarioMismatch, ValueError) as e:
         raise EndocrineError(str(e)) from None
+    sim.scenario_set = dict(set or {})          # recorded in the run's config
     return ctl, sim
 
 
@@ -245,6 +246,8 @@ def simulate(sim, seed: int = 0, trials: int = 1, workers: int = 1, trace_robots
               "scenario": sim.scenario.name, "robots": sim.n_robots, "ticks": sim.n_ticks, "trials": trials,
               "seed": seed, "params": dict(ctl.params), "sample_every": sim.scenario.sample_every,
               "version": __version__}
+    if getattr(sim, "scenario_set", None):
+        config["set"] = dict(sim.scenario_set)       # the scenario keys changed (run(set=...), --set)
     for r in results:
         status(f"  replicate {r.replicate}: {r.loop_seconds:.2f} s in the tick loop, stopped at tick {r.stop_tick}",
                at=VERBOSE)

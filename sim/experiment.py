@@ -101,8 +101,8 @@ class Range(_S):
         n = self._steps()
         if not math.isfinite(n) or n + 1 > MAX_SWEEP_POINTS:
             raise ValueError(f"from {self.from_:g} to {self.to:g} by {self.step:g} is "
-                             f"{'too many' if not math.isfinite(n) else f'{int(n) + 1:,}'} values; a sweep or a grid axis has at "
-                             f"most {MAX_SWEEP_POINTS:,}")
+                             f"{'too many' if not math.isfinite(n) else f'{int(n) + 1:,}'} values; a sweep or a "
+                             f"grid axis has at most {MAX_SWEEP_POINTS:,}")
         return self
 
     def _steps(self) -> float:
@@ -150,7 +150,7 @@ class Sweep(_S):
     name: Name
     model: Name
     scenario: Name
-    param: Name = Field(description="a model parameter, or 'set.KEY' for a scenario key")
+    param: Name = Field(description="a model parameter, or a scenario key: 'set.KEY', or dotted ('robots.count')")
     values: Annotated[Union[Annotated[list[float], Field(min_length=1, max_length=MAX_SWEEP_POINTS), Tag("list")],
                             Annotated[Range, Tag("range")]],
                       Discriminator(lambda v: "range" if isinstance(v, (dict, Range)) else "list")] = Field(
@@ -159,6 +159,15 @@ class Sweep(_S):
     robots: list[RobotCount] = Field(default_factory=list, max_length=MAX_LIST)
     ticks: Optional[int] = Field(None, ge=1, le=10_000_000)
     set: dict[str, SetValue] = Field(default_factory=dict, max_length=MAX_LIST)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _dotted_key(cls, data):
+        # a dotted name is a scenario key, as on a grid's axis: robots.count means set.robots.count
+        if isinstance(data, dict) and isinstance(data.get("param"), str) and "." in data["param"] and \
+                not data["param"].startswith("set."):
+            data = {**data, "param": "set." + data["param"]}
+        return data
 
     def points(self) -> list[float]:
         return self.values.values() if isinstance(self.values, Range) else list(self.values)
@@ -572,10 +581,17 @@ def _scenario_tables() -> set:
     return set(Scenario.model_fields)
 
 
+#: combinations of a grid's scenario-key values also built as a simulation before the run
+#: (whether the scenario can serve the model; ~30 ms each); every combination is validated by
+#: the schema (~4 ms each), and one beyond these that cannot serve the model stops the run
+#: when it is reached, keeping what is stored
+SIMULATION_CHECKS = 100
+
+
 def _grid_problems(grid, scenario: str, ctl, top: dict) -> list[str]:
     """The values of a grid the model or the scenario refuses: each parameter value as the
     model's parameter, each combination of scenario-key values as the scenario it makes (the
-    schema, then whether it can serve the model)."""
+    schema, then, for the first SIMULATION_CHECKS, whether it can serve the model)."""
     import itertools
     from .runner import ScenarioMismatch, Simulation
     from .scenario import ScenarioError, load as load_scenario
@@ -601,7 +617,9 @@ def _grid_problems(grid, scenario: str, ctl, top: dict) -> list[str]:
             continue                    # the first combination was checked with the grid
         sets = {**top, **grid.set, **{axis_key(n)[1]: v for n, v in zip(set_axes, combo)}}
         try:
-            Simulation(ctl, scenario_with(scenario, sets, base), ticks=1)
+            sc = scenario_with(scenario, sets, base)
+            if k < SIMULATION_CHECKS:
+                Simulation(ctl, sc, ticks=1)
         except (ScenarioError, ScenarioMismatch, ValueError) as e:
             shown = ",".join(f"{n}={show_value(v)}" for n, v in zip(set_axes, combo))
             out.append(f"{grid.name}[{shown}]: {e}")

@@ -163,9 +163,10 @@ def test_a_sweep_is_still_a_one_axis_condition_family(tmp_path):
 name = "s"
 model = "{SLEEP}"
 scenario = "ch4/octagon"
-param = "set.robots.count"
+param = "robots.count"               # a dotted name is a scenario key, as on a grid's axis
 values = [2, 4]
 """)
+    assert exp.sweeps[0].param == "set.robots.count"
     names = sorted({j.condition for j in jobs_of(exp, base)})
     assert names == ["g[gamma_A=0,robots.count=2]", "g[gamma_A=0,robots.count=3]", "g[gamma_A=5,robots.count=2]",
                      "g[gamma_A=5,robots.count=3]", "s=2", "s=4"]
@@ -233,7 +234,9 @@ def test_run_set_changes_the_scenario():
     assert plain.sim.scenario.robots.count == 10 and plain.sim.scenario.sensors.contact_range == 0.1
     code, out, _ = run_cli("run", SLEEP, "--scenario", "ch4/octagon", "--ticks", "20", "--set", "robots.count=3",
                            "--json")
-    assert code == 0 and json.loads(out)["config"]["robots"] == 3
+    config = json.loads(out)["config"]
+    assert code == 0 and config["robots"] == 3 and config["set"] == {"robots.count": 3}
+    assert res.config["set"] == {"robots.count": 3, "sensors.contact_range": 0.2} and "set" not in plain.config
 
 
 def test_run_set_is_validated_by_the_schema():
