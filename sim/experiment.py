@@ -910,7 +910,8 @@ class Store:
                 "numba": numba.__version__, "numpy": np.__version__, "python": platform.python_version()}
         old = dict(self.db.execute("SELECT key, value FROM meta").fetchall())
         if old.get("experiment") and old["experiment"] != meta["experiment"]:
-            raise ExperimentError(f"{self.path} holds results of a different experiment; use another --out")
+            raise ExperimentError(f"{self.path} holds results of a different experiment (the file, or its --set "
+                                  "values, changed since); use another --out, or the same file and --set to resume")
         with self.db:
             self.db.execute("BEGIN")
             for k, v in meta.items():

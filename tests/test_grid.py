@@ -105,6 +105,14 @@ def test_an_interrupted_grid_resumes_to_the_same_database(grid, tmp_path):
     assert rows_of(tmp_path / "cut" / "results.sqlite") == rows_of(tmp / "w1" / "results.sqlite")
 
 
+def test_resuming_with_other_set_values_is_refused(grid):
+    """--set values are stored with the experiment: a rerun with others would mix two experiments."""
+    p, tmp, _, _ = grid
+    code, _, err = run_cli("experiment", p, "--out", tmp / "w1", "--set", "sensors.camera=1.5")
+    assert code == 1 and "holds results of a different experiment (the file, or its --set values" in err
+    assert len(rows_of(tmp / "w1" / "results.sqlite")[0]) == 8
+
+
 def test_export_has_a_column_per_axis(grid):
     import endocrine
     _, tmp, _, _ = grid
