@@ -520,7 +520,7 @@ class Results:
 
     - ``final``: one row per replicate: ``condition``, ``robots``, ``replicate``, ``seed``,
       ``param:<name>`` for each parameter (and scenario key, ``param:set.<key>``) set by a
-      condition or sweep, ``seconds``, then one column per metric;
+      condition, sweep or grid (one column per grid axis), ``seconds``, then one column per metric;
     - ``series``: one row per stored sample: ``condition``, ``robots``, ``replicate``,
       ``tick``, ``time`` (s), then one column per metric;
     - ``meta``: the experiment and the versions that ran it.
