@@ -582,31 +582,47 @@ def register(main: click.Group):
         click.echo(f"wrote {output}", err=True)
 
     @main.command()
-    @click.option("--model", "model", default=None, type=click.Path(), help="default: models/ch4/sleep.endo")
-    @click.option("--scenario", default="ch4/octagon", show_default=True)
+    @click.option("--workload", type=click.Choice(list(BENCH_WORKLOADS)), default="default", show_default=True,
+                  help="default: the Chapter 4 sleep model (robots rest most of the time); ch4-active: the Chapter 4 "
+                       "timer that never sleeps, every robot foraging; hibas: Chapter 5 with its messages")
+    @click.option("--model", "model", default=None, type=click.Path(),
+                  help="the default workload's model (default: models/ch4/sleep.endo)")
+    @click.option("--scenario", default=None, help="the default workload's scenario (default: ch4/octagon)")
     @click.option("--robots", "sizes", multiple=True, type=click.IntRange(1, 200_000), help="sizes (repeatable)")
     @click.option("--ticks", type=click.IntRange(10, 1_000_000), default=None, help="ticks per size (default: ~2e6 robot-ticks)")
     @_verbosity
-    def bench(model, scenario, sizes, ticks):
+    def bench(workload, model, scenario, sizes, ticks):
         """Robot-ticks per second per core for growing swarms at constant density, and the
         scaling exponent of the cost per tick from the smallest to the largest size.
 
         The arena, its walls, regions and items are scaled with the swarm (lengths by
         sqrt(N/N0), item counts by N/N0). Only the compiled tick loop is timed, one replicate,
-        one thread."""
+        one thread; robot-ticks count the ticks the replicate ran (its stop rule may end it
+        early). Peak RSS is the process's so far; bytes per robot are the peak memory Python
+        allocates for a replicate of that size (its arrays, grids and set-up, fixed costs
+        included: a 100-tick replicate under tracemalloc) divided by the robots. The workloads
+        are in docs/performance.md."""
+        import resource
         from endocrine._resources import models_dir
         from .scenario import load, scaled
         from .runner import Simulation
         import endocrine
-        model = model or str(models_dir() / "ch4" / "sleep.endo")
+        w = BENCH_WORKLOADS[workload]
+        if workload != "default" and (model or scenario):
+            raise click.UsageError(f"--model and --scenario choose the default workload's model and scenario; "
+                                   f"--workload {workload} runs {w['model']} in {w['scenario']} (leave them out)")
+        model = model or str(models_dir() / w["model"])
         from pydantic import ValidationError
         from .scenario import ScenarioError
         sizes = sorted(sizes or (20, 200, 2000, 20000))
         try:
-            sc0 = load(scenario)
-            ctl = endocrine.compile_model(model)
-        except (ScenarioError, ValueError) as e:
+            sc0 = _bench_scenario(load(scenario or w["scenario"]), w)
+            ctl = endocrine.compile_model(model, params=w["params"] or None)
+        except (ScenarioError, ValueError, ValidationError) as e:
             raise click.ClickException(str(e))
+        rest = [s for s, b in zip(ctl.layout.states, ctl.layout.behaviours) if b == "idle"]
+        _say(f"workload {workload}: {ctl.model.name} in {sc0.name}"
+             + (f" ({', '.join(f'{k} = {v:g}' for k, v in w['params'].items())})" if w["params"] else ""))
         rows = []
         for n in sizes:
             try:
@@ -619,13 +635,75 @@ def register(main: click.Group):
             Simulation(ctl, sc, robots=n, ticks=5).run_replicate(0, 0)          # compile / warm up
             _say(f"{n} robots: arena scaled by {math.sqrt(n / sc0.robots.count):.3g} in length; warm-up "
                  f"{time.perf_counter() - t_warm:.2f} s; timing {T} ticks", verbose_only=True)
-            dt = sim.run_replicate(0, 1).loop_seconds     # the compiled tick loop, not the set-up
-            rows.append((n, T, dt, n * T / dt))
-            click.echo(f"{n:>7} robots  {T:>7} ticks  {n * T / dt:>12.3e} robot-ticks/s  {dt / T * 1e3:8.3f} ms/tick")
+            r = sim.run_replicate(0, 1)
+            dt, ran = r.loop_seconds, r.stop_tick     # the compiled tick loop, not the set-up
+            rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss     # KiB on Linux
+            per_robot = _replicate_bytes(ctl, sc, n) / n
+            rows.append((n, ran, dt, n * ran / dt))
+            resting = 100.0 * sum(r.jam.get(f"time:{s}", 0.0) for s in rest)
+            click.echo(f"{n:>7} robots  {ran:>7} ticks  {n * ran / dt:>12.3e} robot-ticks/s  {dt / ran * 1e3:8.3f} ms/tick"
+                       f"  peak RSS {rss / 1024:7.1f} MiB  {per_robot:8.0f} B/robot"
+                       f"  resting {resting:5.1f} %  delivered {r.delivered}"
+                       + (f"  (stopped at tick {ran} of {T})" if ran < T else ""))
         if len(rows) > 1:
             (n0, T0, d0, _), (n1, T1, d1, _) = rows[0], rows[-1]
             exp = math.log((d1 / T1) / (d0 / T0)) / math.log(n1 / n0)
             click.echo(f"scaling exponent of time per tick, {n0} -> {n1} robots: {exp:.2f} (1.00 = linear)")
+
+
+#: ``endocrine bench --workload``: the model (under models/), its scenario, parameter values, changes to
+#: the scenario, and the swarm size the scenario's own arena is taken for (None: its robots.count); the
+#: arena is scaled from there at constant density. The active workloads never stop early and replace
+#: delivered items (respawn), so that the swarm forages at the same density the whole run.
+BENCH_WORKLOADS = {
+    "default": {"model": "ch4/sleep.endo", "scenario": "ch4/octagon", "params": {}, "changes": {}, "base": None},
+    # Th_A at its maximum: the retreat needs more than 100,000 ticks of avoiding without a visit to the
+    # nest, so a run of up to 100,000 ticks never sleeps (sleep_after_deposit is false by default)
+    "ch4-active": {"model": "ch4/timer.endo", "scenario": "ch4/octagon", "params": {"Th_A": 100000.0},
+                   "changes": {"stop": "never", "respawn": True}, "base": 20},
+    "hibas": {"model": "ch5/hibas.endo", "scenario": "ch5/two_area", "params": {},
+              "changes": {"stop": "never", "respawn": True}, "base": 20},
+}
+
+
+def _replicate_bytes(ctl, sc, n: int) -> int:
+    """Peak bytes Python allocates (NumPy's arrays included) to set up and run a 100-tick replicate
+    of n robots: the memory a replicate of that swarm needs beside the process's fixed part."""
+    import tracemalloc
+    from .runner import Simulation
+    tracemalloc.start()
+    try:
+        Simulation(ctl, sc, robots=n, ticks=100).run_replicate(0, 1)
+        return tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+
+
+def workload(name: str):
+    """(controller, scenario) of a ``bench`` workload, unscaled (``scenario.scaled`` sizes it):
+    for benchmarks that run the same task (benchmarks/mesa_ch4.py)."""
+    import endocrine
+    from endocrine._resources import models_dir
+    from .scenario import load
+    w = BENCH_WORKLOADS[name]
+    return (endocrine.compile_model(str(models_dir() / w["model"]), params=w["params"] or None),
+            _bench_scenario(load(w["scenario"]), w))
+
+
+def _bench_scenario(sc, w):
+    """The workload's scenario: its changes applied, and its robots.count set to the size its arena
+    is taken for (the robot types keep their proportions)."""
+    ch = w["changes"]
+    if not ch and w["base"] is None:
+        return sc
+    data = sc.model_dump()
+    if "stop" in ch:
+        data["stop"] = ch["stop"]
+    if "respawn" in ch:
+        data["items"]["respawn"] = ch["respawn"]
+    if w["base"] is not None:
+        data["robots"]["count"] = w["base"]
+    return type(sc).model_validate(data)
 
 
 def _tune_with_progress(run_tune, sim, bounds, population, generations, trials, seed, objective, minimize,
