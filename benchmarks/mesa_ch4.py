@@ -26,7 +26,8 @@ ticks as a check that the Mesa version does the task.
 
 What is timed: our compiled tick loop (``loop_seconds``, as ``endocrine bench`` reports it) and,
 apart, our whole ``run_replicate`` (set-up included); Mesa's ``model.step`` calls (not building
-the model). Peak RSS is the process's (``ru_maxrss``) after each part: ours first, then Mesa's.
+the model); wall seconds, and CPU seconds of the thread (``time.thread_time``: the figure that a
+shared machine disturbs least). Peak RSS is the process's (``ru_maxrss``) after each part: ours first, then Mesa's.
 """
 from __future__ import annotations
 
@@ -368,18 +369,20 @@ def ours(robots: int, timing_ticks: int, task_ticks: int, replicates: int) -> di
     sc = scaled(sc, robots)
     Simulation(ctl, sc, robots=robots, ticks=5).run_replicate(0, 0)        # load the compiled engine
     sim = Simulation(ctl, sc, robots=robots, ticks=timing_ticks)
-    loops, walls = [], []
+    loops, walls, cpus = [], [], []
     for k in range(replicates):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         r = sim.run_replicate(k, 1)
         walls.append(time.perf_counter() - t0)
+        cpus.append(time.thread_time() - c0)
         loops.append(r.loop_seconds)
         assert r.stop_tick == timing_ticks
     task = Simulation(ctl, sc, robots=robots, ticks=task_ticks)
     delivered = [task.run_replicate(k, 1).delivered for k in range(replicates)]
     rt = robots * timing_ticks
-    return {"robot_ticks": rt, "loop_seconds": loops, "replicate_seconds": walls,
+    return {"robot_ticks": rt, "loop_seconds": loops, "replicate_seconds": walls, "replicate_cpu_seconds": cpus,
             "robot_ticks_per_s": rt / min(loops), "robot_ticks_per_s_whole_replicate": rt / min(walls),
+            "robot_ticks_per_cpu_s": rt / min(cpus),
             "delivered": delivered, "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
 
 
@@ -387,20 +390,22 @@ def with_mesa(robots: int, timing_ticks: int, task_ticks: int, replicates: int) 
     rss_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     Foraging = build_model_class()
     rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    secs, delivered = [], []
+    secs, cpus, delivered = [], [], []
     for k in range(replicates):
         m = Foraging(robots, seed=1 + k)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         for _ in range(timing_ticks):
             m.step()
         secs.append(time.perf_counter() - t0)
+        cpus.append(time.thread_time() - c0)
         for _ in range(task_ticks - timing_ticks):
             m.step()
         delivered.append(m.delivered)
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     rt = robots * timing_ticks
     import mesa
-    return {"mesa": mesa.__version__, "robot_ticks": rt, "step_seconds": secs, "robot_ticks_per_s": rt / min(secs),
+    return {"mesa": mesa.__version__, "robot_ticks": rt, "step_seconds": secs, "step_cpu_seconds": cpus,
+            "robot_ticks_per_s": rt / min(secs), "robot_ticks_per_cpu_s": rt / min(cpus),
             "delivered": delivered, "peak_rss_mib": rss / 1024, "import_rss_growth_mib": (rss0 - rss_before) / 1024,
             "rss_growth_mib": (rss - rss0) / 1024}
 
@@ -426,13 +431,16 @@ def main(argv=None):
           f"MiB, its runs +{m['rss_growth_mib']:.0f} MiB)")
     ratio = o["robot_ticks_per_s"] / m["robot_ticks_per_s"]
     ratio_whole = o["robot_ticks_per_s_whole_replicate"] / m["robot_ticks_per_s"]
-    print(f"ratio endocrine / Mesa: {ratio:.0f}x (compiled loop), {ratio_whole:.0f}x (whole replicates)")
+    ratio_cpu = o["robot_ticks_per_cpu_s"] / m["robot_ticks_per_cpu_s"]
+    print(f"ratio endocrine / Mesa: {ratio:.0f}x (compiled loop, wall), {ratio_whole:.0f}x (whole replicates, wall), "
+          f"{ratio_cpu:.0f}x (per CPU-second: endocrine {o['robot_ticks_per_cpu_s']:.3e}, Mesa "
+          f"{m['robot_ticks_per_cpu_s']:.3e})")
     print(f"items delivered in {a.task_ticks} ticks ({a.task_ticks * DT:.0f} s), per replicate: "
           f"endocrine {o['delivered']}, Mesa {m['delivered']}")
     out = {"machine": platform.processor() or platform.machine(), "cpus": os.cpu_count(),
            "load_average": os.getloadavg(), "python": platform.python_version(),
            "date": time.strftime("%Y-%m-%d %H:%M"), "robots": a.robots, "ours": o, "mesa": m,
-           "ratio": ratio, "ratio_whole_replicate": ratio_whole}
+           "ratio": ratio, "ratio_whole_replicate": ratio_whole, "ratio_cpu": ratio_cpu}
     if a.json:
         a.json.write_text(json.dumps(out, indent=1))
     return out

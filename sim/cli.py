@@ -598,7 +598,8 @@ def register(main: click.Group):
         The arena, its walls, regions and items are scaled with the swarm (lengths by
         sqrt(N/N0), item counts by N/N0). Only the compiled tick loop is timed, one replicate,
         one thread; robot-ticks count the ticks the replicate ran (its stop rule may end it
-        early). Peak RSS is the process's so far; bytes per robot are the peak memory Python
+        early). "per CPU-s": robot-ticks per CPU-second of the replicate's thread, set-up
+        included (the figure to compare on a shared machine). Peak RSS is the process's so far; bytes per robot are the peak memory Python
         allocates for a replicate of that size (its arrays, grids and set-up, fixed costs
         included: a 100-tick replicate under tracemalloc) divided by the robots. The workloads
         are in docs/performance.md."""
@@ -635,7 +636,9 @@ def register(main: click.Group):
             Simulation(ctl, sc, robots=n, ticks=5).run_replicate(0, 0)          # compile / warm up
             _say(f"{n} robots: arena scaled by {math.sqrt(n / sc0.robots.count):.3g} in length; warm-up "
                  f"{time.perf_counter() - t_warm:.2f} s; timing {T} ticks", verbose_only=True)
+            cpu0 = time.thread_time()
             r = sim.run_replicate(0, 1)
+            cpu = time.thread_time() - cpu0           # CPU seconds of the replicate, set-up included
             dt, ran = r.loop_seconds, r.stop_tick     # the compiled tick loop, not the set-up
             rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss     # KiB on Linux
             per_robot = _replicate_bytes(ctl, sc, n) / n
@@ -643,7 +646,7 @@ def register(main: click.Group):
             resting = 100.0 * sum(r.jam.get(f"time:{s}", 0.0) for s in rest)
             click.echo(f"{n:>7} robots  {ran:>7} ticks  {n * ran / dt:>12.3e} robot-ticks/s  {dt / ran * 1e3:8.3f} ms/tick"
                        f"  peak RSS {rss / 1024:7.1f} MiB  {per_robot:8.0f} B/robot"
-                       f"  resting {resting:5.1f} %  delivered {r.delivered}"
+                       f"  {n * ran / cpu:10.3e} per CPU-s  resting {resting:5.1f} %  delivered {r.delivered}"
                        + (f"  (stopped at tick {ran} of {T})" if ran < T else ""))
         if len(rows) > 1:
             (n0, T0, d0, _), (n1, T1, d1, _) = rows[0], rows[-1]
