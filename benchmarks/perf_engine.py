@@ -7,18 +7,22 @@ Numba's JIT code has no symbols that ``perf`` can see, so this script writes
 ``/tmp/perf-<pid>.map`` (the map file ``perf report`` reads for JIT code) with every function of
 the compiled loop's library (the engine's functions that LLVM did not inline), the model's
 kernel and Numba's reference-count helpers, then samples its own process with ``perf record``
-while the loop alone runs, and prints the self time per function. Needs ``perf`` (linux-perf)
+(with 64 bytes of user stack per sample) while the loop alone runs, and prints the self time per
+function and, for Numba's reference-count helpers, which function called them (the return address
+at the stack pointer: the helpers are leaves that touch no stack). Needs ``perf`` (linux-perf)
 and permission to sample (``perf_event_paranoid`` <= 1, or root). A function LLVM inlined is
 counted in its caller.
 """
 from __future__ import annotations
 
 import argparse
+import bisect
+import collections
 import os
 import re
 import signal
+import struct
 import subprocess
-import sys
 import tempfile
 import time
 
@@ -52,12 +56,59 @@ def functions_of(lib):
     return out
 
 
-def write_map(entries, path):
-    entries = sorted(set(entries))
+def ranges(entries):
+    """(address, size, name), one name per address (the engine's own before the kernel's: every
+    library links its own copy of Numba's helpers, and the shared JIT engine resolves a name once)."""
+    by_addr = {}
+    for addr, name in sorted(entries, key=lambda e: e[1].startswith("model kernel")):
+        by_addr.setdefault(addr, name)
+    out = sorted(by_addr.items())
+    return [(addr, min((out[k + 1][0] if k + 1 < len(out) else addr + 4096) - addr, 1 << 20), name)
+            for k, (addr, name) in enumerate(out)]
+
+
+def write_map(rows, path):
     with open(path, "w") as fh:
-        for k, (addr, name) in enumerate(entries):
-            end = entries[k + 1][0] if k + 1 < len(entries) else addr + 4096
-            fh.write(f"{addr:x} {min(end - addr, 1 << 20):x} {name}\n")
+        for addr, size, name in rows:
+            fh.write(f"{addr:x} {size:x} {name}\n")
+
+
+def name_at(rows, starts, ip):
+    k = bisect.bisect_right(starts, ip) - 1
+    if k >= 0 and ip < rows[k][0] + rows[k][1]:
+        return rows[k][2]
+    return "(outside the JIT code: libm's atan2, sincos, hypot; Python)"
+
+
+def self_and_callers(data, rows):
+    """(samples per function, samples of each reference-count helper per calling function) from a
+    ``perf record --call-graph dwarf`` file: the helpers are leaves that touch no stack, so the
+    word at the stack pointer is the return address into their caller."""
+    starts = [a for a, _, _ in rows]
+    dump = subprocess.run(["perf", "report", "-i", data, "-D"], capture_output=True, text=True).stdout
+    own, callers = collections.Counter(), collections.Counter()
+    raw, ip = bytearray(), None
+    for line in dump.splitlines():
+        if re.search(r"@\S+ \[0x[0-9a-f]+\]: event: 9$", line):
+            raw, ip = bytearray(), None
+            continue
+        m = re.match(r"\.\s+[0-9a-f]{4}:\s+((?:[0-9a-f]{2} )+)", line)
+        if m:
+            raw += bytes(int(x, 16) for x in m.group(1).split())
+            continue
+        m = re.search(r"PERF_RECORD_SAMPLE\(IP, [^)]*\): \d+/\d+: (0x[0-9a-f]+)", line)
+        if m:
+            ip = int(m.group(1), 16)
+            continue
+        m = re.search(r"ustack: size (\d+), offset (0x[0-9a-f]+)", line)
+        if m and ip is not None:
+            off = int(m.group(2), 16) + 8
+            name = name_at(rows, starts, ip)
+            own[name] += 1
+            if name.startswith("NRT_") and len(raw) >= off + 8:
+                callers[(name, name_at(rows, starts, struct.unpack("<Q", bytes(raw[off:off + 8]))[0]))] += 1
+            ip = None
+    return own, callers
 
 
 def main(argv=None):
@@ -90,22 +141,29 @@ def main(argv=None):
             addr = 0
         if addr:
             entries.append((addr, name))
-    write_map(entries, f"/tmp/perf-{os.getpid()}.map")
+    rows = ranges(entries)
+    write_map(rows, f"/tmp/perf-{os.getpid()}.map")
     sim = Simulation(ctl, sc, robots=a.robots, ticks=a.ticks)
     data = tempfile.NamedTemporaryFile(suffix=".perf.data", delete=False).name
-    rec = subprocess.Popen(["perf", "record", "-q", "-F", str(a.freq), "-p", str(os.getpid()), "-o", data],
-                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    rec = subprocess.Popen(["perf", "record", "-q", "-F", str(a.freq), "--call-graph", "dwarf,64", "-p", str(os.getpid()),
+                            "-o", data], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     time.sleep(1.0)                      # let perf attach
     r = sim.run_replicate(0, 1)
     rec.send_signal(signal.SIGINT)
     rec.wait()
     print(f"{a.workload}, {a.robots} robots, {r.stop_tick} ticks: loop {r.loop_seconds:.2f} s, "
           f"{a.robots * r.stop_tick / r.loop_seconds:.3e} robot-ticks/s (under perf)")
-    rep = subprocess.run(["perf", "report", "-i", data, "--stdio", "--sort", "sym", "--percent-limit", "0.5"],
-                         capture_output=True, text=True)
-    sys.stdout.write(rep.stdout if rep.returncode == 0 else rep.stderr)
+    own, callers = self_and_callers(data, rows)
     os.unlink(data)
-
+    total = sum(own.values()) or 1
+    print(f"self time per function ({total} samples):")
+    for name, c in own.most_common():
+        if c / total >= 0.003:
+            print(f"  {100 * c / total:5.1f} %  {name}")
+    print("reference-count helpers by caller:")
+    for (helper, caller), c in callers.most_common():
+        if c / total >= 0.003:
+            print(f"  {100 * c / total:5.1f} %  {helper} called from {caller}")
 
 if __name__ == "__main__":
     main()

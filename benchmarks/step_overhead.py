@@ -3,9 +3,9 @@ every tick: validated (``step``), unchecked (``step_unchecked``), and the kernel
 
     python benchmarks/step_overhead.py [--robots 20] [--calls 20000] [--json OUT]
 
-Microseconds per call, the best of 5 repetitions of ``--calls`` calls, for the Chapter 4
-sleep model (5 bool inputs, no messages) and the Chapter 5 HIBAS model (2 areas, a family
-input, 4 messages per robot).
+Microseconds per call (wall, and CPU of the calling thread), the best of 5 repetitions of
+``--calls`` calls, for the Chapter 4 sleep model (5 bool inputs, no messages) and the Chapter 5
+HIBAS model (2 areas, a family input, 4 messages per robot).
 """
 from __future__ import annotations
 
@@ -41,14 +41,17 @@ def messages_for(ctl, n, rng, k=4):
     return endocrine.Messages.from_lists(per)
 
 
-def best_us(fn, calls: int) -> float:
-    best = np.inf
+def best_us(fn, calls: int) -> tuple[float, float]:
+    """(wall, CPU) microseconds per call, each the best of 5 repetitions; CPU is the calling
+    thread's (``time.thread_time``), the figure a shared machine disturbs least."""
+    best, best_cpu = np.inf, np.inf
     for _ in range(5):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         for _ in range(calls):
             fn()
         best = min(best, (time.perf_counter() - t0) / calls)
-    return best * 1e6
+        best_cpu = min(best_cpu, (time.thread_time() - c0) / calls)
+    return best * 1e6, best_cpu * 1e6
 
 
 def main(argv=None):
@@ -66,10 +69,11 @@ def main(argv=None):
         st = ctl.init(n, seed=1, families=fams)
         inputs = inputs_for(ctl, n, fams, rng)
         msgs = messages_for(ctl, n, rng)
-        row = {"model": label, "robots": n,
-               "step_us": best_us(lambda: ctl.step(st, inputs, msgs), args.calls)}
+        row = {"model": label, "robots": n}
+        row["step_us"], row["step_cpu_us"] = best_us(lambda: ctl.step(st, inputs, msgs), args.calls)
         if hasattr(ctl, "step_unchecked"):
-            row["step_unchecked_us"] = best_us(lambda: ctl.step_unchecked(st, inputs, msgs), args.calls)
+            row["step_unchecked_us"], row["step_unchecked_cpu_us"] = best_us(
+                lambda: ctl.step_unchecked(st, inputs, msgs), args.calls)
         # the kernel alone, on prepared arrays (what the simulator's compiled loop pays per tick)
         X = ctl.inputs_array(st, inputs)
         m = ctl.messages_arrays(st, msgs)
@@ -77,7 +81,7 @@ def main(argv=None):
         P = ctl.param_vector()
         fam = np.asarray([st.families[f] for f in ctl.layout.families], np.int64)
         err = np.zeros(4, np.int64)
-        row["kernel_us"] = best_us(lambda: ctl.kernel(n, 0, P, st.F, st.I, X, O, st.EP, st.EN, st.off, fam,
+        row["kernel_us"], row["kernel_cpu_us"] = best_us(lambda: ctl.kernel(n, 0, P, st.F, st.I, X, O, st.EP, st.EN, st.off, fam,
                                                       m.offsets, m.sender, m.distance, m.bearing, err), args.calls)
         rows.append(row)
         print(", ".join(f"{k} {v:.2f}" if isinstance(v, float) else f"{k} {v}" for k, v in row.items()))
