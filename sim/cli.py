@@ -599,10 +599,10 @@ def register(main: click.Group):
         sqrt(N/N0), item counts by N/N0). Only the compiled tick loop is timed, one replicate,
         one thread; robot-ticks count the ticks the replicate ran (its stop rule may end it
         early). "per CPU-s": robot-ticks per CPU-second of the replicate's thread, set-up
-        included (the figure to compare on a shared machine). Peak RSS is the process's so far; bytes per robot are the peak memory Python
-        allocates for a replicate of that size (its arrays, grids and set-up, fixed costs
-        included: a 100-tick replicate under tracemalloc) divided by the robots. The workloads
-        are in docs/performance.md."""
+        included (the figure to compare on a shared machine). Peak RSS is the process's so
+        far; bytes per robot are the peak memory Python allocates for a replicate of that size
+        (its arrays, grids and set-up, fixed costs included: a 100-tick replicate under
+        tracemalloc) divided by the robots. The workloads are in docs/performance.md."""
         import resource
         from endocrine._resources import models_dir
         from .scenario import load, scaled
