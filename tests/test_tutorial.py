@@ -38,10 +38,12 @@ def test_tutorial_runs(tmp_path, monkeypatch):
     outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs]
     assert not [o for o in outputs if o.output_type == "error"]
     kinds = [k for o in outputs for k in o.get("data", {})]
-    assert kinds.count("image/png") >= 3, "the trace, occupancy and sweep figures"
+    assert kinds.count("image/png") >= 3, "the trace, reporter and grid figures"
     assert "image/svg+xml" in kinds, "the model graph, drawn inline"
     html = "".join(o["data"]["text/html"] for o in outputs if "text/html" in o.get("data", {}))
-    assert "RunResult" in html and "energy_efficiency" in html and "tired_at_sweep" in html
+    assert "RunResult" in html and "energy_efficiency" in html and "tired_at_grid" in html
+    assert "mean_fatigue" in html and "param:set.items.count" in html      # a reporter, a grid axis
     text = "".join(o.get("text", "") for o in outputs)
     assert "no diagnostics" in text and "fatigue  0..100" in text
-    assert "wrote " in text and "sweep_export.csv: 9 rows" in text
+    assert "wrote " in text and "grid_export.csv: 12 rows" in text         # 3 x 2 conditions x 2 replicates
+    assert "sensors.contact_range = -1: Input should be greater than 0" in text    # the override refused
