@@ -242,7 +242,8 @@ class Simulation:
             nareas=len(areas),
             demand_ut={"s": 1.0, "tick": 0.1, "tick_s": 0.1}[sc.demand.time_unit],
             demand_utt={"s": 1.0, "tick": 0.1, "tick_s": 1.0}[sc.demand.time_unit],
-            area_share=1.0 if sc.demand.area_target == "full" or not areas else 1.0 / len(areas))
+            area_share=1.0 if sc.demand.area_target == "full" or not areas else 1.0 / len(areas),
+            rab_robots=int(s.rab_occluded_by_robots))
         self.S = E.Settings(**{k: (int(v) if k in E.INT_SETTINGS else float(v)) for k, v in settings.items()})
         convex = _convex(pts)          # line of sight need not test a convex boundary's edges
         self.W = E.World(

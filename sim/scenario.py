@@ -404,6 +404,10 @@ class Sensors(_S):
     camera: float = Field(2.0, ge=0, le=20, description="item camera range, m (line of sight)")
     rab: float = Field(5.0, ge=0, le=5, description="range-and-bearing range, m (line of sight, at most the host's "
                        "5 m); 0: no messages")
+    rab_occluded_by_robots: bool = Field(True, description="another robot's body on the line between two robots "
+                                         "blocks their messages, as walls do (methods.md 5.6.2: 'closer robots "
+                                         "blocking the transmitted hormone values'; ARGoS's range-and-bearing medium "
+                                         "checks occlusions by default); false: only walls block")
 
     @model_validator(mode="before")
     @classmethod

@@ -78,6 +78,43 @@ def test_rab_blocked_by_walls(tmp_path):
     assert R.msg_off[2] == 0
 
 
+@pytest.mark.parametrize("occluded", [True, False])
+def test_rab_blocked_by_robots(tmp_path, occluded):
+    # three robots in a row, 1 m apart: the middle one's body is on the line between the outer
+    # two, which hear each other only when robots do not occlude (sensors.rab_occluded_by_robots)
+    text = 'model m host foraging_areas\nemit x = 1\n'
+    sc = box_scenario(robots={"count": 4, "start": [0.1, 0.1, 2.9, 2.9]},
+                      sensors={"rab": 5.0, "rab_occluded_by_robots": occluded})
+    sim = Simulation(controller(text, tmp_path), sc)
+    assert sim.S.rab_robots == int(occluded)
+    R, _, _ = sim._replicate_arrays(0, 0)
+    R.x[:4], R.y[:4] = [0.5, 1.5, 2.5, 1.5], [1.5, 1.5, 1.5, 2.5]
+    heard = lambda R: [sorted(int(R.msg_src[k]) for k in range(R.msg_off[i], R.msg_off[i + 1])) for i in range(4)]
+    E.sense(sim.W, sim.S, R, 0, True)
+    if occluded:
+        assert heard(R) == [[1, 3], [0, 2, 3], [1, 3], [0, 1, 2]]     # 0 and 2 hear 1 and 3, not each other
+    else:
+        assert heard(R) == [[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]]
+    # the same from both ends without the n x n table of lines of sight
+    R2 = R._replace(los_pair=np.zeros((0, 0), np.uint8))
+    E.sense(sim.W, sim.S, R2, 1, True)
+    assert heard(R2) == heard(R)
+    # moved off the line by more than its radius (0.085 m), the middle robot blocks nothing;
+    # by less, it still does
+    R.y[1] = 1.5 + 0.09
+    E.sense(sim.W, sim.S, R, 2, True)
+    assert 2 in heard(R)[0]
+    R.y[1] = 1.5 + 0.08
+    E.sense(sim.W, sim.S, R, 3, True)
+    assert (2 in heard(R)[0]) == (not occluded)
+    # a robot beyond the sender, or behind the receiver, blocks nothing
+    R.x[:4], R.y[:4] = [0.5, 1.5, 2.5, 0.2], [1.5, 1.5, 1.5, 1.5]
+    E.sense(sim.W, sim.S, R, 4, True)
+    h = heard(R)
+    assert 1 in h[0] and 0 in h[1] and 0 in h[3] and 1 in h[2]
+    assert (2 in h[0]) == (3 in h[1]) == (1 in h[3]) == (not occluded)     # one robot between them
+
+
 
 def _messages(R):
     return [sorted((int(R.msg_src[k]), R.msg_dist[k], R.msg_bear[k]) for k in range(R.msg_off[i], R.msg_off[i + 1]))

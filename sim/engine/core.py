@@ -49,10 +49,13 @@ SETTINGS = (
     # Eq. 6.2's time units: seconds per unit of t and of t_T (scenario demand.time_unit); the
     # share of the item target each area's demand asks for (1, or 1 / areas: demand.area_target)
     "demand_ut", "demand_utt", "area_share",
+    # range and bearing: 1 when another robot's body between two robots blocks their messages
+    # (scenario sensors.rab_occluded_by_robots), 0 when only walls do
+    "rab_robots",
 )
 Settings = namedtuple("Settings", SETTINGS)
 INT_SETTINGS = {"has_nest", "nest_open_b", "nest_open_r", "nest_open_t", "nest_open_l", "max_msgs", "settle_ticks", "energy_poly", "respawn", "items_total", "stop", "fnx", "fny",
-                "cnx", "cny", "inx", "iny", "mnx", "mny", "nareas"}
+                "cnx", "cny", "inx", "iny", "mnx", "mny", "nareas", "rab_robots"}
 
 World = namedtuple("World", [
     # wall_box: each wall's bounding box (x0, y0, x1, y1), to skip walls out of range cheaply

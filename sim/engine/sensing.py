@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from .core import (CT_ACTIVE, CT_AREA_DELIVERED, CT_DELIVERED, CT_DROPPED, CT_ITEMS_DIRTY, CT_ITEMS_VERSION, CT_NMSG, I_AT_NEST, I_AVOIDING,
@@ -209,6 +210,12 @@ def messages(S, walls, wall_on, wbox, los_walls, bbox, xs, ys, ths, active, csta
     """Range-and-bearing: active robots within range with line of sight, as a CSR list; at
     most ``max_msgs`` per robot per tick (the host's max_neighbours), the rest counted.
 
+    Line of sight: no wall crosses the segment between the two robots' centres and, with
+    ``S.rab_robots`` (scenario ``sensors.rab_occluded_by_robots``, the default), no third robot's
+    body (a disc of ``S.radius``) meets it (:func:`_robots_clear`). The blockers looked at are
+    the robots within range of the receiver: for bodies that do not overlap, any disc that meets
+    the segment i-j has its centre nearer to i than j is, so none is missed.
+
     Line of sight is symmetric: robot i tests it for each j > i in range and keeps the answer in
     ``R.los_pair[i, j]``, which j reads at its own turn (j's candidates and i's are found by the
     same grid and the same distance, so the entry is always this tick's). Swarms too large for
@@ -228,6 +235,13 @@ def messages(S, walls, wall_on, wbox, los_walls, bbox, xs, ys, ths, active, csta
     nx, ny = S.cnx, S.cny
     max_msgs = S.max_msgs
     cap = msg_src.shape[0]
+    occlude = S.rab_robots != 0
+    r2 = S.radius * S.radius
+    # the receiver's robots in range, in the grid's order (the order of its messages)
+    nb = np.empty(n, dtype=np.int64)
+    nb_x = np.empty(n)
+    nb_y = np.empty(n)
+    nb_d2 = np.empty(n)
     k = 0
     dropped = 0
     msg_off[0] = 0
@@ -235,6 +249,7 @@ def messages(S, walls, wall_on, wbox, los_walls, bbox, xs, ys, ths, active, csta
         if active[i]:
             xi, yi = xs[i], ys[i]
             got = 0
+            m = 0
             cx0 = int((xi - x0) / cell)
             cy0 = int((yi - y0) / cell)
             for gy in range(max(cy0 - 1, 0), min(cy0 + 2, ny)):
@@ -244,30 +259,62 @@ def messages(S, walls, wall_on, wbox, los_walls, bbox, xs, ys, ths, active, csta
                         j = citems[q]
                         if j == i:
                             continue
-                        xj, yj = xs[j], ys[j]
-                        ex, ey = xj - xi, yj - yi
+                        ex, ey = xs[j] - xi, ys[j] - yi
                         d2 = ex * ex + ey * ey
                         if d2 > rab2:
                             continue
-                        d = math.sqrt(d2)
-                        if shared and j < i:
-                            seen = pair[j, i] == 1          # found at j's turn
-                        else:
-                            seen = _clear_boxed(walls, wall_on, wbox, los_walls, xi, yi, xj, yj)
-                            if shared:
-                                pair[i, j] = 1 if seen else 0
-                        if seen:
-                            if got >= max_msgs or k >= cap:
-                                dropped += 1
-                                continue
-                            msg_src[k] = j
-                            msg_dist[k] = d * 100.0   # cm
-                            msg_bear[k] = wrap(math.atan2(ey, ex) - ths[i])
-                            k += 1
-                            got += 1
+                        nb[m], nb_x[m], nb_y[m], nb_d2[m] = j, ex, ey, d2
+                        m += 1
+            for a in range(m):
+                j = nb[a]
+                ex, ey, d2 = nb_x[a], nb_y[a], nb_d2[a]
+                if shared and j < i:
+                    seen = pair[j, i] == 1          # found at j's turn
+                else:
+                    seen = _clear_boxed(walls, wall_on, wbox, los_walls, xi, yi, xs[j], ys[j])
+                    if seen and occlude:
+                        seen = _robots_clear(nb_x, nb_y, nb_d2, m, a, ex, ey, d2, r2)
+                    if shared:
+                        pair[i, j] = 1 if seen else 0
+                if seen:
+                    if got >= max_msgs or k >= cap:
+                        dropped += 1
+                        continue
+                    msg_src[k] = j
+                    msg_dist[k] = math.sqrt(d2) * 100.0   # cm
+                    msg_bear[k] = wrap(math.atan2(ey, ex) - ths[i])
+                    k += 1
+                    got += 1
         msg_off[i + 1] = k
     counters[CT_DROPPED] += dropped
     counters[CT_NMSG] = k
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def _robots_clear(nb_x, nb_y, nb_d2, m, a, ex, ey, d2, r2):
+    """No robot of the receiver's ``m`` in range but the sender ``a`` has its body (radius
+    ``sqrt(r2)``) on the segment from the receiver (the origin) to (ex, ey), ``d2`` its squared
+    length. Coordinates are relative to the receiver."""
+    reach = math.sqrt(d2) + math.sqrt(r2)
+    reach *= reach
+    for b in range(m):
+        if b == a or nb_d2[b] >= reach:
+            continue                  # the sender itself, or too far to reach the segment
+        kx, ky = nb_x[b], nb_y[b]
+        cr = kx * ey - ky * ex        # |cr| / |e|: its distance from the line
+        if cr * cr >= r2 * d2:
+            continue
+        dot = kx * ex + ky * ey       # where along the segment (0 .. d2) its nearest point lies
+        if dot <= 0.0:
+            if nb_d2[b] < r2:         # beside the receiver's centre
+                return False
+        elif dot >= d2:
+            fx, fy = kx - ex, ky - ey
+            if fx * fx + fy * fy < r2:
+                return False
+        else:
+            return False
+    return True
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
