@@ -4,6 +4,8 @@ run, items delivered, and the rank-sum test against random at the end.
 
     python docs/fidelity/ch5_readings.py --reps 20 --out /tmp/ch5_readings.json
 
+(the random baseline sends no messages: it runs once per scenario, under the default keys)
+
 prints a markdown table (docs/fidelity/ch5.md quotes it). Every number comes from
 ``endocrine.run`` with the given seed; nothing is tuned.
 """
@@ -17,13 +19,16 @@ from pathlib import Path
 import numpy as np
 
 import endocrine
+from endocrine.sim.experiment import scenario_with
 from endocrine.stats import compare
 
 ROOT = Path(__file__).resolve().parents[2]
 HIBAS = ROOT / "models/ch5/hibas.endo"
 RANDOM = ROOT / "models/ch5/random_baseline.endo"
-#: not a reading (it differs in two points): the model as it was before issue 24
-EXTRA = [{"name": "before_issue24", "params": {"estim_exploring": 0, "tie": 0, "pref_max": 100, "pref_init": 0}, "set": {}}]
+#: not a reading (it differs in five points): the model and the engine as they were before issue 24
+#: (messages then passed through robots)
+EXTRA = [{"name": "before_issue24", "params": {"estim_exploring": 0, "tie": 0, "pref_max": 100, "pref_init": 0},
+          "set": {"sensors.rab_occluded_by_robots": False}}]
 
 
 def summary(res) -> dict:
@@ -51,9 +56,8 @@ def main() -> None:
         base = summary(endocrine.run(rnd, f"ch5/{scen}", trials=a.reps, seed=a.seed))
         out[(scen, "random")] = base
         for r in readings:
-            if r.get("set"):
-                raise SystemExit(f"{r['name']}: scenario keys are not supported by this script")
-            out[(scen, r["name"])] = summary(endocrine.run(hib, f"ch5/{scen}", trials=a.reps, seed=a.seed,
+            sc = scenario_with(f"ch5/{scen}", r.get("set", {}))
+            out[(scen, r["name"])] = summary(endocrine.run(hib, sc, trials=a.reps, seed=a.seed,
                                                            params=r.get("params", {})))
     rows = ["| scenario | reading | correct % at 500 s | correct % at 1000 s | mean correct % | items | "
             "p vs random (1000 s) | A |", "|---|---|---:|---:|---:|---:|---:|---:|"]
