@@ -8,6 +8,10 @@
 
     python docs/fidelity/ch5_diagnose.py                      # the default
     python docs/fidelity/ch5_diagnose.py '{"pref_max": 100}'  # a reading's parameters (JSON)
+    python docs/fidelity/ch5_diagnose.py '{}' '{"sensors.rab_occluded_by_robots": false}'   # and scenario keys
+
+It also prints how many messages a robot receives per tick, with robots occluding them and
+without, on the robots' positions of the run (every 100 ticks; the engine's own message loop).
 """
 from __future__ import annotations
 
@@ -19,18 +23,36 @@ from pathlib import Path
 import numpy as np
 
 import endocrine
+from endocrine.sim import engine as E
+from endocrine.sim.experiment import scenario_with
+from endocrine.sim.runner import Simulation
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
 def main() -> None:
     params = json.loads(sys.argv[1]) if len(sys.argv) > 1 else {}
+    sets = json.loads(sys.argv[2]) if len(sys.argv) > 2 else {}
+    sc = scenario_with("ch5/two_area", sets)
     ctl = endocrine.compile_model(ROOT / "models/ch5/hibas.endo")
+    heard = {on: [] for on in (True, False)}
     rate = collections.defaultdict(lambda: [0, 0])
     switches = collections.defaultdict(list)
     ranks = []
     for seed in (1, 2, 3):
-        tr = endocrine.run(ctl, "ch5/two_area", seed=seed, params=params, trace=True).trace
+        tr = endocrine.run(ctl, sc, seed=seed, params=params, trace=True).trace
+        # messages per robot per tick on this run's positions, robots occluding them or not
+        sim = Simulation(ctl, sc)
+        paths = sim.run_replicate(0, seed, P=ctl.param_vector_for(params), path_every=100).paths
+        for on in (True, False):
+            s2 = Simulation(ctl, scenario_with("ch5/two_area", {**sets, "sensors.rab_occluded_by_robots": on}))
+            R, _, _ = s2._replicate_arrays(0, seed)
+            for k in range(paths.shape[0]):
+                ok = ~np.isnan(paths[k, :, 0])
+                R.x[:], R.y[:] = np.nan_to_num(paths[k, :, 0]), np.nan_to_num(paths[k, :, 1])
+                R.active[:] = ok
+                E.sense(s2.W, s2.S, R, 100 * k, True)
+                heard[on].append(R.counters[E.CT_NMSG] / max(ok.sum(), 1))
         tgt = tr["output:target_area"].values.astype(int)          # (tick, robot); area 0 grass, 1 wood
         fl = tr["input:floor"].values.astype(int)
         ina = tr["input:in_area"].values > 0
@@ -60,6 +82,8 @@ def main() -> None:
         v = np.asarray(v)
         print(f"{typ}: {v[:, 0].mean():.1f} area switches per robot, {v[:, 1].mean():.2f} of the time heading to "
               "or in its own area")
+    print(f"messages per robot per tick on these runs' positions: {np.mean(heard[True]):.2f} with robots "
+          f"occluding, {np.mean(heard[False]):.2f} through robots")
     ranks = np.asarray(ranks)
     print(f"{len(ranks)} arrivals from the other area: the newcomer's H_x for its new area is above a median "
           f"{np.median(ranks):.2f} (mean {ranks.mean():.2f}) of the residents'; above all of them in {np.mean(ranks == 1):.0%}")
