@@ -7,7 +7,7 @@
    area it works in, beside a fast robot's, under the default reading and with H_x clamped at
    H_sat (the reading `clamp_at_hsat`).
 2. ch5_two_area_robot.png: Experiment 5.1 (ch5/two_area, 14 robots, seed 1), robot 7 (a grass
-   wheel), under the default and under the model as it was before issue 24.
+   wheel), under the default and under the model and engine as they were before issue 24.
 """
 from __future__ import annotations
 
@@ -21,6 +21,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import endocrine  # noqa: E402
+from endocrine.sim.experiment import scenario_with  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "tests"))
@@ -29,6 +30,8 @@ from test_dynamics_ch5 import scene  # noqa: E402
 OUT = ROOT / "docs/images/fidelity"
 HIBAS = ROOT / "models/ch5/hibas.endo"
 BEFORE = {"estim_exploring": 0, "tie": 0, "pref_max": 100, "pref_init": 0}
+#: and the engine before issue 24: messages passed through robots
+BEFORE_SET = {"sensors.rab_occluded_by_robots": False}
 
 
 def panel(ax, tr, robot, title, areas=("area 0", "area 1")):
@@ -62,8 +65,8 @@ def main() -> None:
     plt.close(fig)
 
     fig, axes = plt.subplots(2, 1, figsize=(11, 6.5), sharex=True)
-    for ax, (label, params) in zip(axes, (("default", {}), ("before issue 24", BEFORE))):
-        tr = endocrine.run(ctl, "ch5/two_area", seed=1, params=params, trace=[7]).trace
+    for ax, (label, params, sets) in zip(axes, (("default", {}, {}), ("before issue 24", BEFORE, BEFORE_SET))):
+        tr = endocrine.run(ctl, scenario_with("ch5/two_area", sets), seed=1, params=params, trace=[7]).trace
         panel(ax, tr, 7, f"two_area, robot 7 (grass wheel; area 0 = grass, area 1 = wood), {label}",
               areas=("grass", "wood"))
     axes[0].legend(fontsize=7, loc="upper right")
