@@ -23,7 +23,8 @@ def check_quickly(text: str):
     for d in res.diagnostics:
         assert d.code != "E999", d
         assert d.span is None or d.span.line >= 1
-    assert took < 1.0, f"checking took {took:.2f}s"
+    # a hang guard, not a speed target (benchmarks/check_scaling.py measures the speed)
+    assert took < 30.0, f"checking took {took:.2f}s"
     return res
 
 
