@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import sys
 import time
@@ -122,14 +123,18 @@ if __name__ == "__main__" and "--c-generation" not in sys.argv[1:]:    # that on
 def c_generation_scaling(argv=None):
     """CPU seconds for the C of a model of N hormones (``hormone hK in 0..250 { decay 0.99
     stimulus 0.5 * avoiding }``): the front end (``check_text``) and ``generate_c`` apart, each
-    the best of 3 (1 above 1,000 hormones), for N in --sizes (default 500,1000,2000,3000).
-    CPU time (``time.process_time``), not wall time: the machine may be shared.
+    the best of 3 (1 above 1,000 hormones), for N in --sizes (default 500,1000,2000,3000);
+    then the whole command, ``python -m endocrine compile --target c FILE -o OUT`` in a fresh
+    process (start-up and imports included), the best of --runs (default 3): its CPU seconds
+    (user + system, from ``os.wait4``) and its wall seconds. CPU time, not wall time, is the
+    figure: the machine may be shared (the load average is recorded with each row).
 
-        python benchmarks/check_scaling.py --c-generation [--sizes 500,1000,2000,3000]
+        python benchmarks/check_scaling.py --c-generation [--sizes 500,1000,2000,3000] [--runs 3]
     """
     ap = argparse.ArgumentParser()
     ap.add_argument("--c-generation", action="store_true")
     ap.add_argument("--sizes", default="500,1000,2000,3000")
+    ap.add_argument("--runs", type=int, default=3, help="runs of the whole command per size (the best counts)")
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "c-generation-scaling-result.json")
     a = ap.parse_args(argv)
     from endocrine.backend.c import generate_c
@@ -150,12 +155,49 @@ def c_generation_scaling(argv=None):
         assert not res.errors, res.errors[:3]
         t_check = cpu(lambda: check_text(text), k)
         t_gen = cpu(lambda: generate_c(res.model), k)
+        cmd_cpu, cmd_wall = command(text, a.runs)
         rows.append({"hormones": n, "check_cpu_s": round(t_check, 3), "generate_c_cpu_s": round(t_gen, 3),
-                     "ms_per_hormone": round(t_gen / n * 1e3, 3)})
+                     "ms_per_hormone": round(t_gen / n * 1e3, 3), "command_cpu_s": round(cmd_cpu, 3),
+                     "command_wall_s": round(cmd_wall, 3), "load_average": round(os.getloadavg()[0], 1)})
         print(f"{n:>6} hormones  check {t_check:6.2f} s  C generation {t_gen:6.2f} s  "
-              f"({t_gen / n * 1e3:5.2f} ms per hormone; CPU seconds)", flush=True)
+              f"({t_gen / n * 1e3:5.2f} ms per hormone; CPU seconds)  the whole command {cmd_cpu:6.2f} s of CPU, "
+              f"{cmd_wall:6.2f} s of wall time (load {os.getloadavg()[0]:.1f})", flush=True)
     a.out.write_text(json.dumps({"python": platform.python_version(), "machine": platform.machine(),
-                                 "rows": rows}, indent=2) + "\n")
+                                 "cpu": _cpu_name(), "cores": os.cpu_count(), "rows": rows}, indent=2) + "\n")
+
+
+def command(text: str, runs: int) -> tuple[float, float]:
+    """The best CPU seconds (user + system) and the best wall seconds of ``endocrine compile
+    --target c`` of ``text`` in a fresh Python process."""
+    import subprocess
+    import tempfile
+    best_cpu = best_wall = float("inf")
+    with tempfile.TemporaryDirectory() as tmp:
+        model, out = Path(tmp) / "big.endo", Path(tmp) / "big.h"
+        model.write_text(text)
+        for _ in range(runs):
+            t0 = time.perf_counter()
+            proc = subprocess.Popen([sys.executable, "-m", "endocrine", "compile", "--target", "c", str(model),
+                                     "-o", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+            _, status, usage = os.wait4(proc.pid, 0)
+            wall = time.perf_counter() - t0
+            proc.returncode = os.waitstatus_to_exitcode(status)
+            err = proc.stderr.read().decode()
+            proc.stderr.close()
+            assert proc.returncode == 0 and out.stat().st_size > 0, err[-2000:]
+            best_cpu = min(best_cpu, usage.ru_utime + usage.ru_stime)
+            best_wall = min(best_wall, wall)
+    return best_cpu, best_wall
+
+
+def _cpu_name() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor()
 
 
 if __name__ == "__main__" and "--c-generation" in sys.argv[1:]:

@@ -63,11 +63,33 @@ def _need_model(path: str, search=()):
 class _Group(click.Group):
     """The command group; a file-system error no command foresaw (a path longer than the
     system allows, a folder that vanished) is a one-line message naming the path, not a
-    traceback."""
+    traceback. The simulator's commands are registered when one of them is asked for (or the
+    list of commands), so the compiler's commands never import it (nor Numba)."""
+
+    _simulator_loaded = False
+
+    def _load_simulator(self):
+        if not _Group._simulator_loaded:
+            _Group._simulator_loaded = True
+            _register_simulator()
+
+    def get_command(self, ctx, cmd_name):
+        cmd = super().get_command(ctx, cmd_name)
+        if cmd is None and self is main:
+            self._load_simulator()
+            cmd = super().get_command(ctx, cmd_name)
+        return cmd
+
+    def list_commands(self, ctx):
+        if self is main:
+            self._load_simulator()
+        return super().list_commands(ctx)
 
     def invoke(self, ctx):
+        from ._gc import few_collections       # (a command builds one large graph: see there)
         try:
-            return super().invoke(ctx)
+            with few_collections():
+                return super().invoke(ctx)
         except OSError as e:
             name = str(e.filename) if e.filename is not None else ""
             shown = name if len(name) <= 80 else name[:77] + "..."
@@ -486,8 +508,6 @@ def _register_simulator():
         return
     register(main)
 
-
-_register_simulator()
 
 if __name__ == "__main__":
     main()

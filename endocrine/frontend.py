@@ -14,6 +14,7 @@ from pathlib import Path
 import networkx as nx
 
 from . import ir
+from ._gc import few_collections
 from .analysis import Analysis, analyse
 from .checks import CheckContext, run_checks
 from .diagnostics import Diagnostic, Span, has_errors, sort_diagnostics, too_deep
@@ -85,18 +86,20 @@ def check_file(path: str | Path, display: str | None = None, search_path=()) -> 
     importing file, then in ``search_path`` and ``$ENDO_PATH``."""
     loader = Loader(search_path)
     name = display or str(path)
-    try:
-        merged = loader.load_path(Path(path), name)
-    except RecursionError:
-        return CheckResult(name, None, [too_deep(_file_span(name))], loader.sources)
-    return _finish(name, loader, merged)
+    with few_collections():
+        try:
+            merged = loader.load_path(Path(path), name)
+        except RecursionError:
+            return CheckResult(name, None, [too_deep(_file_span(name))], loader.sources)
+        return _finish(name, loader, merged)
 
 
 def check_text(text: str, name: str = "<string>", base_dir: str | Path = ".", search_path=()) -> CheckResult:
     """Check model text (imports are relative to ``base_dir``, then ``search_path``, ``$ENDO_PATH``)."""
     loader = Loader(search_path)
-    merged = loader.load_text(text, name, Path(base_dir))
-    return _finish(name, loader, merged)
+    with few_collections():
+        merged = loader.load_text(text, name, Path(base_dir))
+        return _finish(name, loader, merged)
 
 
 def check_bytes(data: bytes, name: str = "<bytes>", base_dir: str | Path = ".", search_path=()) -> CheckResult:
@@ -106,8 +109,9 @@ def check_bytes(data: bytes, name: str = "<bytes>", base_dir: str | Path = ".", 
     loader = Loader(search_path)
     src, d = decode_source(data, name)
     loader.diags += d
-    merged = loader._load_source(src, Path(base_dir), (), None) if src else None
-    return _finish(name, loader, merged)
+    with few_collections():
+        merged = loader._load_source(src, Path(base_dir), (), None) if src else None
+        return _finish(name, loader, merged)
 
 
 def _finish(name: str, loader: Loader, merged) -> CheckResult:

@@ -355,12 +355,14 @@ def seeding(p: str) -> list[str]:
 
 def generate_c(m: ir.Model) -> tuple[str, dict]:
     """(header, operations per tick and per received message at the default family sizes)."""
+    from .._gc import few_collections
     from .lowering import count_ops
-    lw = Lowering(m)
-    fresh = copy.copy(lw)           # the model's layout, constants and order, computed once
-    prog = lw.tick()
-    sizes = {f.name: len(f.members) if f.members is not None else DEFAULT_FAMILY_SIZE for f in m.families}
-    return CPrinter(prog, fresh).header(), count_ops(prog, sizes)
+    with few_collections():
+        lw = Lowering(m)
+        fresh = copy.copy(lw)           # the model's layout, constants and order, computed once
+        prog = lw.tick()
+        sizes = {f.name: len(f.members) if f.members is not None else DEFAULT_FAMILY_SIZE for f in m.families}
+        return CPrinter(prog, fresh).header(), count_ops(prog, sizes)
 
 
 def error_sites(m: ir.Model) -> list:

@@ -35,7 +35,7 @@ from typing import Optional, Union
 
 from .. import ir
 from ..graph import build_graph, evaluation_order
-from ..runtime import Layout, hoisted_constants, layout_of, _strip_key
+from ..runtime import Layout, hoisted_constants, is_param_only, layout_of, _strip_key
 
 
 # ---- expressions ---------------------------------------------------------------------------
@@ -285,7 +285,9 @@ class Lowering:
 
     # ---- expressions: (statements, expression) ----
     def ex(self, e, env: Env) -> tuple[list, Expr]:
-        if not isinstance(e, (ir.Num, ir.BoolConst)):
+        # (only a parameter-only expression can be one of the hoisted constants: the others
+        # skip the key, a JSON dump of the whole subexpression at every level of it)
+        if self.consts and not isinstance(e, (ir.Num, ir.BoolConst)) and is_param_only(e):
             k = self.consts.get(_strip_key(e))
             if k is not None:
                 c = Sym("const", str(k))
