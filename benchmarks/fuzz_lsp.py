@@ -34,17 +34,17 @@ import platform
 import queue
 import random
 import resource
-import subprocess
 import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tests"))          # the stdio client the tests use (tests/lsp_client.py)
 
 from hypothesis import HealthCheck, Phase, given, settings, seed as hseed, strategies as st  # noqa: E402
+from lsp_client import LspProcess, frame  # noqa: E402
 
 WALL = 60.0
 SEEDS = [p.read_text() for p in sorted((ROOT / "models").rglob("*.endo"))]
@@ -56,10 +56,6 @@ METHODS = ["textDocument/hover", "textDocument/definition", "textDocument/refere
            "textDocument/signatureHelp", "textDocument/rename", "textDocument/prepareRename",
            "textDocument/documentSymbol", "textDocument/formatting", "endocrine/unknown", "workspace/symbol"]
 EDGE_INTS = [-1, 0, 1, 2, 10, 2 ** 31 - 1, 2 ** 31, 2 ** 53, -(2 ** 31)]
-
-
-def frame(body: bytes, delta: int = 0) -> bytes:
-    return b"Content-Length: %d\r\n\r\n" % (len(body) + delta) + body
 
 
 # ---- strategies ------------------------------------------------------------------------------
@@ -131,39 +127,19 @@ def cases(tmp: str):
 
 
 # ---- the server --------------------------------------------------------------------------------
-class Server:
+class Server(LspProcess):
+    """The server under test (tests/lsp_client.py), initialised, with its CPU time and limit."""
+
     def __init__(self, cwd: str):
-        self.proc = subprocess.Popen([sys.executable, "-m", "endocrine", "lsp"], stdin=subprocess.PIPE,
-                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=cwd,
-                                     env={**os.environ, "PYTHONUNBUFFERED": "1"})
-        self.msgs: "queue.Queue[dict]" = queue.Queue()
-        self.stderr: list[str] = []
-        threading.Thread(target=self._read, daemon=True).start()
-        threading.Thread(target=self._err, daemon=True).start()
+        super().__init__(cwd)
         self.next_id = 1000
         self.send({"jsonrpc": "2.0", "id": 1, "method": "initialize",
                    "params": {"processId": None, "rootUri": Path(cwd).as_uri(), "capabilities": {}}})
         assert self.answer(1, 120) is not None, "the server did not initialise"
         self.send({"jsonrpc": "2.0", "method": "initialized", "params": {}})
 
-    def _read(self):
-        out = self.proc.stdout
-        while True:
-            headers = {}
-            while True:
-                line = out.readline()
-                if not line:
-                    return
-                line = line.decode("ascii", "replace").strip()
-                if not line:
-                    break
-                k, _, v = line.partition(":")
-                headers[k.strip().lower()] = v.strip()
-            self.msgs.put(json.loads(out.read(int(headers["content-length"]))))
-
-    def _err(self):
-        for line in self.proc.stderr:
-            self.stderr.append(line.decode("utf-8", "replace"))
+    def on_message(self, msg: dict):
+        self.msgs.put(msg)                  # (seen: what answer() took, reset for each case)
 
     def cpu(self) -> float:
         with open(f"/proc/{self.proc.pid}/stat") as f:
@@ -174,13 +150,6 @@ class Server:
         """The kernel kills the server (SIGXCPU) once it has used `seconds` more CPU."""
         soft = int(self.cpu() + seconds) + 1
         resource.prlimit(self.proc.pid, resource.RLIMIT_CPU, (soft, resource.RLIM_INFINITY))
-
-    def write(self, data: bytes):
-        self.proc.stdin.write(data)
-        self.proc.stdin.flush()
-
-    def send(self, msg: dict, delta: int = 0):
-        self.write(frame(json.dumps(msg).encode("utf-8"), delta))
 
     def answer(self, i, timeout=WALL):
         end = time.time() + timeout
@@ -196,20 +165,8 @@ class Server:
                 return m
         return None
 
-    seen: list = []
-
     def close(self):
-        try:
-            self.send({"jsonrpc": "2.0", "id": 1, "method": "shutdown"})
-            self.send({"jsonrpc": "2.0", "method": "exit"})
-            self.proc.wait(timeout=10)
-        except Exception:
-            self.proc.kill()
-        for f in (self.proc.stdin, self.proc.stdout, self.proc.stderr):
-            try:
-                f.close()
-            except OSError:
-                pass
+        super().close(shutdown_id=1)
 
 
 def run_case(srv: Server, case, cpu_per_case: float) -> list[str]:

@@ -3,7 +3,6 @@ JSON-RPC over stdio (initialize, didOpen, didChange, hover, definition, referenc
 completion, rename, symbols, formatting), exactly as an editor talks to it."""
 from __future__ import annotations
 
-import json
 import os
 import queue
 import subprocess
@@ -16,6 +15,7 @@ import pytest
 pytest.importorskip("pygls", reason="the language server needs the 'lsp' extra (pygls)")
 
 from endocrine.resolve import FUNCTIONS  # noqa: E402
+from lsp_client import LspProcess  # noqa: E402
 
 TIMEOUT = 60
 
@@ -24,55 +24,34 @@ def uri(p: Path) -> str:
     return p.resolve().as_uri()
 
 
-class Client:
-    """A minimal LSP client: Content-Length framing, requests with ids, notifications kept."""
+class Client(LspProcess):
+    """A minimal LSP client: requests with ids (answered in :attr:`responses`), the server's own
+    requests answered, notifications kept."""
 
     def __init__(self, root: Path):
-        env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-        self.proc = subprocess.Popen([sys.executable, "-m", "endocrine", "lsp"], stdin=subprocess.PIPE,
-                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, cwd=root)
         self.next_id = 0
         self.responses: dict[int, dict] = {}
         self.notes: "queue.Queue[dict]" = queue.Queue()
         self.cond = threading.Condition()
-        self.reader = threading.Thread(target=self._read, daemon=True)
-        self.reader.start()
+        super().__init__(root)
 
-    def _read(self):
-        out = self.proc.stdout
-        while True:
-            headers = {}
-            while True:
-                line = out.readline()
-                if not line:
-                    return
-                line = line.decode("ascii").strip()
-                if not line:
-                    break
-                k, v = line.split(":", 1)
-                headers[k.strip().lower()] = v.strip()
-            msg = json.loads(out.read(int(headers["content-length"])))
-            if "id" in msg and "method" in msg:        # a request from the server: answer it
-                self._send({"jsonrpc": "2.0", "id": msg["id"], "result": None})
-            elif "id" in msg:
-                with self.cond:
-                    self.responses[msg["id"]] = msg
-                    self.cond.notify_all()
-            else:
-                self.notes.put(msg)
-
-    def _send(self, msg: dict):
-        body = json.dumps(msg).encode("utf-8")
-        self.proc.stdin.write(b"Content-Length: %d\r\n\r\n" % len(body) + body)
-        self.proc.stdin.flush()
+    def on_message(self, msg: dict):
+        if "id" in msg and "method" in msg:        # a request from the server: answer it
+            self.send({"jsonrpc": "2.0", "id": msg["id"], "result": None})
+        elif "id" in msg:
+            with self.cond:
+                self.responses[msg["id"]] = msg
+                self.cond.notify_all()
+        else:
+            self.notes.put(msg)
 
     def request(self, method: str, params) -> dict:
         self.next_id += 1
         i = self.next_id
-        self._send({"jsonrpc": "2.0", "id": i, "method": method, "params": params})
+        self.send({"jsonrpc": "2.0", "id": i, "method": method, "params": params})
         with self.cond:
             ok = self.cond.wait_for(lambda: i in self.responses, timeout=TIMEOUT)
-        assert ok, f"no answer to {method}; server stderr: {self.proc.stderr.read1(4000) if self.proc.poll() is not None else ''}"
+        assert ok, f"no answer to {method}; server stderr: {''.join(self.stderr)[-4000:]}"
         return self.responses.pop(i)
 
     def result(self, method: str, params):
@@ -81,7 +60,7 @@ class Client:
         return r["result"]
 
     def notify(self, method: str, params):
-        self._send({"jsonrpc": "2.0", "method": method, "params": params})
+        self.send({"jsonrpc": "2.0", "method": method, "params": params})
 
     def diagnostics(self, doc_uri: str) -> list[dict]:
         """The next diagnostics published for a document."""
@@ -100,11 +79,7 @@ class Client:
             self.notify("exit", None)
             self.proc.wait(timeout=10)
         finally:
-            if self.proc.poll() is None:
-                self.proc.kill()
-            self.proc.stdout.close()
-            self.proc.stderr.close()
-            self.proc.stdin.close()
+            super().close()
 
 
 PART = """model part host foraging
