@@ -530,6 +530,7 @@ def load_results(db) -> Results:
 
 
 def _read_results(store, pd) -> Results:
+    from .sim.experiment import stored_json
     db = store.path
     con = store.db
     meta = dict(con.execute("SELECT key, value FROM meta").fetchall())
@@ -537,16 +538,16 @@ def _read_results(store, pd) -> Results:
                        "ORDER BY condition, robots, replicate").fetchall()
     finals, params = [], []
     for job, cond, n, ps, k, seed, fin, secs in rows:
-        p = json.loads(ps)
+        p = stored_json(ps, "params")
         params += [q for q in p if q not in params]
         finals.append(({"condition": cond, "robots": n, "replicate": k, "seed": seed, "seconds": secs},
-                       {f"param:{q}": v for q, v in p.items()}, json.loads(fin)))
+                       {f"param:{q}": v for q, v in p.items()}, stored_json(fin, "final")))
     metrics = _metric_order(m for _, _, f in finals for m in f)
     head = ["condition", "robots", "replicate", "seed"] + [f"param:{q}" for q in params] + ["seconds"]
     final = pd.DataFrame([{**a, **b, **f} for a, b, f in finals], columns=head + metrics)
     srows = con.execute("SELECT r.condition, r.robots, r.replicate, s.tick, s.metrics FROM samples s JOIN "
                         "replicates r ON r.job = s.job ORDER BY r.condition, r.robots, r.replicate, s.sample").fetchall()
-    recs = [{"condition": c, "robots": n, "replicate": k, "tick": t, "time": t * TICK_SECONDS, **json.loads(m)}
+    recs = [{"condition": c, "robots": n, "replicate": k, "tick": t, "time": t * TICK_SECONDS, **stored_json(m, "metrics")}
             for c, n, k, t, m in srows]
     smetrics = _metric_order(m for r in recs for m in r if m not in ("condition", "robots", "replicate", "tick", "time"))
     series = pd.DataFrame(recs, columns=["condition", "robots", "replicate", "tick", "time"] + smetrics)

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import os
 import re
+import stat
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -32,6 +33,7 @@ from . import syntax as S
 from .diagnostics import Diagnostic, Span, too_deep
 from .explain import _f
 from .fmt import KEYWORDS, FormatError, format_text
+from .source import MAX_BYTES
 from .resolve import BASIC_TYPES, FUNCTIONS, MESSAGE_META, Loader, Merged
 
 # ---- builtins ------------------------------------------------------------------------------
@@ -480,9 +482,12 @@ class Workspace:
         p = real(path)
         if p in self.docs:
             return self.docs[p]
-        try:
+        try:        # never a named pipe (reading it would wait forever), a device or a huge file
+            st = os.stat(p)
+            if not stat.S_ISREG(st.st_mode) or st.st_size > MAX_BYTES:
+                return ""
             return Path(p).read_text(encoding="utf-8", errors="replace")
-        except OSError:
+        except (OSError, ValueError):
             return ""
 
     def index(self) -> Index:

@@ -15,7 +15,9 @@ is not there, never half-written (a temporary file in the same folder, then an a
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
+import stat
 import tempfile
 from pathlib import Path
 from typing import Iterable, Iterator
@@ -43,6 +45,24 @@ class OutputPath(click.Path):
         if isinstance(value, (str, bytes)) and not str(value).strip():
             self.fail("an empty path names no file; give a file name", param, ctx)
         return super().convert(value, param, ctx)
+
+
+class InputPath(click.Path):
+    """A click path for an input file that must exist and be a regular file: reading a named
+    pipe no process writes to would wait forever, and a device such as /dev/zero never ends."""
+
+    def __init__(self, **kw):
+        super().__init__(exists=True, dir_okay=False, **kw)
+
+    def convert(self, value, param, ctx):
+        value = super().convert(value, param, ctx)
+        try:
+            regular = stat.S_ISREG(os.stat(value).st_mode)
+        except (OSError, ValueError):
+            regular = True                  # (the reader says what is wrong with it)
+        if not regular:
+            self.fail(f"'{value}' is not a regular file (a device, pipe or socket); give a file", param, ctx)
+        return value
 
 
 def force_option(f):
@@ -112,15 +132,66 @@ def check_output(path, inputs: Iterable = (), option: str | None = None, folder:
     return p
 
 
+def _in_place(p: Path) -> bool:
+    """Whether ``p`` is written where it is, not replaced by a renamed file: a device, a pipe,
+    or a name under /dev or /proc, or a link to one (``/dev/stdout`` is a link to the shell's
+    file or pipe, which a rename would replace with a file of the same name)."""
+    if p.exists() and not p.is_file():
+        return True
+    q = os.path.abspath(p)
+    for _ in range(40):                 # the name, and each link it goes through
+        if q.startswith(("/dev/", "/proc/")):
+            return True
+        if not os.path.islink(q):
+            return False
+        q = os.path.abspath(os.path.join(os.path.dirname(q), os.readlink(q)))
+    return False
+
+
+@contextlib.contextmanager
+def _written_in_place(p: Path, path, who: str) -> Iterator[Path]:
+    """``p`` to write to directly. A pipe is opened without blocking first: with no process
+    reading it, opening it would wait forever, so that is an error; with one, the pipe is held
+    open until the block ends (a reader that saw no writer left would stop at end of file)."""
+    try:
+        mode = os.stat(p).st_mode
+    except OSError:
+        mode = 0
+    if stat.S_ISSOCK(mode):
+        raise OutputError(f"{who}'{path}' is a socket, not a file; give a file name")
+    if stat.S_ISBLK(mode):
+        raise OutputError(f"{who}'{path}' is a block device (a disk); refusing to write to it")
+    held = None
+    if stat.S_ISFIFO(mode):
+        try:
+            held = os.open(p, os.O_WRONLY | os.O_NONBLOCK)
+        except OSError as e:
+            if e.errno == errno.ENXIO:
+                raise OutputError(f"{who}'{path}' is a named pipe that no process is reading; start the "
+                                  "reader first (e.g. 'cat PIPE &'), or give a file name") from None
+            raise click.ClickException(f"{who}cannot write '{path}': {e.strerror or e}") from None
+    try:
+        yield p
+    except OSError as e:
+        if e.errno is None:
+            raise
+        raise click.ClickException(f"{who}cannot write '{path}': {e.strerror or e}") from None
+    finally:
+        if held is not None:
+            os.close(held)
+
+
 @contextlib.contextmanager
 def atomic_output(path, inputs: Iterable = (), option: str | None = None, force: bool = False) -> Iterator[Path]:
     """A temporary path next to ``path`` (same suffix, so writers that go by the extension
     work) to write to; renamed onto ``path`` when the block ends without an exception,
-    removed otherwise. A device or pipe (``/dev/null``, ``/dev/stdout``) is written directly."""
+    removed otherwise. A device or pipe (``/dev/null``, ``/dev/stdout``) is written directly;
+    a named pipe only while a process reads it (else an error, never a wait), a socket or a
+    disk never."""
     p = check_output(path, inputs, option, force=force)
-    if p.exists() and not p.is_file():
-        # a device, pipe or socket (/dev/null, /dev/stdout): written in place, never replaced
-        yield p
+    if _in_place(p):
+        with _written_in_place(p, path, f"{option}: " if option else "") as target:
+            yield target
         return
     parent = p.parent if str(p.parent) else Path(".")
     fd, tmp = tempfile.mkstemp(prefix=f".{p.name[:80]}.", suffix=".tmp" + p.suffix, dir=parent)

@@ -12,7 +12,7 @@ from pathlib import Path
 import click
 import numpy as np
 
-from endocrine.outputs import OutputPath, force_option
+from endocrine.outputs import InputPath, OutputPath, force_option
 from endocrine.runtime import KernelError
 
 from . import engine as E
@@ -147,7 +147,7 @@ def register(main: click.Group):
     @click.option("--trials", type=click.IntRange(1, 100_000), default=1, show_default=True, help="replicates")
     @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
     @click.option("--param", "params", multiple=True, metavar="NAME=VALUE", help="override a model parameter")
-    @click.option("--params-file", type=click.Path(exists=True, dir_okay=False), default=None,
+    @click.option("--params-file", type=InputPath(), default=None,
                   help="parameters from a TOML [params] table (what `endocrine tune` writes); --param wins")
     @click.option("--ticks", type=click.IntRange(1, 10_000_000), default=None, help="default: the scenario's")
     @click.option("--workers", type=click.IntRange(1, 256), default=1, show_default=True, help="threads over replicates")
@@ -316,7 +316,7 @@ def register(main: click.Group):
         click.echo("best: " + ", ".join(f"{k} = {v:.6g}" for k, v in res.best.items()) + f"  ({objective} {res.fitness:.6g})")
 
     @main.command()
-    @click.argument("file", type=click.Path(exists=True, dir_okay=False))
+    @click.argument("file", type=InputPath())
     @click.option("--out", "out", type=OutputPath(file_okay=False), default=None,
                   help="results folder (default: out/<experiment name>)")
     @click.option("--workers", type=click.IntRange(1, 256), default=1, show_default=True, help="local processes")
@@ -350,7 +350,7 @@ def register(main: click.Group):
                    f"{res['jobs']} in all; {res['seconds']:.1f} s, {rate:.3g} robot-ticks/s -> {res['database']}")
 
     @main.command()
-    @click.argument("db", type=click.Path(exists=True, dir_okay=False))
+    @click.argument("db", type=InputPath())
     @click.option("--metric", default="energy_efficiency", show_default=True)
     @click.option("--json", "as_json", is_flag=True)
     @click.option("--consistency", is_flag=True, help="how many replicates are enough: the cumulative-mean test "
@@ -441,7 +441,7 @@ def register(main: click.Group):
             sys.exit(3)
 
     @main.command()
-    @click.argument("db", type=click.Path(exists=True, dir_okay=False))
+    @click.argument("db", type=InputPath())
     @click.option("--metric", default="energy_efficiency", show_default=True)
     @click.option("-o", "--output", type=OutputPath(), required=True, help="PNG or SVG; a box plot per condition and size")
     @click.option("--over-time", is_flag=True, help="the metric over time, mean and 95% band, instead")
@@ -503,7 +503,7 @@ def register(main: click.Group):
         click.echo(f"wrote {output}", err=True)
 
     @main.command()
-    @click.argument("db", type=click.Path(exists=True, dir_okay=False))
+    @click.argument("db", type=InputPath())
     @click.option("-o", "--output", type=OutputPath(), required=True, help="the file to write (.csv or .parquet)")
     @click.option("--format", "fmt", type=click.Choice(["csv", "parquet"]), default=None,
                   help="default: from the extension of -o")
@@ -543,9 +543,9 @@ def register(main: click.Group):
         click.echo(f"wrote {output}: {len(df)} rows, {df.shape[1]} columns", err=True)
 
     @main.command("plot-trace")
-    @click.argument("trace", type=click.Path(exists=True, dir_okay=False))
+    @click.argument("trace", type=InputPath())
     @click.option("-o", "--output", type=OutputPath(), required=True, help="PNG or SVG")
-    @click.option("--model", "model", type=click.Path(exists=True, dir_okay=False), default=None,
+    @click.option("--model", "model", type=InputPath(), default=None,
                   help="the traced model: its state order fixes the state colours (as in graph and --render) "
                        "and its host gives the units")
     @click.option("--scenario", "scenario", default=None,

@@ -237,6 +237,27 @@ class ExperimentError(Exception):
     pass
 
 
+def stored_json(text, what: str = "value") -> dict:
+    """A JSON object stored in a results database column (a replicate's ``final`` metrics, its
+    ``params``, a sample's ``metrics``): names to values. Anything else - text that is not JSON,
+    a list or a number, JSON nested deeper than Python's reader recurses - is a ValueError
+    (so :meth:`Store.reading` refuses the database in one line)."""
+    try:
+        data = json.loads(text)
+    except RecursionError:
+        raise ValueError(f"its {what} column holds JSON nested too deeply to read") from None
+    except (TypeError, ValueError):
+        raise ValueError(f"its {what} column holds text that is not JSON") from None
+    if not isinstance(data, dict) or not all(isinstance(k, str) for k in data):
+        raise ValueError(f"its {what} column holds {type(data).__name__}, not an object of named values")
+    numbers = what in ("final", "metrics")          # metrics are numbers (or null); params may be text
+    for k, v in data.items():
+        if isinstance(v, (dict, list)) or numbers and (isinstance(v, (bool, str))):
+            raise ValueError(f"its {what} column holds {type(v).__name__} under '{k[:40]}', not "
+                             f"{'a number' if numbers else 'a value'}")
+    return data
+
+
 def load(path: str | Path) -> tuple[Experiment, Path]:
     path = Path(path)
     try:
@@ -672,14 +693,14 @@ class Store:
                                    "s.sample")
             for c, n, k, i, t, m in rows:
                 reps = out.setdefault((c, n), {})
-                reps.setdefault(k, []).append({"tick": t, **json.loads(m)})
+                reps.setdefault(k, []).append({"tick": t, **stored_json(m, "metrics")})
         return {key: [reps[k] for k in sorted(reps)] for key, reps in out.items()}
 
     def finals(self) -> list[dict]:
         with self.reading():
             rows = self.db.execute("SELECT condition, robots, replicate, final FROM replicates "
                                    "ORDER BY condition, robots, replicate").fetchall()
-            return [{"condition": c, "robots": n, "replicate": k, **json.loads(f)} for c, n, k, f in rows]
+            return [{"condition": c, "robots": n, "replicate": k, **stored_json(f, "final")} for c, n, k, f in rows]
 
 
 def batches(todo: list[Job], workers: int, most: int = 16) -> list[list[Job]]:
@@ -852,10 +873,12 @@ def _run_stored(store, exp, base, out, workers, scheduler, progress, db_name, po
         # by the job's own unit: a condition without explicit swarm sizes is stored with the
         # scenario's robot count, but its unit key says None
         finals: dict = {}
-        for key, final in store.db.execute("SELECT job, final FROM replicates").fetchall():
-            j = by_key.get(key)
-            if j is not None:
-                finals.setdefault((j.condition, j.robots), {})[j.replicate] = json.loads(final).get(rule.metric)
+        with store.reading():
+            for key, final in store.db.execute("SELECT job, final FROM replicates").fetchall():
+                j = by_key.get(key)
+                if j is not None:
+                    finals.setdefault((j.condition, j.robots), {})[j.replicate] = \
+                        stored_json(final, "final").get(rule.metric)
         for u in sorted(active, key=str):
             vals = [finals.get(u, {}).get(k) for k in range(planned[u])]
             if planned[u] >= len(units[u]) or consistent([v for v in vals if v is not None], rule.threshold):

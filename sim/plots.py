@@ -186,11 +186,12 @@ def sweep_rows(store) -> list[dict]:
     """Every replicate of a results database with its parameter values:
     [{condition, robots, replicate, params: {...}, final: {...}}]. A swept parameter is in
     ``params`` under its name (``set.KEY`` for a scenario key); ``robots`` is a dimension too."""
+    from .experiment import stored_json
     with store.reading():
         rows = store.db.execute("SELECT condition, robots, replicate, params, final FROM replicates "
                                 "ORDER BY condition, robots, replicate").fetchall()
-        return [{"condition": c, "robots": n, "replicate": k, "params": json.loads(p), "final": json.loads(f)}
-                for c, n, k, p, f in rows]
+        return [{"condition": c, "robots": n, "replicate": k, "params": stored_json(p, "params"),
+                 "final": stored_json(f, "final")} for c, n, k, p, f in rows]
 
 
 def _value(row: dict, param: str):

@@ -436,6 +436,8 @@ class Simulation:
                                               max(p[0] for p in self.boundary), max(p[1] for p in self.boundary))]
             sample(rects, sc.items.count)
         for g in sc.items.groups:
+            if not g.count:                 # (an empty group may name no place at all)
+                continue
             rects = list(g.rects) or [(min(p[0] for p in g.polygon), min(p[1] for p in g.polygon),
                                        max(p[0] for p in g.polygon), max(p[1] for p in g.polygon))]
             sample(rects, g.count, g.polygon or None)

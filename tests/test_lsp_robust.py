@@ -3,12 +3,7 @@ edits and half-typed text: a real `python -m endocrine lsp` subprocess over stdi
 written by hand."""
 from __future__ import annotations
 
-import json
-import os
 import queue
-import subprocess
-import sys
-import threading
 import time
 from pathlib import Path
 
@@ -17,56 +12,14 @@ import pytest
 pytest.importorskip("pygls", reason="the language server needs the 'lsp' extra (pygls)")
 
 from endocrine.lsp import Workspace, completion_context  # noqa: E402
+from lsp_client import LspProcess  # noqa: E402
 
 TIMEOUT = 60
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def frame(msg: dict, delta: int = 0) -> bytes:
-    body = json.dumps(msg).encode("utf-8")
-    return b"Content-Length: %d\r\n\r\n" % (len(body) + delta) + body
-
-
-class Raw:
+class Raw(LspProcess):
     """A client that writes bytes as given and reads the server's messages."""
-
-    def __init__(self, cwd: Path):
-        self.proc = subprocess.Popen([sys.executable, "-m", "endocrine", "lsp"], stdin=subprocess.PIPE,
-                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=cwd,
-                                     env={**os.environ, "PYTHONUNBUFFERED": "1"})
-        self.msgs: "queue.Queue[dict]" = queue.Queue()
-        self.stderr: list[str] = []
-        self.seen: list[dict] = []              # every message, in order
-        threading.Thread(target=self._read, daemon=True).start()
-        threading.Thread(target=self._err, daemon=True).start()
-
-    def _read(self):
-        out = self.proc.stdout
-        while True:
-            headers = {}
-            while True:
-                line = out.readline()
-                if not line:
-                    return
-                line = line.decode("ascii").strip()
-                if not line:
-                    break
-                k, v = line.split(":", 1)
-                headers[k.strip().lower()] = v.strip()
-            msg = json.loads(out.read(int(headers["content-length"])))
-            self.seen.append(msg)
-            self.msgs.put(msg)
-
-    def _err(self):
-        for line in self.proc.stderr:
-            self.stderr.append(line.decode("utf-8", "replace"))
-
-    def write(self, data: bytes):
-        self.proc.stdin.write(data)
-        self.proc.stdin.flush()
-
-    def send(self, msg: dict, delta: int = 0):
-        self.write(frame(msg, delta))
 
     def wait(self, pred, timeout=TIMEOUT) -> dict:
         end = time.time() + timeout
@@ -90,20 +43,6 @@ class Raw:
             except queue.Empty:
                 pass
         return out
-
-    def close(self):
-        if self.proc.poll() is None:
-            try:
-                self.send({"jsonrpc": "2.0", "id": 99999, "method": "shutdown"})
-                self.send({"jsonrpc": "2.0", "method": "exit"})
-                self.proc.wait(timeout=10)
-            except (BrokenPipeError, subprocess.TimeoutExpired):
-                self.proc.kill()
-        for f in (self.proc.stdin, self.proc.stdout, self.proc.stderr):
-            try:
-                f.close()
-            except OSError:
-                pass
 
 
 MODEL = """model m host foraging
@@ -226,6 +165,24 @@ def test_the_largest_position_is_in_range(raw):
     u = open_model(raw)
     raw.send(hover(22, u, 2 ** 31 - 1, 2 ** 31 - 1))
     assert raw.answer(22).get("result") is None
+
+
+def test_a_request_about_a_named_pipe_or_a_device_is_answered(raw):
+    """A request about a file that is not open reads it from disk: a named pipe that nobody
+    writes to made that read wait forever (the server never answered again), and /dev/zero
+    never ends. Neither is a model file: they are read as empty."""
+    import os
+    pipe = raw.root / "pipe.endo"
+    os.mkfifo(pipe)
+    for i, u in enumerate([pipe.as_uri(), "file:///dev/zero"], 40):
+        for k, method in enumerate(METHODS[:3]):
+            raw.send({"jsonrpc": "2.0", "id": i * 10 + k, "method": method,
+                      "params": {"textDocument": {"uri": u}, "position": {"line": 0, "character": 0}}})
+            r = raw.answer(i * 10 + k)
+            assert "error" not in r or r["error"]["code"] != -32603, (u, method, r)
+    u = open_model(raw)
+    raw.send(hover(49, u, 3, 10))                 # and the server goes on
+    assert "stress" in raw.answer(49)["result"]["contents"]["value"]
 
 
 def test_a_burst_of_edits_gives_one_analysis(raw):

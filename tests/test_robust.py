@@ -5,6 +5,7 @@ scenario or a database without --force; a full disk ends in one line and resumes
 import json
 import os
 import shutil
+import stat
 import sqlite3
 import subprocess
 import sys
@@ -369,6 +370,38 @@ def test_a_database_with_corrupt_pages_is_refused(results, tmp_path, first_page)
         data[k] = rng.randrange(256)
     bad.write_bytes(bytes(data))
     refused_by_every_reader(bad, tmp_path, "damaged")
+
+
+def _with_rows_changed(results, tmp_path, sql):
+    _, db = results
+    bad = tmp_path / "changed.sqlite"
+    shutil.copy(db, bad)
+    con = sqlite3.connect(bad)
+    con.execute(sql)
+    con.commit()
+    con.close()
+    return bad
+
+
+@pytest.mark.parametrize("final, says", [
+    ("[1, 2]", "holds list, not an object"),                       # was: AttributeError in export
+    ("[" * 100_000 + "]" * 100_000, "nested too deeply"),          # was: RecursionError everywhere
+    ('{"energy": "high"}', "holds str under 'energy', not a number"),
+], ids=["a list", "nested 100,000 deep", "text for a number"])
+def test_stored_metrics_that_endocrine_did_not_write_are_refused(results, tmp_path, final, says):
+    """A database with endocrine's marker and tables, but a replicate's final metrics that are
+    not a JSON object of numbers (the second batch of hostile inputs)."""
+    bad = _with_rows_changed(results, tmp_path, f"UPDATE replicates SET final = '{final}'")
+    refused_by_every_reader(bad, tmp_path, says)
+
+
+def test_stored_samples_that_endocrine_did_not_write_are_refused(results, tmp_path):
+    bad = _with_rows_changed(results, tmp_path, "UPDATE samples SET metrics = '[[[1]]]'")
+    for argv in (["plot", bad, "--over-time", "-o", tmp_path / "p.png"],
+                 ["export", bad, "--table", "series", "-o", tmp_path / "s.csv"]):
+        code, out, err = run_cli(*argv)
+        lines = [l for l in err.strip().splitlines() if l]
+        assert code == 1 and len(lines) == 1 and "did not write" in err and "metrics column" in err, (argv, err)
 
 
 def test_a_database_from_before_the_marker_is_still_read_and_then_marked(results, tmp_path):
@@ -768,3 +801,130 @@ def test_a_range_near_the_largest_float_does_not_overflow(tmp_path):
 def test_control_characters_in_a_key_are_shown_escaped(tmp_path):
     msg = scenario_error(tmp_path, OCTAGON + '\n"\u202eevil" = 1\n')
     assert "\\u202e" in msg and "\u202e" not in msg
+
+
+# ---- outputs onto a named pipe, a socket, /dev/stdout: never a wait forever --------------------
+def _cli(*argv, timeout=300, **kw):
+    """The command in a process of its own: a blocking open would hang it, and the timeout (a
+    hang guard, far above the seconds these take) kills it instead of the test run."""
+    kw.setdefault("stdout", subprocess.PIPE)
+    kw.setdefault("stderr", subprocess.PIPE)
+    return subprocess.run([sys.executable, "-m", "endocrine", *[str(a) for a in argv]], text=True, timeout=timeout,
+                          **kw)
+
+
+FIFO_OUTPUTS = {
+    "compile -o": lambda out: ["compile", SLEEP, "--target", "c", "-o", out],
+    "run --trace": lambda out: ["run", SLEEP, "--scenario", "ch4/octagon", "--robots", "2", "--ticks", "5",
+                                "--trace", out],
+    "export -o": lambda out: ["export", "{db}", "--format", "csv", "-o", out],
+}
+FIFO_OUTPUTS_SLOW = {
+    "schema -o": lambda out: ["schema", "-o", out],
+    "graph -o": lambda out: ["graph", SLEEP, "--format", "dot", "-o", out],
+    "run --csv": lambda out: ["run", SLEEP, "--scenario", "ch4/octagon", "--robots", "2", "--ticks", "5",
+                              "--csv", out],
+    "plot-trace -o": lambda out: ["plot-trace", "{trace}", "-o", out],
+}
+
+
+def _fifo_argv(command, results, tmp_path, out):
+    exp, db = results
+    trace = tmp_path / "t.csv"
+    trace.write_text("tick,robot,h,state\n0,0,1.0,s\n1,0,2.0,s\n")
+    table = {**FIFO_OUTPUTS, **FIFO_OUTPUTS_SLOW}
+    return [str(a).format(db=db, trace=trace) for a in table[command](out)]
+
+
+def _refused_without_a_reader(command, results, tmp_path):
+    pipe = tmp_path / "pipe.out"
+    os.mkfifo(pipe)
+    res = _cli(*_fifo_argv(command, results, tmp_path, pipe))
+    assert res.returncode == 2 and "named pipe that no process is reading" in res.stderr, (command, res.stderr)
+    assert str(pipe) in res.stderr and "Traceback" not in res.stderr
+    assert stat.S_ISFIFO(os.stat(pipe).st_mode)                     # the pipe is left as it was
+
+
+@pytest.mark.parametrize("command", sorted(FIFO_OUTPUTS))
+def test_an_output_onto_a_pipe_nobody_reads_is_refused_not_waited_for(results, tmp_path, command):
+    _refused_without_a_reader(command, results, tmp_path)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("command", sorted(FIFO_OUTPUTS_SLOW))
+def test_every_other_output_onto_a_pipe_nobody_reads_is_refused(results, tmp_path, command):
+    _refused_without_a_reader(command, results, tmp_path)
+
+
+def test_an_output_onto_a_pipe_with_a_reader_is_written_through_it(tmp_path):
+    """A reader that is there gets the whole output (the check that the pipe has a reader holds
+    it open, so the reader does not stop at an end of file before the real write)."""
+    pipe = tmp_path / "pipe.h"
+    os.mkfifo(pipe)
+    reader = subprocess.Popen(["cat", str(pipe)], stdout=subprocess.PIPE)
+    try:
+        res = _cli("compile", SLEEP, "--target", "c", "-o", pipe)
+        got, _ = reader.communicate(timeout=300)
+    finally:
+        reader.kill()
+    assert res.returncode == 0, res.stderr
+    want = _cli("compile", SLEEP, "--target", "c").stdout
+    assert got.decode() == want and "#ifndef" in want
+
+
+def test_an_output_onto_a_socket_is_refused(tmp_path):
+    import socket
+    path = tmp_path / "s.sock"
+    sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    try:
+        sock.bind(str(path))
+        res = _cli("compile", SLEEP, "--target", "c", "-o", path)
+    finally:
+        sock.close()
+    assert res.returncode == 2 and "is a socket" in res.stderr and "Traceback" not in res.stderr, res.stderr
+
+
+def test_dev_stdout_redirected_to_a_file_is_written_in_place_not_replaced(tmp_path):
+    """``-o /dev/stdout`` with stdout sent to a file: the output goes to that file. Before, the
+    file behind the link was regular, so a temporary file was renamed onto the name: the link
+    (here one of our own, in tmp_path, pointing to /proc/self/fd/1 as /dev/stdout does) was
+    replaced by a file and the shell's file got nothing."""
+    link = tmp_path / "stdout"
+    link.symlink_to("/proc/self/fd/1")
+    got = tmp_path / "got.h"
+    with open(got, "w") as fh:
+        res = _cli("compile", SLEEP, "--target", "c", "-o", link, stdout=fh, stderr=subprocess.PIPE)
+    assert res.returncode == 0, res.stderr
+    assert link.is_symlink() and os.readlink(link) == "/proc/self/fd/1"
+    assert "#ifndef" in got.read_text()
+
+
+# ---- inputs that are not files: a named pipe nobody writes to, /dev/zero (the second batch) ----
+@pytest.mark.parametrize("argv", [
+    lambda f: ["plot-trace", f, "-o", "{tmp}/t.png"],
+    lambda f: ["run", SLEEP, "--scenario", "ch4/octagon", "--ticks", "5", "--params-file", f],
+    lambda f: ["stats", f],
+    lambda f: ["experiment", f, "--out", "{tmp}/out"],
+], ids=["plot-trace", "run --params-file", "stats", "experiment"])
+@pytest.mark.parametrize("kind", ["pipe", "/dev/zero"])
+def test_an_input_that_is_a_pipe_or_a_device_is_refused_not_read_forever(tmp_path, argv, kind):
+    """``plot-trace PIPE`` and ``run --params-file PIPE`` waited forever for a writer, and
+    ``/dev/zero`` was read until memory ran out."""
+    if kind == "pipe":
+        f = tmp_path / "in.csv"
+        os.mkfifo(f)
+    else:
+        f = "/dev/zero"
+    res = _cli(*[str(a).format(tmp=tmp_path) for a in argv(f)], timeout=240)
+    assert res.returncode == 2 and "is not a regular file (a device, pipe or socket)" in res.stderr, res.stderr
+    assert str(f) in res.stderr and "Traceback" not in res.stderr
+
+
+def test_an_empty_item_group_with_no_place_runs(tmp_path):
+    """``groups = [{ count = 0 }]`` is valid (a group needs a place only for items to put
+    there), but the run asked for the corners of its empty polygon: "min() arg is an empty
+    sequence", naming nothing (found by the scenario fuzz campaign, seed 25)."""
+    p = tmp_path / "s.toml"
+    p.write_text(OCTAGON.replace("[items]\n", "[items]\ngroups = [{ count = 0 }, { count = 0 }]\n"))
+    code, out, err = run_cli("run", SLEEP, "--scenario", p, "--robots", "2", "--ticks", "5")
+    assert code == 0, err
