@@ -2,6 +2,8 @@
 docs/fuzzing.md): generated and mutated models and hostile command lines, none may fail."""
 import importlib.util
 
+import pytest
+
 from conftest import ROOT
 
 
@@ -12,24 +14,42 @@ def _fuzz():
     return mod
 
 
-def test_fuzz_sample(tmp_path):
-    res = _fuzz().run(200, seed=2026, out=tmp_path / "fuzz.json", progress_every=10 ** 9,
+def _front_end_sample(tmp_path, n):
+    res = _fuzz().run(n, seed=2026, out=tmp_path / "fuzz.json", progress_every=10 ** 9,
                       share={"grammar": 0.45, "mutant": 0.45, "cli": 0.10}, light_cli=True)
-    assert res["inputs"] >= 200 and min(res["by_kind"].values()) > 0
+    assert res["inputs"] >= n and min(res["by_kind"].values()) > 0
     assert res["failures"] == 0, res["examples"][:3]
     assert res["outcomes"].get("checked", 0) > 0 and res["outcomes"].get("refused with diagnostics", 0) > 0
 
 
-def test_fuzz_sample_of_scenario_and_experiment_files(tmp_path):
-    """A sample of the campaign past the front end (docs/fuzzing.md): hostile scenario and
-    experiment files, each case in a worker under RLIMIT_CPU: no traceback, no hang."""
+def test_fuzz_sample(tmp_path):
+    _front_end_sample(tmp_path, 80)
+
+
+@pytest.mark.slow
+def test_a_larger_fuzz_sample(tmp_path):
+    _front_end_sample(tmp_path, 400)
+
+
+def _past_the_front_end(tmp_path, sizes):
     fuzz = _fuzz()
-    for fmt, n in (("scenario", 40), ("experiment", 20)):
+    for fmt, n in sizes:
         res = fuzz.run_formats(fmt, n, seed=2026, out=tmp_path / f"{fmt}.json", cpu_limit=60, progress_every=10 ** 9)
         assert res["inputs"] == n and res["done"]
         assert res["hangs"] == 0 and res["tracebacks"] == 0 and res["unnamed"] == 0, res["examples"][:2]
         assert res["outcomes"].get("exit 1", 0) > 0          # refusals ...
         assert res["outcomes"].get("exit 0", 0) > 0          # ... and cases that ran
+
+
+def test_fuzz_sample_of_scenario_and_experiment_files(tmp_path):
+    """A sample of the campaign past the front end (docs/fuzzing.md): hostile scenario and
+    experiment files, each case in a worker under RLIMIT_CPU: no traceback, no hang."""
+    _past_the_front_end(tmp_path, (("scenario", 16), ("experiment", 8)))
+
+
+@pytest.mark.slow
+def test_a_larger_sample_of_scenario_and_experiment_files(tmp_path):
+    _past_the_front_end(tmp_path, (("scenario", 120), ("experiment", 60)))
 
 
 def test_the_fuzz_harness_catches_a_hang(tmp_path):

@@ -906,7 +906,7 @@ def test_dev_stdout_redirected_to_a_file_is_written_in_place_not_replaced(tmp_pa
     lambda f: ["stats", f],
     lambda f: ["experiment", f, "--out", "{tmp}/out"],
 ], ids=["plot-trace", "run --params-file", "stats", "experiment"])
-@pytest.mark.parametrize("kind", ["pipe", "/dev/zero"])
+@pytest.mark.parametrize("kind", ["pipe", pytest.param("/dev/zero", marks=pytest.mark.slow)])
 def test_an_input_that_is_a_pipe_or_a_device_is_refused_not_read_forever(tmp_path, argv, kind):
     """``plot-trace PIPE`` and ``run --params-file PIPE`` waited forever for a writer, and
     ``/dev/zero`` was read until memory ran out."""
