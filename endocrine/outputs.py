@@ -125,7 +125,8 @@ def check_output(path, inputs: Iterable = (), option: str | None = None, folder:
         parent = p.parent if str(p.parent) else Path(".")
         if not parent.is_dir():
             raise OutputError(f"{who}the folder '{parent}' does not exist")
-        if not os.access(parent, os.W_OK):
+        if not os.access(parent, os.W_OK) and not (p.exists() and _in_place(p)):
+            # (a device or pipe that exists, /dev/null or /dev/stdout, is written where it is)
             raise OutputError(f"{who}the folder '{parent}' is not writable")
     except OSError as e:        # e.g. a file name longer than the system allows
         raise OutputError(f"{who}cannot write '{str(path)[:80]}': {e.strerror or e}") from None
