@@ -813,13 +813,13 @@ def _cli(*argv, timeout=300, **kw):
                           **kw)
 
 
-FIFO_OUTPUTS = {
+FIFO_OUTPUTS = {       # (each is a process of its own: the default suite keeps one, the rest are slow)
     "compile -o": lambda out: ["compile", SLEEP, "--target", "c", "-o", out],
+}
+FIFO_OUTPUTS_SLOW = {
     "run --trace": lambda out: ["run", SLEEP, "--scenario", "ch4/octagon", "--robots", "2", "--ticks", "5",
                                 "--trace", out],
     "export -o": lambda out: ["export", "{db}", "--format", "csv", "-o", out],
-}
-FIFO_OUTPUTS_SLOW = {
     "schema -o": lambda out: ["schema", "-o", out],
     "graph -o": lambda out: ["graph", SLEEP, "--format", "dot", "-o", out],
     "run --csv": lambda out: ["run", SLEEP, "--scenario", "ch4/octagon", "--robots", "2", "--ticks", "5",
@@ -837,7 +837,7 @@ def _fifo_argv(command, results, tmp_path, out):
 
 
 def _refused_without_a_reader(command, results, tmp_path):
-    pipe = tmp_path / "pipe.out"
+    pipe = tmp_path / ("pipe.png" if command.startswith("plot") else "pipe.out")    # (a figure's name says its format)
     os.mkfifo(pipe)
     res = _cli(*_fifo_argv(command, results, tmp_path, pipe))
     assert res.returncode == 2 and "named pipe that no process is reading" in res.stderr, (command, res.stderr)
