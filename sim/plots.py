@@ -226,13 +226,15 @@ def sweep_rows(store, where: dict | None = None) -> list[dict]:
     ``params`` under its name (``set.KEY`` for a scenario key); ``robots`` is a dimension too,
     and ``group`` (the sweep or grid a condition came from). ``where``: {axis: value} keeps only
     the replicates with those values (:func:`select`)."""
+    from .experiment import stored_json
     with store.reading():
         meta = dict(store.db.execute("SELECT key, value FROM meta").fetchall())
         rows = store.db.execute("SELECT condition, robots, replicate, params, final FROM replicates "
                                 "ORDER BY condition, robots, replicate").fetchall()
         groups = condition_groups(meta)
         out = [{"condition": c, "group": condition_group(c, groups), "robots": n, "replicate": k,
-                "params": json.loads(p), "final": json.loads(f)} for c, n, k, p, f in rows]
+                "params": stored_json(p, "params"),
+                "final": stored_json(f, "final")} for c, n, k, p, f in rows]
     return select(out, where) if where else out
 
 
