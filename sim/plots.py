@@ -81,6 +81,22 @@ def default_title(meta: dict, metric: str, kind: str = "box") -> str:
     return f"{name}: {what}" if name else what
 
 
+def condition_label(name: str, width: int = 16) -> str:
+    r"""A box's tick label: a grid's long condition name ``NAME[a=1,b=2]`` broken into one line
+    for its name and one per axis, so that the labels of neighbouring boxes do not overlap.
+
+    >>> condition_label("hibas[gamma_4=0.1,items.respawn=false]")
+    'hibas\ngamma_4=0.1\nitems.respawn=false'
+    >>> condition_label("speed=20")
+    'speed=20'
+    """
+    import re
+    m = re.fullmatch(r"(.*)\[(.*)\]", str(name))
+    if len(str(name)) <= width or not m:
+        return str(name)
+    return "\n".join([m.group(1), *m.group(2).split(",")])
+
+
 def _save(fig, path, dpi=150):
     fig.savefig(path, dpi=dpi, bbox_inches="tight", metadata={"Date": None} if str(path).endswith(".svg") else None)
     _plt().close(fig)
@@ -95,14 +111,17 @@ def box_plot(groups: dict, metric: str, path, title: str = "", targets: dict | N
     conds = sorted(dict.fromkeys(c for c, _ in groups), key=natural_key)
     sizes = sorted({n for _, n in groups}, key=lambda x: (x is None, x))
     with style_context(style):
-        fig, ax = plt.subplots(figsize=(min(16, max(5, 1.2 * len(conds) * len(sizes) + 2)), 4.5))
+        names = {c: condition_label(c) for c in conds}
+        longest = max((len(line) for c in conds for line in names[c].split("\n")), default=0)
+        per_box = max(1.2, 0.075 * longest + 0.3)      # an 8 pt character is about 0.07 inch wide
+        fig, ax = plt.subplots(figsize=(min(16, max(5, per_box * len(conds) * len(sizes) + 2)), 4.5))
         pos, data, labels, colours = [], [], [], []
         for i, n in enumerate(sizes):
             for j, c in enumerate(conds):
                 if (c, n) in groups:
                     pos.append(i * (len(conds) + 1) + j)
                     data.append(groups[(c, n)])
-                    labels.append(c if len(sizes) == 1 else f"{c}\n{n} robots")
+                    labels.append(names[c] if len(sizes) == 1 else f"{names[c]}\n{n} robots")
                     colours.append(target_colour(targets[(c, n)]) if targets else f"C{j % 10}")
         bp = ax.boxplot(data, positions=pos, widths=0.7, patch_artist=True,
                         medianprops={"color": "black", "linewidth": 2.0})

@@ -218,6 +218,27 @@ def test_box_plot_medians_labels_and_order(tmp_path, figures):
     assert ax.get_title() == "target_pct per condition"
 
 
+def test_box_plot_of_a_grid_breaks_long_names_and_no_labels_overlap(tmp_path, figures):
+    """A grid's condition names (`hibas[gamma_4=0.1,items.respawn=false]`) are long: each tick
+    label is broken into the name and one line per axis, and no two tick labels overlap."""
+    import itertools
+    cells = [(f"hibas[gamma_4={g},items.respawn={r}]", {"gamma_4": g}) for g in (0.1, 0.4)
+             for r in ("false", "true")]
+    for robots in ((14,), (5, 14)):
+        db = _database(tmp_path / f"g{len(robots)}.sqlite", cells, replicates=2, robots=robots)
+        code, _, err = run_cli("plot", db, "--metric", "target_pct", "-o", tmp_path / "g.png")
+        assert code == 0, err
+        fig = figures[-1]
+        ticks = fig.axes[0].get_xticklabels()
+        assert len(ticks) == 4 * len(robots)
+        assert ticks[0].get_text().startswith("hibas\ngamma_4=0.1\nitems.respawn=false")
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        renderer = FigureCanvasAgg(fig).get_renderer()       # the saved figure's canvas is closed
+        boxes = [t.get_window_extent(renderer) for t in ticks]
+        for (a, ta), (b, tb) in itertools.combinations(zip(boxes, ticks), 2):
+            assert not a.overlaps(b), (ta.get_text(), tb.get_text())
+
+
 def test_default_titles_come_from_the_experiment(tmp_path, figures):
     db = _database(tmp_path / "results.sqlite", [("a", {"speed": 1}), ("b", {"speed": 2})], replicates=30)
     import sqlite3
