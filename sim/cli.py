@@ -443,9 +443,11 @@ def register(main: click.Group):
         if not rows:
             click.echo("fewer than two conditions to compare")
             return
-        click.echo(f"{'robots':>6}  {'a':<14} {'b':<14} {'median a':>10} {'median b':>10} {'p':>9} {'A':>6}  magnitude  better")
+        wa = max([14] + [len(str(r["a"])) for r in rows])     # a grid's names are long: columns fit them
+        wb = max([14] + [len(str(r["b"])) for r in rows])
+        click.echo(f"{'robots':>6}  {'a':<{wa}} {'b':<{wb}} {'median a':>10} {'median b':>10} {'p':>9} {'A':>6}  magnitude  better")
         for r in rows:
-            click.echo(f"{str(r['robots']):>6}  {r['a']:<14} {r['b']:<14} {r['median_a']:>10.4g} {r['median_b']:>10.4g} "
+            click.echo(f"{str(r['robots']):>6}  {r['a']:<{wa}} {r['b']:<{wb}} {r['median_a']:>10.4g} {r['median_b']:>10.4g} "
                        f"{r['p']:>9.3g} {r['A']:>6.3f}  {r['magnitude']:<10} {r['better']}")
 
     @main.command()

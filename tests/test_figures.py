@@ -239,6 +239,24 @@ def test_box_plot_of_a_grid_breaks_long_names_and_no_labels_overlap(tmp_path, fi
             assert not a.overlaps(b), (ta.get_text(), tb.get_text())
 
 
+def test_stats_table_columns_fit_a_grids_long_names(tmp_path):
+    """`stats` on a grid: the header's columns line up with the rows whatever the names' length."""
+    import re
+    cells = [(f"hibas[gamma_4={g},items.respawn=false]", {"gamma_4": g}) for g in (0.1, 0.4)]
+    db = _database(tmp_path / "g.sqlite", cells, replicates=3, robots=(14,))
+    code, out, err = run_cli("stats", db, "--metric", "target_pct")
+    assert code == 0, err
+    header, row = [line for line in out.splitlines() if line.strip()][:2]
+    a, b = cells[0][0], cells[1][0]
+    assert row.index(b) == header.index(" b ") + 1                    # b's name under its header
+    values = list(re.finditer(r"\S+", row[row.index(b) + len(b):]))  # median a, median b, p, A, ...
+    end_a = row.index(b) + len(b) + values[0].end()
+    end_b = row.index(b) + len(b) + values[1].end()
+    assert end_a == header.index("median a") + len("median a")         # right-aligned under theirs
+    assert end_b == header.index("median b") + len("median b")
+    assert row.index(a) == header.index(" a ") + 1
+
+
 def test_default_titles_come_from_the_experiment(tmp_path, figures):
     db = _database(tmp_path / "results.sqlite", [("a", {"speed": 1}), ("b", {"speed": 2})], replicates=30)
     import sqlite3
