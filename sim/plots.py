@@ -264,6 +264,17 @@ def axis_name(name: str) -> str:
     return stored_name(name)
 
 
+def shown_axis(name: str) -> str:
+    """An axis as a figure shows it: a dotted scenario key as the user writes it and as condition
+    names show it (``robots.count``), not its stored ``set.`` form; others unchanged.
+
+    >>> shown_axis("set.robots.count"), shown_axis("set.stop"), shown_axis("gamma_A")
+    ('robots.count', 'set.stop', 'gamma_A')
+    """
+    rest = name[4:] if name.startswith("set.") else ""
+    return rest if "." in rest else name
+
+
 def _value(row: dict, param: str):
     if param in ("robots", "group"):
         return row[param]
@@ -376,7 +387,7 @@ def sweep_line(rows: list[dict], param: str, metric: str, path, title: str = "",
     if len(facets) > max_facets:
         raise PlotError(_facet_problem(others, f"--sweep {param}", max_facets))
     keys = sorted(facets, key=lambda t: tuple(natural_key(_show(v)) for v in t))
-    labels = [", ".join(f"{k}={_show(v)}" for k, v in zip(others, key)) for key in keys]
+    labels = [", ".join(f"{shown_axis(k)}={_show(v)}" for k, v in zip(others, key)) for key in keys]
     if lines_by is not None and all(len({r[lines_by] for r in f}) == 1 for f in facets.values()):
         lines_by = None        # one swarm size per panel (its label or title says which): one line
     line_keys = sorted({r[lines_by] for r in have} if lines_by else {None}, key=lambda x: (x is None, x))
@@ -404,7 +415,7 @@ def sweep_line(rows: list[dict], param: str, metric: str, path, title: str = "",
                 line = "median" if gk is None else f"{gk} robots"
                 ax.plot(xs, med, "o-", ms=3, color=f"C{k % 10}", label=line)
                 ax.fill_between(xs, q1, q3, color=f"C{k % 10}", alpha=0.2, lw=0)
-            ax.set_xlabel("swarm size (robots)" if param in ("robots", "set.robots.count") else param)
+            ax.set_xlabel("swarm size (robots)" if param in ("robots", "set.robots.count") else shown_axis(param))
             if n > 1:
                 ax.set_title(label, fontsize=8)
             finish(ax, None, xlabel, None)
@@ -417,8 +428,8 @@ def sweep_line(rows: list[dict], param: str, metric: str, path, title: str = "",
         if n == 1:
             axes[0][0].set_title(title, fontsize=10)
         else:
-            fig.suptitle(f"{title}\n(one panel per {', '.join(others)})" if title else
-                         f"one panel per {', '.join(others)}", fontsize=10)
+            per = ", ".join(shown_axis(k) for k in others)
+            fig.suptitle(f"{title}\n(one panel per {per})" if title else f"one panel per {per}", fontsize=10)
         fig.tight_layout()
         _save(fig, path)
     return labels if n > 1 else [""]

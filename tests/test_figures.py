@@ -257,6 +257,20 @@ def test_stats_table_columns_fit_a_grids_long_names(tmp_path):
     assert row.index(a) == header.index(" a ") + 1
 
 
+def test_sweep_panels_name_a_scenario_key_as_the_user_writes_it(tmp_path, figures):
+    """A grid over gamma_4 x the scenario key items.respawn: the panels and the title say
+    `items.respawn=...` (as the condition names and --where do), not the stored `set.` form."""
+    cells = [(f"hibas[gamma_4={g},items.respawn={r}]", {"gamma_4": g, "set.items.respawn": r})
+             for g in (0.1, 0.4) for r in (0, 1)]
+    db = _database(tmp_path / "g.sqlite", cells, replicates=2, robots=(14,))
+    code, _, err = run_cli("plot", db, "--metric", "target_pct", "--sweep", "gamma_4", "-o", tmp_path / "s.png")
+    assert code == 0, err
+    fig = figures[-1]
+    assert [ax.get_title() for ax in fig.axes] == ["items.respawn=0", "items.respawn=1"]
+    assert fig._suptitle.get_text().endswith("(one panel per items.respawn)")
+    assert "set." not in fig._suptitle.get_text()
+
+
 def test_default_titles_come_from_the_experiment(tmp_path, figures):
     db = _database(tmp_path / "results.sqlite", [("a", {"speed": 1}), ("b", {"speed": 2})], replicates=30)
     import sqlite3
