@@ -81,6 +81,22 @@ def default_title(meta: dict, metric: str, kind: str = "box") -> str:
     return f"{name}: {what}" if name else what
 
 
+def condition_label(name: str, width: int = 16) -> str:
+    r"""A box's tick label: a grid's long condition name ``NAME[a=1,b=2]`` broken into one line
+    for its name and one per axis, so that the labels of neighbouring boxes do not overlap.
+
+    >>> condition_label("hibas[gamma_4=0.1,items.respawn=false]")
+    'hibas\ngamma_4=0.1\nitems.respawn=false'
+    >>> condition_label("speed=20")
+    'speed=20'
+    """
+    import re
+    m = re.fullmatch(r"(.*)\[(.*)\]", str(name))
+    if len(str(name)) <= width or not m:
+        return str(name)
+    return "\n".join([m.group(1), *m.group(2).split(",")])
+
+
 def _save(fig, path, dpi=150):
     fig.savefig(path, dpi=dpi, bbox_inches="tight", metadata={"Date": None} if str(path).endswith(".svg") else None)
     _plt().close(fig)
@@ -95,14 +111,17 @@ def box_plot(groups: dict, metric: str, path, title: str = "", targets: dict | N
     conds = sorted(dict.fromkeys(c for c, _ in groups), key=natural_key)
     sizes = sorted({n for _, n in groups}, key=lambda x: (x is None, x))
     with style_context(style):
-        fig, ax = plt.subplots(figsize=(min(16, max(5, 1.2 * len(conds) * len(sizes) + 2)), 4.5))
+        names = {c: condition_label(c) for c in conds}
+        longest = max((len(line) for c in conds for line in names[c].split("\n")), default=0)
+        per_box = max(1.2, 0.075 * longest + 0.3)      # an 8 pt character is about 0.07 inch wide
+        fig, ax = plt.subplots(figsize=(min(16, max(5, per_box * len(conds) * len(sizes) + 2)), 4.5))
         pos, data, labels, colours = [], [], [], []
         for i, n in enumerate(sizes):
             for j, c in enumerate(conds):
                 if (c, n) in groups:
                     pos.append(i * (len(conds) + 1) + j)
                     data.append(groups[(c, n)])
-                    labels.append(c if len(sizes) == 1 else f"{c}\n{n} robots")
+                    labels.append(names[c] if len(sizes) == 1 else f"{names[c]}\n{n} robots")
                     colours.append(target_colour(targets[(c, n)]) if targets else f"C{j % 10}")
         bp = ax.boxplot(data, positions=pos, widths=0.7, patch_artist=True,
                         medianprops={"color": "black", "linewidth": 2.0})
@@ -247,6 +266,17 @@ def axis_name(name: str) -> str:
     return stored_name(name)
 
 
+def shown_axis(name: str) -> str:
+    """An axis as a figure shows it: a dotted scenario key as the user writes it and as condition
+    names show it (``robots.count``), not its stored ``set.`` form; others unchanged.
+
+    >>> shown_axis("set.robots.count"), shown_axis("set.stop"), shown_axis("gamma_A")
+    ('robots.count', 'set.stop', 'gamma_A')
+    """
+    rest = name[4:] if name.startswith("set.") else ""
+    return rest if "." in rest else name
+
+
 def _value(row: dict, param: str):
     if param in ("robots", "group"):
         return row[param]
@@ -359,7 +389,7 @@ def sweep_line(rows: list[dict], param: str, metric: str, path, title: str = "",
     if len(facets) > max_facets:
         raise PlotError(_facet_problem(others, f"--sweep {param}", max_facets))
     keys = sorted(facets, key=lambda t: tuple(natural_key(_show(v)) for v in t))
-    labels = [", ".join(f"{k}={_show(v)}" for k, v in zip(others, key)) for key in keys]
+    labels = [", ".join(f"{shown_axis(k)}={_show(v)}" for k, v in zip(others, key)) for key in keys]
     if lines_by is not None and all(len({r[lines_by] for r in f}) == 1 for f in facets.values()):
         lines_by = None        # one swarm size per panel (its label or title says which): one line
     line_keys = sorted({r[lines_by] for r in have} if lines_by else {None}, key=lambda x: (x is None, x))
@@ -387,7 +417,7 @@ def sweep_line(rows: list[dict], param: str, metric: str, path, title: str = "",
                 line = "median" if gk is None else f"{gk} robots"
                 ax.plot(xs, med, "o-", ms=3, color=f"C{k % 10}", label=line)
                 ax.fill_between(xs, q1, q3, color=f"C{k % 10}", alpha=0.2, lw=0)
-            ax.set_xlabel("swarm size (robots)" if param in ("robots", "set.robots.count") else param)
+            ax.set_xlabel("swarm size (robots)" if param in ("robots", "set.robots.count") else shown_axis(param))
             if n > 1:
                 ax.set_title(label, fontsize=8)
             finish(ax, None, xlabel, None)
@@ -400,8 +430,8 @@ def sweep_line(rows: list[dict], param: str, metric: str, path, title: str = "",
         if n == 1:
             axes[0][0].set_title(title, fontsize=10)
         else:
-            fig.suptitle(f"{title}\n(one panel per {', '.join(others)})" if title else
-                         f"one panel per {', '.join(others)}", fontsize=10)
+            per = ", ".join(shown_axis(k) for k in others)
+            fig.suptitle(f"{title}\n(one panel per {per})" if title else f"one panel per {per}", fontsize=10)
         fig.tight_layout()
         _save(fig, path)
     return labels if n > 1 else [""]

@@ -218,6 +218,59 @@ def test_box_plot_medians_labels_and_order(tmp_path, figures):
     assert ax.get_title() == "target_pct per condition"
 
 
+def test_box_plot_of_a_grid_breaks_long_names_and_no_labels_overlap(tmp_path, figures):
+    """A grid's condition names (`hibas[gamma_4=0.1,items.respawn=false]`) are long: each tick
+    label is broken into the name and one line per axis, and no two tick labels overlap."""
+    import itertools
+    cells = [(f"hibas[gamma_4={g},items.respawn={r}]", {"gamma_4": g}) for g in (0.1, 0.4)
+             for r in ("false", "true")]
+    for robots in ((14,), (5, 14)):
+        db = _database(tmp_path / f"g{len(robots)}.sqlite", cells, replicates=2, robots=robots)
+        code, _, err = run_cli("plot", db, "--metric", "target_pct", "-o", tmp_path / "g.png")
+        assert code == 0, err
+        fig = figures[-1]
+        ticks = fig.axes[0].get_xticklabels()
+        assert len(ticks) == 4 * len(robots)
+        assert ticks[0].get_text().startswith("hibas\ngamma_4=0.1\nitems.respawn=false")
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        renderer = FigureCanvasAgg(fig).get_renderer()       # the saved figure's canvas is closed
+        boxes = [t.get_window_extent(renderer) for t in ticks]
+        for (a, ta), (b, tb) in itertools.combinations(zip(boxes, ticks), 2):
+            assert not a.overlaps(b), (ta.get_text(), tb.get_text())
+
+
+def test_stats_table_columns_fit_a_grids_long_names(tmp_path):
+    """`stats` on a grid: the header's columns line up with the rows whatever the names' length."""
+    import re
+    cells = [(f"hibas[gamma_4={g},items.respawn=false]", {"gamma_4": g}) for g in (0.1, 0.4)]
+    db = _database(tmp_path / "g.sqlite", cells, replicates=3, robots=(14,))
+    code, out, err = run_cli("stats", db, "--metric", "target_pct")
+    assert code == 0, err
+    header, row = [line for line in out.splitlines() if line.strip()][:2]
+    a, b = cells[0][0], cells[1][0]
+    assert row.index(b) == header.index(" b ") + 1                    # b's name under its header
+    values = list(re.finditer(r"\S+", row[row.index(b) + len(b):]))  # median a, median b, p, A, ...
+    end_a = row.index(b) + len(b) + values[0].end()
+    end_b = row.index(b) + len(b) + values[1].end()
+    assert end_a == header.index("median a") + len("median a")         # right-aligned under theirs
+    assert end_b == header.index("median b") + len("median b")
+    assert row.index(a) == header.index(" a ") + 1
+
+
+def test_sweep_panels_name_a_scenario_key_as_the_user_writes_it(tmp_path, figures):
+    """A grid over gamma_4 x the scenario key items.respawn: the panels and the title say
+    `items.respawn=...` (as the condition names and --where do), not the stored `set.` form."""
+    cells = [(f"hibas[gamma_4={g},items.respawn={r}]", {"gamma_4": g, "set.items.respawn": r})
+             for g in (0.1, 0.4) for r in (0, 1)]
+    db = _database(tmp_path / "g.sqlite", cells, replicates=2, robots=(14,))
+    code, _, err = run_cli("plot", db, "--metric", "target_pct", "--sweep", "gamma_4", "-o", tmp_path / "s.png")
+    assert code == 0, err
+    fig = figures[-1]
+    assert [ax.get_title() for ax in fig.axes] == ["items.respawn=0", "items.respawn=1"]
+    assert fig._suptitle.get_text().endswith("(one panel per items.respawn)")
+    assert "set." not in fig._suptitle.get_text()
+
+
 def test_default_titles_come_from_the_experiment(tmp_path, figures):
     db = _database(tmp_path / "results.sqlite", [("a", {"speed": 1}), ("b", {"speed": 2})], replicates=30)
     import sqlite3
