@@ -470,3 +470,13 @@ def test_the_viewer_draws_hormones_in_the_line_colours():
     html = (ROOT / "endocrine" / "viewer.html").read_text()
     line = next(line for line in html.splitlines() if line.startswith("const LINES = ["))
     assert re.findall(r'"(#[0-9a-f]{6})"', line) == list(LINE_COLOURS)
+
+
+def test_sweep_legend_names_a_band_only_where_there_is_one(tmp_path, figures):
+    points = [(f"speed={v}", {"speed": v}) for v in (5, 20)]
+    for reps, title in ((1, "one replicate per point"), (3, "median, IQR band")):
+        figures.clear()
+        db = _database(tmp_path / f"r{reps}.sqlite", points, replicates=reps)
+        code, _, err = run_cli("plot", db, "--metric", "target_pct", "--sweep", "speed", "-o", tmp_path / f"s{reps}.png")
+        assert code == 0, err
+        assert figures[0].axes[0].get_legend().get_title().get_text() == title
