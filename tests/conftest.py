@@ -98,3 +98,17 @@ def run_cli(*args, input=None):
     runner = CliRunner()
     res = runner.invoke(main, [str(a) for a in args], input=input, catch_exceptions=False)
     return res.exit_code, res.stdout, res.stderr
+
+
+@pytest.fixture
+def figures(monkeypatch):
+    """Every matplotlib figure saved while the test runs (savefig still writes the file)."""
+    from matplotlib.figure import Figure
+    saved = []
+    original = Figure.savefig
+
+    def savefig(self, *a, **kw):
+        saved.append(self)
+        return original(self, *a, **kw)
+    monkeypatch.setattr(Figure, "savefig", savefig)
+    return saved

@@ -17,17 +17,6 @@ SLEEP = ROOT / "models" / "ch4" / "sleep.endo"
 SLEEP_STATES = ["search", "approach", "carry", "retreat", "rest"]
 
 
-@pytest.fixture
-def figures(monkeypatch):
-    """Every figure saved while the test runs (savefig still writes the file)."""
-    saved = []
-    original = Figure.savefig
-
-    def savefig(self, *a, **kw):
-        saved.append(self)
-        return original(self, *a, **kw)
-    monkeypatch.setattr(Figure, "savefig", savefig)
-    return saved
 
 
 def _hex(rgba) -> str:

@@ -288,17 +288,6 @@ def _database(path, cells, replicates=3):
     return path
 
 
-@pytest.fixture
-def figures(monkeypatch):
-    from matplotlib.figure import Figure
-    saved = []
-    original = Figure.savefig
-
-    def savefig(self, *a, **kw):
-        saved.append(self)
-        return original(self, *a, **kw)
-    monkeypatch.setattr(Figure, "savefig", savefig)
-    return saved
 
 
 def test_sweep_facets_one_labelled_panel_per_other_value(tmp_path, figures):
