@@ -239,14 +239,6 @@ def condition_groups(meta: dict) -> dict:
     return out
 
 
-def _replicates_per_point(rows, param, lines_by) -> list[list]:
-    """The replicates behind each point of a sweep panel (its lines and x values)."""
-    points: dict = {}
-    for r in rows:
-        points.setdefault((None if lines_by is None else r[lines_by], _value(r, param)), []).append(r)
-    return list(points.values())
-
-
 def sweep_rows(store, where: dict | None = None) -> list[dict]:
     """Every replicate of a results database with its parameter values:
     [{condition, group, robots, replicate, params: {...}, final: {...}}]. A swept parameter is in
@@ -410,6 +402,7 @@ def sweep_line(rows: list[dict], param: str, metric: str, path, title: str = "",
                                                        3.0 * nrows + 0.8), sharey=True, squeeze=False)
         for a in axes.ravel()[n:]:
             a.remove()
+        most = 1
         for ax, key, label in zip(axes.ravel(), keys, labels):
             groups: dict = {}
             for r in facets[key]:
@@ -419,6 +412,7 @@ def sweep_line(rows: list[dict], param: str, metric: str, path, title: str = "",
                 k = line_keys.index(gk)
                 xs = sorted(groups[gk])
                 ys = [np.asarray(groups[gk][x], float) for x in xs]
+                most = max([most] + [len(y) for y in ys])           # replicates behind a point
                 med = [float(np.median(y)) for y in ys]
                 q1 = [float(np.percentile(y, 25)) for y in ys]
                 q3 = [float(np.percentile(y, 75)) for y in ys]
@@ -434,7 +428,6 @@ def sweep_line(rows: list[dict], param: str, metric: str, path, title: str = "",
         from matplotlib.lines import Line2D
         handles = [Line2D([0], [0], color=f"C{k % 10}", marker="o", ms=3,
                           label="median" if gk is None else f"{gk} robots") for k, gk in enumerate(line_keys)]
-        most = max((len(v) for rs in facets.values() for v in _replicates_per_point(rs, param, lines_by)), default=1)
         axes.ravel()[0].legend(handles=handles, title="median, IQR band" if most > 1 else "one replicate per point",
                                title_fontsize=7, fontsize=7)
         if n == 1:
