@@ -36,6 +36,7 @@ wall-clock guard, and the oracle counts tracebacks, hangs and refusals that name
 from __future__ import annotations
 
 import argparse
+import copy
 import hashlib
 import json
 import os
@@ -596,6 +597,9 @@ SCENARIO_SPECIAL = {
 
 
 def _set_path(doc: dict, path: str, value, delete: bool = False):
+    # a copy: strategies such as st.just({}) hand out one shared object, and setting it under two
+    # keys (robots = {}, then robots.types = the same {}) would make the document contain itself
+    value = copy.deepcopy(value)
     parts = path.split(".")
     node = doc
     for p in parts[:-1]:
@@ -662,6 +666,7 @@ EXP_KEYS = ["name", "replicates", "seed", "record_samples", "conditions", "sweep
 
 def _set_exp(doc: dict, path: str, value, delete: bool = False):
     """Like _set_path, with list indices (``conditions.0.robots``)."""
+    value = copy.deepcopy(value)
     parts = path.split(".")
     node = doc
     for p in parts[:-1]:
