@@ -71,10 +71,10 @@ def main(argv=None):
     ap.add_argument("--doc-sizes", default="10000,30000,100000")
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "check-scaling-result.json")
     a = ap.parse_args(argv)
-    from endocrine.frontend import check_text
-    from endocrine.lower import lower
-    from endocrine.parse import parse, parser
-    from endocrine.source import Source
+    from endocrine.lang.frontend import check_text
+    from endocrine.lang.lower import lower
+    from endocrine.lang.parse import parse, parser
+    from endocrine.lang.source import Source
     parser()
     rows = []
     for n in [int(x) for x in a.sizes.split(",")]:
@@ -90,7 +90,7 @@ def main(argv=None):
                          "lower_s": round(t_lower, 3), "us_per_line": round(total / lines * 1e6, 1)})
             print(f"{name:<22} {lines:>6} lines  check {total:6.2f} s  (parse {t_parse:5.2f}, lower {t_lower:5.2f})"
                   f"  {total / lines * 1e6:6.0f} us/line", flush=True)
-    from endocrine.lsp import Workspace
+    from endocrine.lang.lsp import Workspace
     import tempfile
     bad = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -138,7 +138,7 @@ def c_generation_scaling(argv=None):
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "c-generation-scaling-result.json")
     a = ap.parse_args(argv)
     from endocrine.backend.c import generate_c
-    from endocrine.frontend import check_text
+    from endocrine.lang.frontend import check_text
 
     def cpu(f, k):
         out = []

@@ -53,10 +53,10 @@ sys.path.insert(0, str(ROOT))
 
 from hypothesis import HealthCheck, Phase, given, settings, seed as hseed, strategies as st  # noqa: E402
 
-from endocrine import ir  # noqa: E402
-from endocrine.diagnostics import CATALOG, render  # noqa: E402
-from endocrine.frontend import check_bytes  # noqa: E402
-from endocrine.parse import MAX_DEPTH  # noqa: E402
+from endocrine.lang import ir  # noqa: E402
+from endocrine.lang.diagnostics import CATALOG, render  # noqa: E402
+from endocrine.lang.frontend import check_bytes  # noqa: E402
+from endocrine.lang.parse import MAX_DEPTH  # noqa: E402
 
 # ---- the grammar, as generators ---------------------------------------------------------
 KEYWORDS = ["model", "host", "import", "family", "param", "input", "hormone", "let", "memory", "emit",
@@ -281,18 +281,18 @@ class Campaign:
         except BaseException as e:       # noqa: BLE001
             return self.fail(kind, "IR JSON round trip raised", data, e)
         try:
-            from endocrine.codegen import generate
+            from endocrine.backend.numba import generate
             source, _ = generate(m)
             compile(source, "kernel", "exec")
         except BaseException as e:       # noqa: BLE001
             return self.fail(kind, "Python code generation raised", data, e)
         try:
-            from endocrine.codegen_c import generate_c
+            from endocrine.backend.c import generate_c
             generate_c(m)
         except BaseException as e:       # noqa: BLE001
             return self.fail(kind, "C code generation raised", data, e)
         try:
-            from endocrine.verify import verify
+            from endocrine.backend.verify import verify
             verify(m, "reference", robots=2, ticks=3, seed=self.counts[kind])
             self.note("ran")
         except BaseException as e:       # noqa: BLE001
@@ -304,7 +304,7 @@ class Campaign:
     # ---- the command line ----
     def cli(self, argv: list[str], world: list[Path]):
         from click.testing import CliRunner
-        from endocrine.cli import main
+        from endocrine.lab.cli import main
         self.counts["cli"] += 1
         # the command's inputs: the world's files it names other than as an output (and the
         # module that uses.endo imports)
@@ -753,7 +753,7 @@ def _warm_up():
     """Import, compile and load everything the cases use, once, in the parent (the children are
     forked from it and find it all in memory)."""
     import endocrine
-    from endocrine.cli import main as cli_main  # noqa: F401
+    from endocrine.lab.cli import main as cli_main  # noqa: F401
     for m in ("models/ch4/sleep.endo", "models/ch5/hibas.endo"):
         endocrine.compile_model(str(ROOT / m))
         endocrine.compile_model(str(ROOT / m), checked=True)       # what an experiment's replicates use
@@ -764,7 +764,7 @@ def _warm_up():
 def _case_in_child(fmt: str, case_dir: Path) -> dict:
     """What one case does (in the forked child): the command a user would run on the file."""
     from click.testing import CliRunner
-    from endocrine.cli import main as cli_main
+    from endocrine.lab.cli import main as cli_main
     f = case_dir / "case.toml"
     if fmt == "selftest-spin":          # the harness's own check: a case that never ends
         while True:

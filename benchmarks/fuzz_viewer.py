@@ -3,7 +3,7 @@
     python benchmarks/fuzz_viewer.py [--cases 10000] [--batches 5] [--seed S] [--cpu-seconds 300]
 
 Messages are drawn with Hypothesis and sent over a real WebSocket to the viewer's aiohttp
-application (``endocrine.viewer.make_app``) serving a real replicate (the Chapter 4 sleep
+application (``endocrine.lab.viewer.make_app``) serving a real replicate (the Chapter 4 sleep
 model in ``ch4/octagon``); each batch of cases runs in its own child process whose CPU time
 is limited by the operating system (``resource.setrlimit(RLIMIT_CPU)`` before it starts: an
 alarm inside Python could be swallowed by the code under test), and whose wall time the
@@ -54,7 +54,7 @@ def child(cases: int, seed: int) -> dict:
     import endocrine
     from endocrine.sim.runner import Simulation
     from endocrine.sim.scenario import load
-    from endocrine.viewer import make_app
+    from endocrine.lab.viewer import make_app
 
     tracebacks = []
 

@@ -362,7 +362,7 @@ def build_model_class():
 # ---- the benchmark ---------------------------------------------------------------------------
 def ours(robots: int, timing_ticks: int, task_ticks: int, replicates: int) -> dict:
     import endocrine  # noqa: F401
-    from endocrine.sim.cli import workload
+    from endocrine.lab.sim_commands import workload
     from endocrine.sim.runner import Simulation
     from endocrine.sim.scenario import scaled
     ctl, sc = workload("ch4-active")

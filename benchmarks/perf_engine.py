@@ -119,7 +119,7 @@ def main(argv=None):
     ap.add_argument("--freq", type=int, default=4000, help="samples per second")
     a = ap.parse_args(argv)
     from numba.core.runtime import nrt
-    from endocrine.sim.cli import workload
+    from endocrine.lab.sim_commands import workload
     from endocrine.sim.engine import loop
     from endocrine.sim.runner import Simulation, runner_module
     from endocrine.sim.scenario import scaled

@@ -14,7 +14,7 @@ import sys
 import time
 
 from endocrine._resources import models_dir
-from endocrine.sim.experiment import _simulation
+from endocrine.lab.experiment import _simulation
 
 CASES = [
     ("ch5/hibas.endo", "ch5/two_area", 0, 10000),

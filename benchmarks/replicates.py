@@ -12,7 +12,7 @@ import sys
 import time
 
 from endocrine._resources import models_dir
-from endocrine.sim.experiment import _simulation
+from endocrine.lab.experiment import _simulation
 
 
 def main(argv):

@@ -15,7 +15,7 @@ import time
 import numpy as np
 
 import endocrine
-from endocrine.api import set_reporters
+from endocrine.lab.api import set_reporters
 from endocrine.sim.runner import Simulation
 from endocrine.sim.scenario import load
 

@@ -1,5 +1,5 @@
 """What `endocrine reproduce all --readings` at full counts would simulate, study by study,
-without running it: the robot-ticks each study's protocol asks for (sim/reproduce.py, read as
+without running it: the robot-ticks each study's protocol asks for (endocrine/lab/reproduce.py, read as
 it stands) and, for the studies marked `readings=True`, once more per reading of the chapter
 that applies to it (at most READING_REPLICATES replicates, as `run_readings` does).
 
@@ -20,9 +20,9 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from endocrine.sim import readings as RD
-from endocrine.sim import reproduce as P
-from endocrine.sim.experiment import Range, Sweep
+from endocrine.lab import readings as RD
+from endocrine.lab import reproduce as P
+from endocrine.lab.experiment import Range, Sweep
 from endocrine.sim.scenario import load as load_scenario
 
 #: robot-ticks per wall second, 2 workers, the 2026-12-17 evening full run (ch3 2.74e9 in 1905 s,

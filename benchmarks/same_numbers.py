@@ -15,7 +15,7 @@ import sys
 import numpy as np
 
 from endocrine._resources import models_dir
-from endocrine.sim.experiment import _simulation
+from endocrine.lab.experiment import _simulation
 
 CASES = [("ch3/system2.endo", "ch3/obstacles", 55, 3000), ("ch3/system1.endo", "ch3/maze", None, 6000),
          ("ch3/random_baseline.endo", "ch3/office", None, 6000), ("ch3/system1.endo", "ch3/corridor", None, 6000),

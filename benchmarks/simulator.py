@@ -53,11 +53,11 @@ def timed(cmd: list[str], env: dict) -> float:
 def end_to_end(env: dict) -> dict:
     """`endocrine run` for one 20-robot, 15,000-tick Chapter 4 run (warm caches), the phases of it
     measured in-process, and a model never seen before."""
-    run = [sys.executable, "-m", "endocrine.cli", "run", "models/ch4/sleep.endo", "--scenario", "ch4/octagon",
+    run = [sys.executable, "-m", "endocrine.lab.cli", "run", "models/ch4/sleep.endo", "--scenario", "ch4/octagon",
            "--robots", "20"]
     timed(run, env)
     wall = min(timed(run, env) for _ in range(3))
-    imports = min(timed([sys.executable, "-c", "import endocrine.cli"], env) for _ in range(3))
+    imports = min(timed([sys.executable, "-c", "import endocrine.lab.cli"], env) for _ in range(3))
     code = ("import time; t0 = time.perf_counter(); import endocrine; from endocrine.sim.runner import Simulation; "
             "from endocrine.sim.scenario import load; t1 = time.perf_counter(); res = endocrine.check_file('models/ch4/sleep.endo'); "
             "t2 = time.perf_counter(); ctl = endocrine.compile_model(res.model); t3 = time.perf_counter(); "
@@ -70,7 +70,7 @@ def end_to_end(env: dict) -> dict:
         text = text.replace('param gamma_A  = 0.2', f'param gamma_A  = 0.2{os.getpid() % 97:02d}')
         p = Path(d) / "fresh.endo"
         p.write_text(text)
-        fresh = timed([sys.executable, "-m", "endocrine.cli", "run", str(p), "--scenario", "ch4/octagon", "--robots", "20"], env)
+        fresh = timed([sys.executable, "-m", "endocrine.lab.cli", "run", str(p), "--scenario", "ch4/octagon", "--robots", "20"], env)
     return {"run_wall_s": wall, "import_endocrine_cli_s": imports, "phases_s": {
         "imports": imp, "check": check, "compile_kernel_cached": comp, "loop": loop, "simulation_setup": setup},
         "first_run_of_a_new_model_s": fresh}

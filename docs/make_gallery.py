@@ -11,8 +11,8 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 import endocrine  # noqa: E402
-from endocrine.analysis import param_values  # noqa: E402
-from endocrine.drawing import draw  # noqa: E402
+from endocrine.lang.analysis import param_values  # noqa: E402
+from endocrine.lang.drawing import draw  # noqa: E402
 
 # model -> (scenario it is run in, the thesis section)
 RUNS = {

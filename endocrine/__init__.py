@@ -2,13 +2,13 @@
 
 Front end: :func:`check_file` / :func:`check_text` (diagnostics, IR, graph, analysis).
 Kernels: :func:`compile_model` gives a :class:`Controller` (Numba or the reference interpreter).
-Simulations and experiments (:mod:`endocrine.api`, loaded on first use, with pandas):
+Simulations and experiments (:mod:`endocrine.lab.api`, loaded on first use, with pandas):
 :func:`run`, :func:`experiment`, :func:`reproduce`, :func:`load_results`; pictures:
 :func:`draw`. See docs/python-api.md.
 """
 from __future__ import annotations
 
-__version__ = "0.1.0"
+from endocrine._version import __version__  # noqa: E402,F401
 
 import sys as _sys
 from pathlib import Path as _Path
@@ -31,16 +31,16 @@ if not (_Path(__file__).resolve().parent / "sim").is_dir() and (_SOURCE_SIM / "_
     if not any(type(f).__name__ == "_SourceSim" for f in _sys.meta_path):
         _sys.meta_path.insert(0, _SourceSim())
 
-from .frontend import CheckResult, check_file, check_text, load_model  # noqa: E402
-from .runtime import Controller, KernelError, Messages, State  # noqa: E402
-from .targets import compile_model  # noqa: E402
+from endocrine.lang.frontend import CheckResult, check_file, check_text, load_model  # noqa: E402
+from endocrine.backend.runtime import Controller, KernelError, Messages, State  # noqa: E402
+from endocrine.backend.targets import compile_model  # noqa: E402
 
 # The Python API of the simulator, loaded on first use: `import endocrine` stays light (no
 # pandas, no simulator engine) until one of these names is used.
-_LAZY = {name: ("api", name) for name in ("run", "experiment", "reproduce", "load_results", "prepare", "simulate",
+_LAZY = {name: ("lab.api", name) for name in ("run", "experiment", "reproduce", "load_results", "prepare", "simulate",
                                   "RunResult", "ExperimentResult", "ReproduceResult", "Results", "EndocrineError")}
-_LAZY["draw"] = ("drawing", "draw_model")
-_LAZY["ModelGraph"] = ("drawing", "ModelGraph")
+_LAZY["draw"] = ("lang.frontend", "draw_model")
+_LAZY["ModelGraph"] = ("lang.drawing", "ModelGraph")
 
 
 def __getattr__(name):

@@ -1,4 +1,4 @@
 """``python -m endocrine``: the command line."""
-from .cli import main
+from endocrine.lab.cli import main
 
 main()

@@ -5,7 +5,7 @@ range-and-bearing message channel are declared here, each with its type, unit, r
 meaning, and with the host profiles (``host NAME`` in a model) that offer it. Everything else
 is derived from this module:
 
-* the profile TOML files the checker reads (``endocrine/profiles/*.toml``) are written by
+* the profile TOML files the checker reads (``endocrine/lang/profiles/*.toml``) are written by
   ``python -m endocrine.sim.host --write`` and a test fails when they differ from what this module says;
 * the engine's input rows, output slots and behaviour ids (:data:`HOST_INPUTS`,
   :data:`HOST_OUTPUTS`, :data:`BEHAVIOURS`) are these names, in this order;
@@ -184,7 +184,7 @@ def profile_toml(name: str) -> str:
 
 
 def profile_dir() -> Path:
-    from endocrine.profiles import PROFILE_DIR
+    from endocrine.lang.profiles import PROFILE_DIR
     return PROFILE_DIR
 
 

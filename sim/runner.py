@@ -1,6 +1,6 @@
 """Running a compiled controller in a scenario: replicates, threads, results.
 
-The simulator depends only on the compiled-controller interface (:mod:`endocrine.runtime`):
+The simulator depends only on the compiled-controller interface (:mod:`endocrine.backend.runtime`):
 the model's layout (input, output, state and behaviour names), its kernel with the documented
 signature, its parameter vector and its initial state. The kernel is handed to the engine's
 tick loop as a first-class function, so the loop is compiled once for every model.
@@ -15,10 +15,11 @@ from pathlib import Path
 
 import numpy as np
 
-from endocrine.ir import reads_messages
-from endocrine.runtime import Controller, _mix64
-from . import engine as E
-from .scenario import Scenario, point_in_polygon
+from endocrine.lang.ir import reads_messages
+from endocrine.backend.runtime import Controller
+from endocrine.lang.builtins import mix64 as _mix64
+from endocrine.sim import engine as E
+from endocrine.sim.scenario import Scenario, point_in_polygon
 
 class ScenarioMismatch(ValueError):
     """The scenario cannot serve the model (a missing input, behaviour, output or family)."""
@@ -35,7 +36,7 @@ def runner_module(ctl: Controller):
 def engine_is_compiled() -> bool:
     """Whether this engine version's compiled code is in the cache (else the first run compiles
     it, once: about two minutes on a 2-core machine)."""
-    from .engine._cache import engine_cache_dir
+    from endocrine.sim.engine._cache import engine_cache_dir
     d = engine_cache_dir()
     return d.is_dir() and any(d.glob("loop._run-*.nbi"))
 
@@ -128,7 +129,7 @@ class Simulation:
         """The model is checked through the host profile ``endocrine check`` uses (declared once in
         :mod:`endocrine.sim.host`), then against what this scenario has (areas, an item target, messages)."""
         sc, L, m = self.scenario, self.ctl.layout, self.ctl.model
-        from .host import offers, profile_names
+        from endocrine.sim.host import offers, profile_names
         if m.host not in profile_names():
             raise ScenarioMismatch(f"model '{m.name}' is written for host '{m.host}'; the simulator provides "
                                    f"the hosts {', '.join(profile_names())}")
@@ -222,7 +223,7 @@ class Simulation:
         icell = max(s.camera / 2, 0.25)
         wx, wy = bbox[2] - bbox[0], bbox[3] - bbox[1]
         grid = lambda cell: (max(1, int(math.ceil(wx / cell))), max(1, int(math.ceil(wy / cell))))
-        from .host import MAX_NEIGHBOURS
+        from endocrine.sim.host import MAX_NEIGHBOURS
         coef = (list(en.coefficients) + [0.0] * 5)[:5]
         settings = dict(
             dt=0.1, radius=r.radius, speed=r.speed, turn=math.radians(r.turn_rate) * 0.1, axle=r.axle,
@@ -275,7 +276,7 @@ class Simulation:
         ev = np.asarray(ev, dtype=np.int64).reshape(-1, 4)
         self.events = (ev[:, 0].copy(), ev[:, 1].copy(), ev[:, 2].copy(), ev[:, 3].copy())
         self.extra_robots = sum(e.add_robots or 0 for e in sc.events)
-        from .scenario import MAX_ROBOTS
+        from endocrine.sim.scenario import MAX_ROBOTS
         if self.n_robots + self.extra_robots > MAX_ROBOTS:
             raise ValueError(f"scenario '{sc.name}': {self.n_robots:,} robots and {self.extra_robots:,} added by its "
                              f"events make {self.n_robots + self.extra_robots:,}; a run holds at most {MAX_ROBOTS:,}")
@@ -368,7 +369,7 @@ class Simulation:
         F = lambda v=0.0, dt=np.float64, size=n: np.full(size, v, dtype=dt)
         cell_n = lambda nx, ny: int(nx * ny) + 1
         S = self.S
-        from .host import MAX_NEIGHBOURS
+        from endocrine.sim.host import MAX_NEIGHBOURS
         cap = max(1, n * min(max(n - 1, 1), MAX_NEIGHBOURS)) if self.uses_messages else 1
         mcap = 200_000 if any(b == "wall_follow" for b in self.ctl.layout.behaviours) else 1
         R = E.Rep(

@@ -94,7 +94,7 @@ def check_golden(path: Path, text: str, update: bool) -> None:
 def run_cli(*args, input=None):
     """Run the CLI in-process through click's runner; returns (exit code, stdout, stderr)."""
     from click.testing import CliRunner
-    from endocrine.cli import main
+    from endocrine.lab.cli import main
     runner = CliRunner()
     res = runner.invoke(main, [str(a) for a in args], input=input, catch_exceptions=False)
     return res.exit_code, res.stdout, res.stderr

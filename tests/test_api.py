@@ -1,4 +1,4 @@
-"""The Python API (endocrine.api): run, experiment, load_results, export, reprs, progress."""
+"""The Python API (endocrine.lab.api): run, experiment, load_results, export, reprs, progress."""
 import json
 import os
 import subprocess
@@ -218,7 +218,7 @@ def test_compare_is_the_stats_command(exp_db):
 
 def test_reproduce_passes_progress_and_the_cli_prints_lines(tmp_path, monkeypatch):
     """The wiring (the chapters themselves run in the slow tests of test_reproduce.py)."""
-    import endocrine.sim.reproduce as R
+    import endocrine.lab.reproduce as R
     seen = []
 
     def fake_run_chapter(ch, out, quick, reps, workers, scheduler=None, progress=None, **options):
@@ -342,7 +342,7 @@ def test_a_cold_kernel_compile_says_so(tmp_path):
 
 def test_import_endocrine_stays_light():
     code = ("import sys, endocrine; print('endocrine.sim' in sys.modules, 'pandas' in sys.modules); "
-            "endocrine.run; print('endocrine.api' in sys.modules, callable(endocrine.run))")
+            "endocrine.run; print('endocrine.lab.api' in sys.modules, callable(endocrine.run))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["False", "False", "True", "True"]

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 import endocrine
-from endocrine.codegen_c import generate_c
+from endocrine.backend.c import generate_c
 from conftest import ROOT, run_cli
 
 ARGOS = ROOT / "examples/argos"
@@ -179,7 +179,7 @@ def test_two_area_experiment_matches_the_scenario():
 @pytest.mark.parametrize("model", ["models/ch4/sleep.endo", "models/ch4/timer.endo", "models/ch5/hibas.endo",
                                    "models/ch5/random_baseline.endo"])
 def test_target_argos_writes_a_plugin(model, tmp_path):
-    from endocrine.target_argos import SUPPORT_FILES
+    from endocrine.backend.argos import SUPPORT_FILES
     out = tmp_path / "plugin"
     code, _, err = run_cli("compile", str(ROOT / model), "--target", "argos", "-o", str(out))
     assert code == 0, err

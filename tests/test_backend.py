@@ -19,8 +19,9 @@ def test_targets_come_from_entry_points():
 
 def test_cli_target_choices_are_the_registry():
     _, out, _ = run_cli("verify", "--help")
-    for name in registry.names():
+    for name in registry.runnable():
         assert name in out
+    assert "argos" in registry.with_source() and "argos" not in registry.runnable()
     _, out, _ = run_cli("compile", "--help")
     for name in registry.with_source():
         assert name in out
@@ -28,9 +29,9 @@ def test_cli_target_choices_are_the_registry():
         registry.get("fortran")
 
 
-@pytest.mark.parametrize("module", ["endocrine.backend.builtins", "endocrine.backend.lowering", "endocrine.backend.numba",
-                                    "endocrine.backend.c", "endocrine.backend.registry", "endocrine.reference",
-                                    "endocrine.backend.jax", "endocrine.targets"])
+@pytest.mark.parametrize("module", ["endocrine.lang.builtins", "endocrine.backend.lowering", "endocrine.backend.numba",
+                                    "endocrine.backend.c", "endocrine.backend.registry", "endocrine.backend.reference",
+                                    "endocrine.backend.jax", "endocrine.backend.targets"])
 def test_each_backend_module_imports_alone(module):
     """No circular imports: every module imports first, in a fresh interpreter."""
     res = subprocess.run([sys.executable, "-c", f"import {module}"], capture_output=True, text=True)

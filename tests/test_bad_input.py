@@ -3,7 +3,7 @@ import os
 
 
 from endocrine import check_file, check_text
-from endocrine.source import MAX_BYTES
+from endocrine.lang.source import MAX_BYTES
 from conftest import run_cli
 
 

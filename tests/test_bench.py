@@ -35,7 +35,7 @@ def test_bench_runs_an_active_workload(workload):
 def test_the_active_workloads():
     """ch4-active: the timer model with Th_A at its maximum (no retreat, so no rest, within
     100,000 ticks), items replaced, no early stop, the 8 m octagon taken for 20 robots."""
-    from endocrine.sim.cli import workload
+    from endocrine.lab.sim_commands import workload
     ctl, sc = workload("ch4-active")
     assert ctl.model.name == "sleep_timer" and ctl.params["Th_A"] == 100000
     assert sc.stop == "never" and sc.items.respawn and sc.robots.count == 20 and sc.boundary.octagon[2] == 8.0
@@ -44,7 +44,7 @@ def test_the_active_workloads():
 
 
 def test_the_active_ch4_swarm_does_not_rest():
-    from endocrine.sim.cli import workload
+    from endocrine.lab.sim_commands import workload
     from endocrine.sim.runner import Simulation
     ctl, sc = workload("ch4-active")
     r = Simulation(ctl, sc, robots=20, ticks=3000).run_replicate(0, 3)

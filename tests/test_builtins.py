@@ -1,5 +1,5 @@
 """One meaning per builtin: every target, the reference and constant folding agree with the
-table (endocrine/backend/builtins.py) on the edge cases (NaN, infinities, -0.0, lo > hi)."""
+table (endocrine/lang/builtins.py) on the edge cases (NaN, infinities, -0.0, lo > hi)."""
 import itertools
 import math
 
@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 import endocrine
-from endocrine.analysis import IntervalEval, const_value
+from endocrine.lang.analysis import IntervalEval, const_value
 from endocrine.backend import registry
-from endocrine.backend.builtins import BUILTINS, fold_binary
-from endocrine.runtime import Messages
-from endocrine.targets import make_controller
+from endocrine.lang.builtins import BUILTINS, fold_binary
+from endocrine.backend.runtime import Messages
+from endocrine.backend.targets import make_controller
 
 SPECIAL = [-np.inf, -1000.0, -2.5, -1.0, -0.0, 0.0, 0.5, 1.0, 2.0, 1000.0, np.inf, np.nan]
 CALLS = {   # output name -> (builtin, arguments)
@@ -29,7 +29,7 @@ CONST_MODEL = "model edges_const\n" + "".join(f"param p{x} = 0\n" for x in "abc"
 
 def available_targets():
     out = []
-    for name in registry.names():
+    for name in registry.runnable():
         t = registry.get(name)
         why = t.missing() if t.missing else None
         out.append(pytest.param(name, marks=pytest.mark.skip(reason=why)) if why else name)
@@ -116,8 +116,8 @@ def test_power_in_constants_is_ieee():
 
 def test_the_table_is_what_the_front_end_knows():
     from typing import get_args
-    from endocrine import ir
-    from endocrine.resolve import FUNCTIONS
+    from endocrine.lang import ir
+    from endocrine.lang.resolve import FUNCTIONS
     assert set(BUILTINS) == set(get_args(ir.CallFn))
     assert set(BUILTINS) <= set(FUNCTIONS)
     m = endocrine.check_text("model k\ninput x: float in 2..3\nlet y = clamp(x, 10, 1)\n", "k.endo").model

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from endocrine.backend import c as C
 from endocrine.backend import lowering
-from endocrine.frontend import check_text
+from endocrine.lang.frontend import check_text
 
 HDR = "model big host foraging\ninput avoiding: bool\n"
 

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 import endocrine
-from endocrine.codegen_c import generate_c
-from endocrine.target_c import CFLAGS, c_compiler, resource_report
-from endocrine.verify import verify
+from endocrine.backend.c import generate_c
+from endocrine.backend.c_build import CFLAGS, c_compiler, resource_report
+from endocrine.backend.verify import verify
 from conftest import MODELS, ROOT, check_golden, every_model, run_cli
 
 CC = c_compiler()
@@ -199,7 +199,7 @@ def test_report_ops_grow_with_family_sizes_and_sizes_are_bounded():
 
 @needs_cc
 def test_robot_seed_in_c_equals_python(tmp_path):
-    from endocrine.runtime import robot_seeds
+    from endocrine.backend.runtime import robot_seeds
     m = endocrine.load_model(ROOT / "models/ch4/sleep.endo")
     seeds = [0, 1, 42, 2**32 - 1, 2**32 + 5, 2**63 + 12345]
     calls = "\n".join(f'    for (uint64_t i = 0; i < 5; ++i) printf("%llu\\n", (unsigned long long)'
@@ -225,9 +225,9 @@ int main(void) {{
 @needs_cc
 def test_check_inputs_makes_pythons_checks(tmp_path):
     m = endocrine.load_model(ROOT / "models/ch5/hibas.endo")
-    names = [s.name for s in endocrine.runtime.layout_of(m).X]
+    names = [s.name for s in endocrine.backend.runtime.layout_of(m).X]
     floor = names.index("floor") + 1
-    bool_in = next(k for k, s in enumerate(endocrine.runtime.layout_of(m).X) if s.dtype == "bool")
+    bool_in = next(k for k, s in enumerate(endocrine.backend.runtime.layout_of(m).X) if s.dtype == "bool")
     bname = names[bool_in]
     exe = compile_c(tmp_path, {"h.h": generate_c(m)[0]}, f'''#include "h.h"
 #include <stdio.h>

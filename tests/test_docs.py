@@ -3,7 +3,7 @@ import re
 import pytest
 from pathlib import Path
 
-from endocrine.diagnostics import CATALOG, Diagnostic, Span, render
+from endocrine.lang.diagnostics import CATALOG, Diagnostic, Span, render
 
 
 def test_every_code_documented():

@@ -25,7 +25,7 @@ def _trace(model, scenario, robots, ticks, seed, params=None):
 def _crowded(target, items=60):
     """Eight robots in a 4 m x 4 m box with a 1 m nest: far too few items delivered for the target
     (behind schedule), and crowded enough that the proximity ring (10 cm) fires."""
-    from endocrine.sim.experiment import scenario_with
+    from endocrine.lab.experiment import scenario_with
     return scenario_with("ch6/square", {"boundary.rect": [0.0, 0.0, 4.0, 4.0], "regions": [
         {"name": "nest", "kind": "nest", "rect": [0.0, 0.0, 4.0, 1.0]}],
         "items.count": items, "items.place": [[0.0, 1.0, 4.0, 4.0]], "robots.start": [0.2, 0.1, 3.8, 0.9],

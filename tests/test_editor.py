@@ -8,9 +8,9 @@ from pathlib import Path
 import pytest
 from pygments.token import Whitespace, Text
 
-from endocrine import lexer as L
-from endocrine.lexer import EndoLexer
-from endocrine.resolve import FUNCTIONS
+from endocrine.lang import lexer as L
+from endocrine.lang.lexer import EndoLexer
+from endocrine.lang.resolve import FUNCTIONS
 
 ROOT = Path(__file__).resolve().parents[1]
 VSCODE = ROOT / "editors" / "vscode"

@@ -9,7 +9,7 @@ import time
 
 import pytest
 
-from endocrine.sim.experiment import ExperimentError, Store, load, run_experiment, validate
+from endocrine.lab.experiment import ExperimentError, Store, load, run_experiment, validate
 from conftest import ROOT, run_cli
 
 EXP = """
@@ -85,7 +85,7 @@ def test_resume_after_kill(tmp_path):
     p = write(tmp_path, reps=6, ticks=2000)
     out = tmp_path / "out"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    cmd = [sys.executable, "-m", "endocrine.cli", "experiment", str(p), "--out", str(out)]
+    cmd = [sys.executable, "-m", "endocrine.lab.cli", "experiment", str(p), "--out", str(out)]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     db = out / "results.sqlite"
     deadline = time.time() + 240
@@ -171,7 +171,7 @@ def test_stopping_when_consistent_runs_fewer_replicates_and_is_deterministic(tmp
     """With a loose threshold (30% of the mean) energy is consistent early; with 5% the item
     count of these short runs is not and runs to the maximum; workers never change which
     replicates ran."""
-    from endocrine.sim.experiment import consistent
+    from endocrine.lab.experiment import consistent
     runs = {}
     thresholds = {"energy": 0.3, "items_delivered": 0.05}
     for metric in ("energy", "items_delivered"):

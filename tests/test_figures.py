@@ -41,9 +41,9 @@ def _trace_csv(path, states):
 
 def test_a_state_has_the_same_colour_in_the_graph_and_the_trace_plot(tmp_path, figures):
     import endocrine
-    from endocrine.drawing import draw
-    from endocrine.profiles import load_profile
-    from endocrine.sim.render import plot_trace_file
+    from endocrine.lang.drawing import draw
+    from endocrine.lang.profiles import load_profile
+    from endocrine.lab.render import plot_trace_file
     res = endocrine.check_file(SLEEP)
     draw(res.graph, tmp_path / "g.svg", "svg", model=res.model, sources=res.sources)
     # the trace meets 'rest' first and 'search' last: the colours must still be the model's
@@ -71,8 +71,8 @@ def test_a_state_has_the_same_colour_in_the_graph_and_the_trace_plot(tmp_path, f
 
 
 def test_trace_plot_units_and_legends(tmp_path, figures):
-    from endocrine.profiles import load_profile
-    from endocrine.sim.render import plot_trace_file
+    from endocrine.lang.profiles import load_profile
+    from endocrine.lab.render import plot_trace_file
     trace = tmp_path / "t.csv"
     _trace_csv(trace, ["search", "rest"])
     plot_trace_file(trace, tmp_path / "t.svg", states=SLEEP_STATES, profile=load_profile("foraging"),
@@ -88,7 +88,7 @@ def test_trace_plot_units_and_legends(tmp_path, figures):
 
 def test_graph_marks_the_initial_state_and_labels_guards(tmp_path, figures):
     import endocrine
-    from endocrine.drawing import draw, guard_labels, to_dot
+    from endocrine.lang.drawing import draw, guard_labels, to_dot
     res = endocrine.check_file(SLEEP)
     labels = guard_labels(res.model, res.sources)
     assert labels[("state:rest", "state:search")] == "1: sleep < hunger"
@@ -123,7 +123,7 @@ def test_check_style(tmp_path):
 def _database(path, cells, replicates=4, robots=(10,)):
     """A results database holding condition x robots x replicate rows with the given params and a
     metric that depends on them (no simulation: the store is written directly)."""
-    from endocrine.sim.experiment import Job, Store
+    from endocrine.lab.experiment import Job, Store
     store = Store(path)
     for name, params in cells:
         for n in robots:
@@ -301,7 +301,7 @@ def test_gif_render_has_a_legend_and_the_state_colours(tmp_path, monkeypatch):
 
 
 def test_the_viewer_uses_the_same_state_colours():
-    html = (ROOT / "endocrine" / "viewer.html").read_text()
+    html = (ROOT / "endocrine" / "lab" / "viewer.html").read_text()
     line = next(line for line in html.splitlines() if line.startswith("const PALETTE = ["))
     assert re.findall(r'"(#[0-9a-f]{6})"', line) == list(PALETTE)
 
@@ -310,9 +310,9 @@ def test_the_figure_modules_examples_run():
     """The docstring examples of the simulator's figure modules (sim/ is outside the doctest paths)."""
     import doctest
 
-    import endocrine.sim.plots
-    import endocrine.sim.render
-    for mod in (endocrine.sim.plots, endocrine.sim.render):
+    import endocrine.lab.plots
+    import endocrine.lab.render
+    for mod in (endocrine.lab.plots, endocrine.lab.render):
         res = doctest.testmod(mod)
         assert res.attempted > 0 and res.failed == 0, mod.__name__
 
@@ -348,7 +348,7 @@ def test_chapter6_amalgamation_graph_is_legible(tmp_path, figures):
     legend of node kinds and edges, the states' fills far apart."""
     import itertools
     import endocrine
-    from endocrine.drawing import STATE_ALPHA, disabled_transitions, draw, guard_labels, label_boxes
+    from endocrine.lang.drawing import STATE_ALPHA, disabled_transitions, draw, guard_labels, label_boxes
     res = endocrine.check_file(AMALGAMATION)
     off = disabled_transitions(res.model)
     assert ("carry", "search") in off and ("rest", "search") in off and len(off) == 3
@@ -362,7 +362,7 @@ def test_chapter6_amalgamation_graph_is_legible(tmp_path, figures):
     assert not any("..." in t for t in texts)                       # not truncated
     assert not any(re.search(r"\d: false\b", t) for t in texts)     # `when false` not drawn
     flat = " ".join(" ".join(t.split()) for t in texts)
-    from endocrine.drawing import _span_text
+    from endocrine.lang.drawing import _span_text
     for t in res.model.transitions:
         if (t.src, t.dst) not in off:
             assert " ".join(_span_text(t.guard.span, res.sources).split()) in flat
@@ -387,7 +387,7 @@ def test_trace_plot_colours_title_members_and_a_categorical_output(tmp_path, fig
     name); family members by their names; a categorical output (the area chosen) as bands."""
     import itertools
     import endocrine
-    from endocrine.sim.render import plot_trace_file
+    from endocrine.lab.render import plot_trace_file
     res = endocrine.check_file(ROOT / "models" / "ch5" / "hibas.endo")
     states = [s.name for s in res.model.states]
     trace = tmp_path / "trace_0.csv"
@@ -422,7 +422,7 @@ def test_gif_frames_show_pickups_headings_and_the_nest_inside_the_arena(tmp_path
     is clipped to the octagon (its corners lie outside the walls)."""
     import endocrine
     from matplotlib.path import Path as MPath
-    from endocrine.sim.render import draw_arena, gif_frames
+    from endocrine.lab.render import draw_arena, gif_frames
     from endocrine.sim.runner import Simulation
     from endocrine.sim.scenario import load
     ctl = endocrine.compile_model(SLEEP, checked=True)
@@ -455,8 +455,8 @@ def test_gif_frames_show_pickups_headings_and_the_nest_inside_the_arena(tmp_path
 
 
 def test_the_viewer_draws_hormones_in_the_line_colours():
-    from endocrine.sim.render import LINE_COLOURS
-    html = (ROOT / "endocrine" / "viewer.html").read_text()
+    from endocrine.lab.render import LINE_COLOURS
+    html = (ROOT / "endocrine" / "lab" / "viewer.html").read_text()
     line = next(line for line in html.splitlines() if line.startswith("const LINES = ["))
     assert re.findall(r'"(#[0-9a-f]{6})"', line) == list(LINE_COLOURS)
 

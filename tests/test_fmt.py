@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from endocrine.fmt import FormatError, _tokens, format_text
+from endocrine.lang.fmt import FormatError, _tokens, format_text
 from conftest import FIXTURES
 
 ROOT = Path(__file__).resolve().parents[1]

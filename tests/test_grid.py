@@ -38,7 +38,7 @@ def rows_of(db):
 @pytest.fixture(scope="module")
 def grid(tmp_path_factory):
     """The 2 x 2 grid (a model parameter x a scenario key), run with 1 and with 2 workers."""
-    from endocrine.sim.experiment import run_experiment
+    from endocrine.lab.experiment import run_experiment
     tmp = tmp_path_factory.mktemp("grid")
     p = tmp / "grid.toml"
     p.write_text(GRID)
@@ -78,7 +78,7 @@ def test_a_2x2_grid_runs_4_conditions_with_their_values(grid):
 
 
 def test_grid_numbers_do_not_depend_on_workers_and_resume_runs_nothing(grid):
-    from endocrine.sim.experiment import run_experiment
+    from endocrine.lab.experiment import run_experiment
     p, tmp, one, two = grid
     assert rows_of(tmp / "w1" / "results.sqlite") == rows_of(tmp / "w2" / "results.sqlite")
     again = run_experiment(p, tmp / "w2", workers=2)
@@ -88,7 +88,7 @@ def test_grid_numbers_do_not_depend_on_workers_and_resume_runs_nothing(grid):
 def test_an_interrupted_grid_resumes_to_the_same_database(grid, tmp_path):
     """Stopped after 3 of its 8 replicates (an exception in the write loop, as Ctrl-C raises),
     the rerun runs the 5 missing ones and the database equals the uninterrupted one."""
-    from endocrine.sim.experiment import run_experiment
+    from endocrine.lab.experiment import run_experiment
     p, tmp, _, _ = grid
     stored = []
 
@@ -140,7 +140,7 @@ def test_plot_sweep_facets_by_the_other_axis_and_where_picks(grid, tmp_path):
 
 # ---- validation (no simulation) --------------------------------------------------------------
 def _load(tmp_path, text):
-    from endocrine.sim.experiment import load
+    from endocrine.lab.experiment import load
     p = tmp_path / "e.toml"
     p.write_text(text)
     return load(p)
@@ -157,7 +157,7 @@ def _load(tmp_path, text):
     ('"robots.count" = [2]\n"set.robots.count" = [3]', "are the same scenario key"),
 ])
 def test_bad_grids_are_refused_with_file_line_and_key(tmp_path, axes, message):
-    from endocrine.sim.experiment import ExperimentError
+    from endocrine.lab.experiment import ExperimentError
     text = GRID.split("[grids.axes]")[0] + "[grids.axes]\n" + axes + "\n"
     with pytest.raises(ExperimentError, match=message) as e:
         _load(tmp_path, text)
@@ -165,7 +165,7 @@ def test_bad_grids_are_refused_with_file_line_and_key(tmp_path, axes, message):
 
 
 def test_a_sweep_is_still_a_one_axis_condition_family(tmp_path):
-    from endocrine.sim.experiment import jobs_of
+    from endocrine.lab.experiment import jobs_of
     exp, base = _load(tmp_path, GRID + f"""
 [[sweeps]]
 name = "s"
@@ -181,7 +181,7 @@ values = [2, 4]
 
 
 def test_grid_values_are_checked_against_the_scenario_and_the_model(tmp_path):
-    from endocrine.sim.experiment import validate
+    from endocrine.lab.experiment import validate
     exp, base = _load(tmp_path, GRID.replace('"robots.count" = [2, 3]', '"sensors.contact_range" = [0.1, -1]'))
     problems = validate(exp, base)
     assert problems == ["g[sensors.contact_range=-1]: scenario 'octagon': sensors.contact_range = -1: "
@@ -193,7 +193,7 @@ def test_grid_values_are_checked_against_the_scenario_and_the_model(tmp_path):
 
 
 def test_top_level_set_and_cli_set_apply_to_every_condition(tmp_path):
-    from endocrine.sim.experiment import ExperimentError, jobs_of, with_overrides
+    from endocrine.lab.experiment import ExperimentError, jobs_of, with_overrides
     exp, base = _load(tmp_path, 'set = { "sensors.camera" = 1.5, "items.count" = 7 }\n' + GRID)
     jobs = jobs_of(exp, base)
     assert all(dict(j.set)["sensors.camera"] == 1.5 and dict(j.set)["items.count"] == 7 for j in jobs)
@@ -275,7 +275,7 @@ def test_every_scenario_command_documents_set(command):
 # ---- plot --sweep with other axes (a database written directly, no simulation) -------------------
 def _database(path, cells, replicates=3):
     """cells: (condition, {param: value}, robots); the metric depends on every value."""
-    from endocrine.sim.experiment import Job, Store
+    from endocrine.lab.experiment import Job, Store
     store = Store(path)
     for name, params, n in cells:
         for k in range(replicates):
@@ -349,9 +349,9 @@ def test_a_plain_sweep_with_swarm_sizes_stays_one_panel(tmp_path, figures):
 
 
 def test_the_experiment_modules_examples_run():
-    """The docstring examples of sim/experiment.py (axis names, scenario_with's messages)."""
+    """The docstring examples of endocrine/lab/experiment.py (axis names, scenario_with's messages)."""
     import doctest
 
-    import endocrine.sim.experiment
-    res = doctest.testmod(endocrine.sim.experiment)
+    import endocrine.lab.experiment
+    res = doctest.testmod(endocrine.lab.experiment)
     assert res.attempted >= 5 and res.failed == 0

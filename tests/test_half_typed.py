@@ -7,8 +7,8 @@ import pytest
 
 import endocrine
 from endocrine import check_text
-from endocrine import parse as P
-from endocrine.source import Source
+from endocrine.lang import parse as P
+from endocrine.lang.source import Source
 
 ROOT = Path(__file__).resolve().parents[1]
 SLEEP = ROOT / "models" / "ch4" / "sleep.endo"

@@ -7,8 +7,10 @@ import sqlite3
 import numpy as np
 import pytest
 
-from endocrine import check_file, check_text, ir
-from endocrine.parse import MAX_DEPTH
+from endocrine import check_file, check_text
+
+from endocrine.lang import ir
+from endocrine.lang.parse import MAX_DEPTH
 from conftest import ROOT, run_cli, stable_model
 
 SLEEP = ROOT / "models" / "ch4" / "sleep.endo"
@@ -46,8 +48,8 @@ def test_too_deep_is_refused_by_check_with_a_location(kind):
 
 @pytest.mark.parametrize("kind", sorted(NESTED))
 def test_deepest_allowed_expression_passes_every_later_stage(kind):
-    from endocrine.codegen import generate
-    from endocrine.codegen_c import generate_c
+    from endocrine.backend.numba import generate
+    from endocrine.backend.c import generate_c
     res = check_text(HDR + f"let x = {NESTED[kind](MAX_DEPTH)}\noutput speed = x\n")
     assert res.ok, res.diagnostics
     assert ir.Model.model_validate_json(res.model.model_dump_json()) == res.model
@@ -297,7 +299,7 @@ def test_experiment_out_onto_a_file_is_refused(tmp_path):
 
 
 def test_second_experiment_on_one_out_refuses(tmp_path):
-    from endocrine.sim.experiment import ExperimentError, _claim
+    from endocrine.lab.experiment import ExperimentError, _claim
     out = tmp_path / "out"
     out.mkdir()
     held = _claim(out / "results.sqlite.lock")            # as if another run were going on
@@ -345,7 +347,7 @@ def test_nan_while_running_is_an_error_with_its_location(tmp_path):
 
 
 def test_verify_reports_nan():
-    from endocrine.verify import _diff, verify
+    from endocrine.backend.verify import _diff, verify
     assert _diff(np.array([np.nan, 1.0]), np.array([1.0, 1.0])) == np.inf
     assert _diff(np.array([np.nan, 1.0]), np.array([np.nan, 1.0])) == 0.0
     res = check_text(NAN_MODEL)

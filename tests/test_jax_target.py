@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 import endocrine
-from endocrine.verify import verify
+from endocrine.backend.verify import verify
 from conftest import MODELS, ROOT, run_cli
 
 jax = pytest.importorskip("jax", reason="JAX is not installed (pip install 'endocrine[jax]')")
@@ -57,7 +57,7 @@ def test_division_by_zero_and_checked_mode(tmp_path):
     p = tmp_path / "div.endo"
     p.write_text("model div host foraging\ninput demand: float\nlet ratio = if demand == 0 then 1 else 1 / demand\n"
                  "let other = 2 / (demand - 3)\noutput speed = clamp(ratio + other, 0, 50)\n")
-    ctl = endocrine.targets.make_controller(endocrine.check_file(p).model, "jax")
+    ctl = endocrine.backend.targets.make_controller(endocrine.check_file(p).model, "jax")
     st = ctl.init(3)
     out = ctl.step(st, {"demand": np.array([1.0, 0.0, 0.5])})           # the untaken branch would divide by 0
     np.testing.assert_allclose(out["speed"], [0.0, 1 / 3, 1.2])
@@ -66,7 +66,7 @@ def test_division_by_zero_and_checked_mode(tmp_path):
     q = tmp_path / "blowup.endo"
     q.write_text("model blowup host foraging\ninput demand: float\nlet boom = exp(demand * 10)\n"
                  "output speed = clamp(boom, 0, 50)\n")
-    ctl = endocrine.targets.make_controller(endocrine.check_file(q).model, "jax", checked=True)
+    ctl = endocrine.backend.targets.make_controller(endocrine.check_file(q).model, "jax", checked=True)
     st = ctl.init(3)
     with pytest.raises(endocrine.KernelError, match=r"blowup.endo:3:5: derived value 'boom' became infinite at tick 0 for robot 2"):
         ctl.step(st, {"demand": np.array([1.0, 2.0, 80.0])})

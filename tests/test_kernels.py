@@ -6,10 +6,10 @@ import pytest
 
 import endocrine
 from endocrine import KernelError, Messages, check_text, compile_model, load_model
-from endocrine.codegen import generate
-from endocrine.runtime import Controller
-from endocrine.targets import numba_module
-from endocrine.verify import verify
+from endocrine.backend.numba import generate
+from endocrine.backend.runtime import Controller
+from endocrine.backend.targets import numba_module
+from endocrine.backend.verify import verify
 from conftest import MODELS, ROOT, check_golden, every_model, run_cli
 
 FIXTURE_MODELS = sorted((ROOT / "tests/fixtures/check/valid").glob("*.endo"))
@@ -179,7 +179,7 @@ def test_division_by_zero_points_at_the_endo_line(tmp_path):
     assert [d.code for d in res.diagnostics] == ["E503"]       # the checker sees it ...
     m = res.model                                              # ... but a host can still run it
     for target in ("numba", "reference"):
-        ctl = endocrine.targets.make_controller(m, target)
+        ctl = endocrine.backend.targets.make_controller(m, target)
         st = ctl.init(2)
         with pytest.raises(ZeroDivisionError, match=r"div.endo:3:17: division by zero"):
             ctl.step(st, {"demand": np.array([1.0, 0.0])})
@@ -195,7 +195,7 @@ output speed = clamp(boom, 0, 50)
     for target in ("numba", "reference"):
         if target == "reference":
             continue
-        ctl = endocrine.targets.make_controller(res.model, target, checked=True)
+        ctl = endocrine.backend.targets.make_controller(res.model, target, checked=True)
         st = ctl.init(3)
         ctl.step(st, {"demand": np.array([1.0, 2.0, 3.0])})
         with pytest.raises(KernelError, match=r"blowup.endo:3:5: derived value 'boom' became infinite at tick 1 for robot 2"):
@@ -214,7 +214,7 @@ def test_batches_of_replicates_equal_separate_runs():
     for t in range(T):
         ctl.step(batch, {k: np.tile(v, R) for k, v in trace[t].items()})
     for k in range(R):
-        from endocrine.runtime import robot_seeds
+        from endocrine.backend.runtime import robot_seeds
         single = ctl.init(n, seed=9, families={"area": 3})
         single.I[-1] = robot_seeds(9, n, R)[k * n:(k + 1) * n]
         for t in range(T):
@@ -226,8 +226,8 @@ def test_batches_of_replicates_equal_separate_runs():
 
 
 def test_random_streams_are_uniform_and_shared_by_targets():
-    from endocrine.reference import uniform
-    seeds = endocrine.runtime.robot_seeds(1, 20000)
+    from endocrine.backend.reference import uniform
+    seeds = endocrine.backend.runtime.robot_seeds(1, 20000)
     u = uniform(seeds, 7, 3)
     assert 0 <= u.min() and u.max() < 1 and abs(u.mean() - 0.5) < 0.01
     mod, *_ = numba_module(load_model(ROOT / "tests/fixtures/check/valid/random_choice.endo"))

@@ -1,9 +1,9 @@
 """Tree-shape tests for the lowering stage: a grammar edit that changes what the
 Transformer receives must fail here, not silently downstream."""
-from endocrine import syntax as S
-from endocrine.lower import lower
-from endocrine.parse import parse
-from endocrine.source import Source
+from endocrine.lang import syntax as S
+from endocrine.lang.lower import lower
+from endocrine.lang.parse import parse
+from endocrine.lang.source import Source
 
 
 def module(text: str) -> S.Module:

@@ -14,7 +14,7 @@ import pytest
 
 pytest.importorskip("pygls", reason="the language server needs the 'lsp' extra (pygls)")
 
-from endocrine.resolve import FUNCTIONS  # noqa: E402
+from endocrine.lang.resolve import FUNCTIONS  # noqa: E402
 from lsp_client import LspProcess  # noqa: E402
 
 TIMEOUT = 60
@@ -389,7 +389,7 @@ def render_editor(text: str, diags: list[dict], hover_at: dict, hover_md: str, p
     import matplotlib
     from PIL import Image, ImageDraw, ImageFont
     from pygments.styles import get_style_by_name
-    from endocrine.lexer import EndoLexer
+    from endocrine.lang.lexer import EndoLexer
     fonts = Path(matplotlib.__file__).parent / "mpl-data" / "fonts" / "ttf"
     font = ImageFont.truetype(str(fonts / "DejaVuSansMono.ttf"), 15)
     small = ImageFont.truetype(str(fonts / "DejaVuSansMono.ttf"), 13)

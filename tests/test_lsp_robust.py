@@ -11,7 +11,7 @@ import pytest
 
 pytest.importorskip("pygls", reason="the language server needs the 'lsp' extra (pygls)")
 
-from endocrine.lsp import Workspace, completion_context  # noqa: E402
+from endocrine.lang.lsp import Workspace, completion_context  # noqa: E402
 from lsp_client import LspProcess  # noqa: E402
 
 TIMEOUT = 60

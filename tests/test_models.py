@@ -3,7 +3,9 @@ import json
 
 import pytest
 
-from endocrine import check_file, ir
+from endocrine import check_file
+
+from endocrine.lang import ir
 from conftest import MODELS, run_cli
 
 

@@ -12,7 +12,7 @@ import endocrine
 from endocrine.backend.c import generate_c
 from endocrine.backend.names import c_comment, c_string, cname
 from endocrine.backend.numba import generate
-from endocrine.verify import verify
+from endocrine.backend.verify import verify
 from conftest import MODELS, ROOT
 
 CC, CXX, CLANG = shutil.which("gcc") or shutil.which("cc"), shutil.which("g++"), shutil.which("clang")

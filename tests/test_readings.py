@@ -1,13 +1,13 @@
-"""Readings of the thesis' open points (models/CH/readings.toml, endocrine.sim.readings) and
+"""Readings of the thesis' open points (models/CH/readings.toml, endocrine.lab.readings) and
 `reproduce --readings`."""
 from pathlib import Path
 
 import pytest
 
 import endocrine
-from endocrine.sim import readings as R
-from endocrine.sim.experiment import Condition, Experiment, Store, run_study
-from endocrine.sim.reproduce import Study, analyse, run_readings
+from endocrine.lab import readings as R
+from endocrine.lab.experiment import Condition, Experiment, Store, run_study
+from endocrine.lab.reproduce import Study, analyse, run_readings
 from conftest import ROOT
 
 CHAPTERS = [p.parent.name for p in sorted((ROOT / "models").glob("ch*/readings.toml"))]

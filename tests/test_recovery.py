@@ -6,8 +6,8 @@ from pathlib import Path
 import pytest
 
 from endocrine import check_text
-from endocrine.parse import parse_recovering
-from endocrine.source import Source
+from endocrine.lang.parse import parse_recovering
+from endocrine.lang.source import Source
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = sorted((ROOT / "models").rglob("*.endo"))
@@ -69,7 +69,7 @@ def test_rest_of_a_damaged_model_still_checked():
 
 def test_language_server_features_on_damaged_models(tmp_path):
     """Every feature answers (or declines) on damaged text at any position, without raising."""
-    from endocrine.lsp import Workspace
+    from endocrine.lang.lsp import Workspace
     rng = random.Random(7)
     ws = Workspace([str(tmp_path)])
     for path in MODELS[::3]:

@@ -207,7 +207,7 @@ def test_an_experiment_refuses_a_bad_reporter_with_file_line_and_key(tmp_path):
 
 
 def test_an_experiment_without_reporters_is_stored_as_before(tmp_path):
-    from endocrine.sim.experiment import Experiment
+    from endocrine.lab.experiment import Experiment
     exp = Experiment.model_validate({"name": "x", "replicates": 1, "conditions": [
         {"name": "a", "model": SLEEP, "scenario": "ch4/octagon"}]})
     assert "reporters" not in exp.model_dump_json(by_alias=True, exclude={"reporters"})
@@ -319,7 +319,7 @@ def test_a_run_that_stops_early_keeps_its_last_reporter_values(tmp_path):
     """One robot starts in the nest carrying the only item: it deposits it in tick 0 and the run
     stops (stop = all_items). The one sample recorded holds tick 0's values (holding, at the
     nest, still in state home); the later samples repeat them, as the metrics do."""
-    from endocrine.api import set_reporters
+    from endocrine.lab.api import set_reporters
     from endocrine.sim.runner import Simulation
     from test_sim_behaviour import NEST_MODEL, compiled, placed, scene
     ctl = compiled(NEST_MODEL, tmp_path)

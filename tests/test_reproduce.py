@@ -5,7 +5,7 @@ import sqlite3
 import jsonschema
 import pytest
 
-from endocrine.sim.reproduce import RESULTS_SCHEMA
+from endocrine.lab.reproduce import RESULTS_SCHEMA
 from conftest import run_cli
 
 
@@ -76,7 +76,7 @@ def test_comparisons_never_cross_swarm_sizes_and_degenerate_ones_are_flagged(tmp
     """A comparison is only between the same swarm size; a missing partner is reported as
     missing; identical samples raise a flag and make `reproduce` exit 3."""
     import numpy as np
-    from endocrine.sim.reproduce import Study, analyse, result_flags
+    from endocrine.lab.reproduce import Study, analyse, result_flags
 
     class FakeStore:
         def __init__(self, rows):
@@ -107,7 +107,7 @@ def test_comparisons_never_cross_swarm_sizes_and_degenerate_ones_are_flagged(tmp
 def test_reproduce_ch3_quick_compares_system1_at_its_sweep_optimum(tmp_path):
     code, _, err = run_cli("reproduce", "ch3", "--quick", "--out", tmp_path)
     assert code in (0, 3), err
-    from endocrine.sim.reproduce import best_of_sweep
+    from endocrine.lab.reproduce import best_of_sweep
     best = best_of_sweep(tmp_path / "ch3" / "obstacles_th_b.sqlite", "Th_b", "mapped_points")
     con = sqlite3.connect(tmp_path / "ch3" / "obstacles.sqlite")
     params = {json.loads(p)["Th_b"] for (p,) in con.execute("SELECT params FROM replicates WHERE condition='system1'")}
@@ -121,7 +121,7 @@ def test_reproduce_ch3_quick_compares_system1_at_its_sweep_optimum(tmp_path):
 def test_best_of_sweep_and_sweep_alarms(tmp_path):
     """best_of_sweep takes the highest median (the smaller value on a tie); a sweep whose every
     point gives its baseline's samples, and a metric that never moves, are flagged."""
-    from endocrine.sim.reproduce import Study, analyse
+    from endocrine.lab.reproduce import Study, analyse
 
     class FakeStore:
         def __init__(self, rows, series):
@@ -143,7 +143,7 @@ def test_best_of_sweep_and_sweep_alarms(tmp_path):
 
 
 def test_flags_are_explained_only_where_a_known_cause_matches():
-    from endocrine.sim.reproduce import explain_flag
+    from endocrine.lab.reproduce import explain_flag
     f = "speed_square: speed=40 vs static=40 (food_per_energy, 20 robots): identical samples"
     assert "D (Eq. 6.2) is negative" in explain_flag("ch6", f, False)
     assert explain_flag("ch5", f, False) is None                 # another chapter: not this cause
@@ -157,7 +157,7 @@ def test_flags_are_explained_only_where_a_known_cause_matches():
 
 
 def test_a_tuned_timer_that_does_not_hold_beyond_its_trials_is_flagged(tmp_path):
-    from endocrine.sim.reproduce import chapter4
+    from endocrine.lab.reproduce import chapter4
     studies, _ = chapter4(True, None, tmp_path, 1)
     octagon = studies[0]
     (tmp_path / "tuned_timer_octagon_5.json").write_text(json.dumps({"fitness": 0.4}))
@@ -191,7 +191,7 @@ def test_report_only_reads_an_existing_reproduction(tmp_path, ch4_quick):
 def test_over_time_reports_the_first_significant_sample_and_the_peak(tmp_path):
     """Study.over_time (Chapter 5, issue 24 item 4): a and b are compared per sample with the
     end comparison's rank-sum test; here a pulls ahead from the third sample on."""
-    from endocrine.sim.reproduce import Study, over_time_lines
+    from endocrine.lab.reproduce import Study, over_time_lines
     ser = {("a", 14): [[{"tick": 100 * (i + 1), "m": k + (10 * i if i >= 2 else 0)} for i in range(5)]
                        for k in range(10)],
            ("b", 14): [[{"tick": 100 * (i + 1), "m": k} for i in range(5)] for k in range(10)]}
@@ -204,7 +204,7 @@ def test_over_time_reports_the_first_significant_sample_and_the_peak(tmp_path):
 
 def test_over_time_states_the_ticks_asked_for():
     """Study.at_ticks (Chapter 3's mapping near the start, Figure 3.9: tick 1000)."""
-    from endocrine.sim.reproduce import Study, over_time_lines
+    from endocrine.lab.reproduce import Study, over_time_lines
     ser = {("a", 10): [[{"tick": 100 * (i + 1), "m": k + (10 * i if i >= 2 else 0)} for i in range(5)]
                        for k in range(10)],
            ("b", 10): [[{"tick": 100 * (i + 1), "m": k} for i in range(5)] for k in range(10)]}

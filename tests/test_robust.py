@@ -14,7 +14,7 @@ import textwrap
 import pytest
 
 from conftest import ROOT, run_cli
-from endocrine.sim import experiment as X
+from endocrine.lab import experiment as X
 from endocrine.sim import scenario as S
 
 OCTAGON = (ROOT / "models" / "ch4" / "scenarios" / "octagon.toml").read_text()

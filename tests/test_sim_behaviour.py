@@ -42,7 +42,7 @@ def scene(**over) -> Scenario:
 @pytest.mark.parametrize("name", host.profile_names())
 def test_profiles_are_generated_from_the_host_declaration(name):
     """The profile the checker reads is the text sim/host.py generates (`python -m endocrine.sim.host --write`)."""
-    from endocrine.profiles import PROFILE_DIR, load_profile
+    from endocrine.lang.profiles import PROFILE_DIR, load_profile
     assert (PROFILE_DIR / f"{name}.toml").read_text() == host.profile_toml(name)
     prof = load_profile(name)
     offered = host.offers(name)

@@ -47,7 +47,7 @@ def test_compiling_is_said_only_when_compiling(tmp_path):
 def test_profiles_say_what_each_input_means():
     code, out, _ = run_cli("profiles")
     assert code == 0
-    from endocrine.profiles import available_profiles, load_profile
+    from endocrine.lang.profiles import available_profiles, load_profile
     for name in available_profiles():
         for k, v in {**load_profile(name).inputs, **load_profile(name).outputs}.items():
             assert v.doc, (name, k)                       # every one has a meaning to show

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 from scipy import stats as st
 
-from endocrine import stats
+from endocrine.lab import stats
 
 
 def test_rank_sum_is_scipys():

@@ -52,7 +52,7 @@ def test_tune_stops_early_when_the_best_stops_improving():
     import endocrine
     from endocrine.sim.runner import Simulation
     from endocrine.sim.scenario import load
-    from endocrine.sim.tune import tune
+    from endocrine.lab.tune import tune
     sim = Simulation(endocrine.compile_model("models/ch6/static_speed.endo"), load("ch6/square"), robots=4, ticks=200)
     full = tune(sim, {"static": (5.0, 50.0)}, population=4, generations=8, trials=1, seed=1,
                 objective="items_delivered")
@@ -75,7 +75,7 @@ def test_finalists_are_chosen_on_fresh_seeds():
     from endocrine.sim.engine import METRICS
     from endocrine.sim.runner import Simulation
     from endocrine.sim.scenario import load
-    from endocrine.sim.tune import tune
+    from endocrine.lab.tune import tune
     sim = Simulation(endocrine.compile_model("models/ch6/static_speed.endo"), load("ch6/square"), robots=4, ticks=300)
     plain = tune(sim, {"static": (5.0, 50.0)}, population=5, generations=2, trials=1, seed=2,
                  objective="items_delivered")

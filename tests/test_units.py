@@ -84,7 +84,7 @@ def test_seconds_and_ticks_give_identical_kernels():
     assert _kernel("decay over window s") == _kernel("decay relevance(window / 0.1, sat=H)")
     assert _kernel("decay over 6 s", tick="tick 0.01 s") == seconds
     assert seconds != _kernel("decay over 61 s")
-    from endocrine.analysis import const_value
+    from endocrine.lang.analysis import const_value
     res = _model("decay over 60 s")
     (h,) = res.model.hormones
     assert const_value(h.decay, {"H": 250.0, "window": 60.0}) == pytest.approx((1 / 250) ** (1 / 600), rel=1e-15)
@@ -150,6 +150,6 @@ def test_the_simulator_refuses_another_tick_length(tmp_path):
 
 
 def test_fmt_keeps_durations():
-    from endocrine.fmt import format_text
+    from endocrine.lang.fmt import format_text
     text = BASE.format(tick="tick 0.1 s", decay="decay over (window) s")
     assert "tick 0.1 s\n" in format_text(text) and "decay over (window) s" in format_text(text)

@@ -27,7 +27,7 @@ def ctl():
 def test_stepper_matches_run_replicate(ctl):
     """Tick by tick, the viewer's replicate is the simulator's: positions and states equal
     the paths `run_replicate` records with the same seed."""
-    from endocrine.viewer import Stepper
+    from endocrine.lab.viewer import Stepper
     from endocrine.sim.runner import Simulation
     from endocrine.sim.scenario import load
     sc = load("ch4/octagon")

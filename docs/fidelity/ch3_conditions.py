@@ -11,7 +11,7 @@ limits, and the random baseline.
 import sys
 
 import endocrine
-from endocrine.sim.experiment import scenario_with
+from endocrine.lab.experiment import scenario_with
 
 THROUGH = {"sensors.rab_occluded_by_robots": False}      # the rab_through_robots reading
 CONDITIONS = [("System 1, Th_b 100", "models/ch3/system1.endo", {"Th_b": 100}, {}),

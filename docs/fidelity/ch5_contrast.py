@@ -15,7 +15,7 @@ import numpy as np
 
 import endocrine
 from endocrine.sim.scenario import load
-from endocrine.stats import compare
+from endocrine.lab.stats import compare
 
 ROOT = Path(__file__).resolve().parents[2]
 

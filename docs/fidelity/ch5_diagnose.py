@@ -24,7 +24,7 @@ import numpy as np
 
 import endocrine
 from endocrine.sim import engine as E
-from endocrine.sim.experiment import scenario_with
+from endocrine.lab.experiment import scenario_with
 from endocrine.sim.runner import Simulation
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 
 import endocrine
-from endocrine.sim.experiment import scenario_with
-from endocrine.stats import compare
+from endocrine.lab.experiment import scenario_with
+from endocrine.lab.stats import compare
 
 ROOT = Path(__file__).resolve().parents[2]
 HIBAS = ROOT / "models/ch5/hibas.endo"

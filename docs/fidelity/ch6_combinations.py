@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 import endocrine
-from endocrine.sim.experiment import scenario_with
+from endocrine.lab.experiment import scenario_with
 
 ROOT = Path(__file__).resolve().parents[2]
 COMBOS = [("preference", "models/ch5/hibas.endo"), ("pref_sleep", "models/ch6/pref_sleep.endo"),

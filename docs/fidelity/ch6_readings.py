@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 import endocrine
-from endocrine.sim.experiment import scenario_with
+from endocrine.lab.experiment import scenario_with
 
 ROOT = Path(__file__).resolve().parents[2]
 READINGS = tomllib.loads((ROOT / "models/ch6/readings.toml").read_text())["reading"]

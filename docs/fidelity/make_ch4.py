@@ -117,7 +117,7 @@ def episodes(sim, r, params: dict | None = None) -> dict:
 
 
 def cmd_readings(args) -> None:
-    from endocrine.sim.experiment import scenario_with
+    from endocrine.lab.experiment import scenario_with
     rows = []
     readings = load_readings()
     if args.only:

@@ -21,7 +21,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import endocrine  # noqa: E402
-from endocrine.sim.experiment import scenario_with  # noqa: E402
+from endocrine.lab.experiment import scenario_with  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "tests"))

@@ -28,13 +28,15 @@ from __future__ import annotations
 
 import copy
 
-from .. import __version__, ir
-from .builtins import GOLDEN, INV_2_53, M1, M2, SHIFTS, SITE_MUL
-from .lowering import (Decl, DivGuard, Env, Lowering, Program, Rand, Set, Sym, lower, params_program, reads, to_float,
+from endocrine._version import __version__
+
+from endocrine.lang import ir
+from endocrine.lang.builtins import GOLDEN, INV_2_53, M1, M2, SHIFTS, SITE_MUL
+from endocrine.backend.lowering import (Decl, DivGuard, Env, Lowering, Program, Rand, Set, Sym, lower, params_program, reads, to_float,
                        walk, where)
-from .names import c_comment, c_macro_part, c_string, cname, py
-from .printer import Printer, indent, unwrap
-from .registry import Target
+from endocrine.backend.names import c_comment, c_macro_part, c_string, cname, py
+from endocrine.backend.printer import Printer, indent, unwrap
+
 
 CODEGEN_VERSION = "2"
 DEFAULT_FAMILY_SIZE = 3
@@ -224,7 +226,7 @@ class CPrinter(Printer):
     def helpers(self) -> list[str]:
         p = self.p
         return [
-            "/* the builtins that need more than an expression (endocrine/backend/builtins.py) */",
+            "/* the builtins that need more than an expression (endocrine/lang/builtins.py) */",
             f"static inline double {p}_min(double a, double b) {{ return b < a ? b : a; }}",
             f"static inline double {p}_max(double a, double b) {{ return b > a ? b : a; }}",
             f"static inline double {p}_clamp(double x, double lo, double hi) {{ return {p}_min({p}_max(x, lo), hi); }}",
@@ -241,7 +243,7 @@ class CPrinter(Printer):
         ] + seeding(p) + [""]
 
     def params_functions(self) -> list[str]:
-        from ..analysis import param_values
+        from endocrine.lang.analysis import param_values
         p, m = self.p, self.m
         defaults = param_values(m)
         body = [f"p->{cname(q.name)} = {self.float_lit(defaults[q.name])};  {self.comment(where(q.span))}"
@@ -334,7 +336,7 @@ def seeding(p: str) -> list[str]:
         "    v ^= *h; *h *= 0x931e8875u; v *= *h; v ^= v >> 16; return v;", "}",
         f"static inline uint32_t {p}_ss_mix(uint32_t x, uint32_t y) {{",
         "    uint32_t r = 0xca01f9ddu * x - 0x4973f715u * y; r ^= r >> 16; return r;", "}",
-        "/* robot i's seed in replicate k of a run with this seed (as endocrine.runtime.robot_seeds) */",
+        "/* robot i's seed in replicate k of a run with this seed (as endocrine.backend.runtime.robot_seeds) */",
         f"static inline uint64_t {p}_replicate_robot_seed(uint64_t seed, uint32_t k, uint64_t i) {{",
         "    uint32_t ent[5]; int n = 0, j, d;",
         "    uint32_t pool[4], h = 0x43b0d7e5u, hb = 0x8b51f9ddu, w[2];",
@@ -355,8 +357,8 @@ def seeding(p: str) -> list[str]:
 
 def generate_c(m: ir.Model) -> tuple[str, dict]:
     """(header, operations per tick and per received message at the default family sizes)."""
-    from .._gc import few_collections
-    from .lowering import count_ops
+    from endocrine._gc import few_collections
+    from endocrine.backend.lowering import count_ops
     with few_collections():
         lw = Lowering(m)
         fresh = copy.copy(lw)           # the model's layout, constants and order, computed once
@@ -369,18 +371,4 @@ def error_sites(m: ir.Model) -> list:
     """The spans of the error codes 1, 2, ... (step's divisions, then update_params')."""
     return list(lower(m).sites) + list(params_program(m)[1])
 
-
-def controller(m: ir.Model, params=None, checked: bool = False, families=None):
-    from ..target_c import c_controller
-    return c_controller(m, families, params)
-
-
-def _missing():
-    from ..target_c import c_compiler
-    return None if c_compiler() else "no C compiler found (set CC, or install gcc or clang)"
-
-
-TARGET = Target("c", "one dependency-free C99 header", controller, source=lambda m, checked=False: generate_c(m)[0],
-                output="file", suffix=".h", missing=_missing)
-
-__all__ = ["CPrinter", "TARGET", "cname", "c_type", "error_sites", "generate_c", "py", "walk"]
+__all__ = ["CPrinter", "cname", "c_type", "error_sites", "generate_c", "py", "walk"]

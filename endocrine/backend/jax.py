@@ -2,7 +2,7 @@
 
 The generated module defines ``make(families, off)``, which returns ``robot(tick, P, F, I, X,
 EPm, md, mb, valid)``: one robot's tick as a pure function of float64/int64 arrays (its column
-of the batch arrays of :mod:`endocrine.runtime`; ``EPm[j]`` the emitted fields of the sender of
+of the batch arrays of :mod:`endocrine.backend.runtime`; ``EPm[j]`` the emitted fields of the sender of
 its message slot ``j``, ``md``/``mb`` distance and bearing, ``valid`` which slots hold a
 message), returning ``(F, I, O, EN, err, chk)``: the new columns, the first division's error
 code (0 for none) and the checked-mode code. ``batch(robot)`` is it ``jax.vmap``-ed over robots
@@ -22,13 +22,15 @@ import threading
 
 import numpy as np
 
-from .. import __version__, ir
-from .builtins import GOLDEN, INV_2_53, M1, M2, SHIFTS, SITE_MUL
-from .lowering import Decl, DivGuard, Finite, If, Lit, MsgLoop, Program, Rand, Set, Sym, lower, walk, where
-from .names import py
-from .numba import ROW_PREFIX, NumbaPrinter
-from .printer import indent, unwrap
-from .registry import Target
+from endocrine._version import __version__
+
+from endocrine.lang import ir
+from endocrine.lang.builtins import GOLDEN, INV_2_53, M1, M2, SHIFTS, SITE_MUL
+from endocrine.backend.lowering import Decl, DivGuard, Finite, If, Lit, MsgLoop, Program, Rand, Set, Sym, lower, walk, where
+from endocrine.backend.names import py
+from endocrine.backend.numba import ROW_PREFIX, NumbaPrinter
+from endocrine.backend.printer import indent, unwrap
+from endocrine.backend.registry import Target
 
 CODEGEN_VERSION = "1"
 DTYPE = {"float": "jnp.float64", "bool": "jnp.bool_", "int": "jnp.int64"}
@@ -204,7 +206,7 @@ _LOCK = threading.RLock()
 def jax_module(m: ir.Model, checked: bool = False):
     """(module, source, program): the generated module, written to the kernel cache and imported."""
     import hashlib
-    from .cache import cache_dir
+    from endocrine.backend.cache import cache_dir
     source, prog = generate(m, checked)
     key = hashlib.sha256(source.encode()).hexdigest()[:24]
     with _LOCK:
@@ -265,7 +267,7 @@ class JaxKernel:
 
 
 def controller(m: ir.Model, params=None, checked: bool = False, families=None):
-    from ..runtime import Controller
+    from endocrine.backend.runtime import Controller
     k = JaxKernel(m, checked)
     return Controller(m, k, "jax", params, checked=checked, source=k.source, spans=k.prog.values)
 

@@ -18,7 +18,7 @@ needs a statement (a division, a short-circuit whose right side has statements, 
 is a statement before the expression that uses its result. Names are symbolic (:class:`Sym`):
 a printer decides how each kind is spelt (``h_hunger`` in Python, ``s->hunger`` in C).
 
->>> from endocrine.frontend import check_text
+>>> from endocrine.lang.frontend import check_text
 >>> m = check_text('''model m host foraging
 ... input demand: float
 ... output speed = 10 / demand''').model
@@ -33,9 +33,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Optional, Union
 
-from .. import ir
-from ..graph import build_graph, evaluation_order
-from ..runtime import Layout, hoisted_constants, is_param_only, layout_of, _strip_key
+from endocrine.lang import ir
+from endocrine.lang.graph import build_graph, evaluation_order
+from endocrine.backend.runtime import Layout, hoisted_constants, is_param_only, layout_of, _strip_key
 
 
 # ---- expressions ---------------------------------------------------------------------------

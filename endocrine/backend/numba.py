@@ -1,5 +1,5 @@
 """The Numba target: a readable Python module with one ``numba.njit`` kernel per model, printed
-from the shared lowering; the kernel has the batch signature of :mod:`endocrine.runtime` and is
+from the shared lowering; the kernel has the batch signature of :mod:`endocrine.backend.runtime` and is
 compiled eagerly with an explicit signature, so other njit code (the simulator's loop) can call
 it. The module is written to an on-disk cache keyed by a hash of the IR, the options and the
 versions of endocrine, Numba, NumPy and Python, and compiled with ``cache=True``: a second
@@ -17,13 +17,15 @@ import threading
 
 import numpy as np
 
-from .. import __version__, ir
-from .builtins import GOLDEN, INV_2_53, M1, M2, SHIFTS, SITE_MUL
-from .cache import cache_dir
-from .lowering import Decl, DivGuard, Finite, Rand, Sym, lower, where
-from .names import py
-from .printer import PythonPrinter, indent
-from .registry import Target
+from endocrine._version import __version__
+
+from endocrine.lang import ir
+from endocrine.lang.builtins import GOLDEN, INV_2_53, M1, M2, SHIFTS, SITE_MUL
+from endocrine.backend.cache import cache_dir
+from endocrine.backend.lowering import Decl, DivGuard, Finite, Rand, Sym, lower, where
+from endocrine.backend.names import py
+from endocrine.backend.printer import PythonPrinter, indent
+from endocrine.backend.registry import Target
 
 CODEGEN_VERSION = "2"
 
@@ -120,7 +122,7 @@ class NumbaPrinter(PythonPrinter):
 
 def _senders(body: list) -> set:
     """("field", message variable) for each message whose sender's fields the body reads."""
-    from .lowering import expr_nodes, walk
+    from endocrine.backend.lowering import expr_nodes, walk
     out = set()
     for st in walk(body):
         for attr in ("value", "cond"):
@@ -167,7 +169,7 @@ def numba_module(m: ir.Model, checked: bool = False):
         mod = sys.modules.get(name)
         if mod is None:
             if not _machine_code_cached(path):
-                from ..progress import status
+                from endocrine.progress import status
                 status(f"compiling {m.name} (first run of this model: a few seconds)")
             spec = importlib.util.spec_from_file_location(name, path)
             mod = importlib.util.module_from_spec(spec)
@@ -184,7 +186,7 @@ def _machine_code_cached(path) -> bool:
 
 
 def controller(m: ir.Model, params=None, checked: bool = False, families=None):
-    from ..runtime import Controller
+    from endocrine.backend.runtime import Controller
     mod, source, spans, _ = numba_module(m, checked)
     ctl = Controller(m, mod.step, "numba", params, checked=checked, source=source, spans=spans)
     ctl.module_path = mod.__file__

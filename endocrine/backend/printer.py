@@ -8,10 +8,10 @@ printer is in :mod:`.c`. Built-in functions are spelt from the table (:mod:`.bui
 """
 from __future__ import annotations
 
-from .builtins import BUILTINS
-from .lowering import Bin, Call, Cast, Comment, Cond, Decl, DivGuard, Finite, If, Lit, Loop, MsgLoop, Program, Rand, \
+from endocrine.lang.builtins import BUILTINS
+from endocrine.backend.lowering import Bin, Call, Cast, Comment, Cond, Decl, DivGuard, Finite, If, Lit, Loop, MsgLoop, Program, Rand, \
     Set, Sym, Un
-from .names import cname, py, py_comment
+from endocrine.backend.names import cname, py, py_comment
 
 INDENT = "    "
 

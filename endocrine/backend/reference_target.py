@@ -1,12 +1,12 @@
-"""The reference interpreter as a target (:mod:`endocrine.reference`): the meaning of a model."""
+"""The reference interpreter as a target (:mod:`endocrine.backend.reference`): the meaning of a model."""
 from __future__ import annotations
 
-from .registry import Target
+from endocrine.backend.registry import Target
 
 
 def controller(m, params=None, checked: bool = False, families=None):
-    from ..reference import Reference
-    from ..runtime import Controller
+    from endocrine.backend.reference import Reference
+    from endocrine.backend.runtime import Controller
     return Controller(m, Reference(m), "reference", params, checked=checked)
 
 

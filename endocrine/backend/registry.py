@@ -17,18 +17,22 @@ from typing import Callable, Optional
 GROUP = "endocrine.targets"
 # the targets endocrine itself ships (used when the package metadata is not installed)
 BUILTIN = {"reference": "endocrine.backend.reference_target:TARGET", "numba": "endocrine.backend.numba:TARGET",
-           "c": "endocrine.backend.c:TARGET", "jax": "endocrine.backend.jax:TARGET"}
+           "c": "endocrine.backend.c_build:TARGET", "jax": "endocrine.backend.jax:TARGET",
+           "argos": "endocrine.backend.argos:TARGET"}
 
 
 @dataclass(frozen=True)
 class Target:
     name: str
     description: str
-    controller: Callable                 # (model, params=None, checked=False, families=None) -> Controller
+    controller: Optional[Callable]       # (model, params=None, checked=False, families=None) -> Controller,
+                                         # or None for a target that only writes sources (argos)
     source: Optional[Callable] = None    # (model, checked=False) -> generated source text, for `compile`
     output: str = "file"                 # what `compile -o` writes: a file, or a directory
     suffix: str = ""                     # file name ending of the generated source
     missing: Optional[Callable] = None   # () -> None when usable, else why not (a missing extra)
+    write: Optional[Callable] = None     # (model, folder) -> the files written, for a target whose
+                                         # output is several files (output="dir"; argos)
 
 
 class UnknownTarget(ValueError):
@@ -69,4 +73,9 @@ def get(name: str) -> Target:
 
 def with_source() -> list[str]:
     """Targets that `endocrine compile` can write."""
-    return [n for n in names() if get(n).source is not None]
+    return [n for n in names() if get(n).source is not None or get(n).write is not None]
+
+
+def runnable() -> list[str]:
+    """Targets that give a :class:`~endocrine.Controller` (for `run`, `verify`, ``compile_model``)."""
+    return [n for n in names() if get(n).controller is not None]

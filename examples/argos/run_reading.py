@@ -122,7 +122,7 @@ def load_reading(spec: str) -> tuple[dict, dict, str]:
 
 
 def load_model(path: str):
-    from endocrine.frontend import check_file
+    from endocrine.lang.frontend import check_file
     if not Path(path).is_file():
         raise ReadingError(f"no such model file {path}")
     res = check_file(path)
@@ -156,8 +156,8 @@ def message_size(m, sizes: dict) -> int:
 def build_plugin(m, model_path: str, defines: dict, env: dict, jobs: int) -> tuple[Path, str]:
     """Generate the model's ARGoS plugin (only rewriting files that changed) and build it.
     Returns (library path without extension, controller tag)."""
-    from endocrine.codegen_c import cname
-    from endocrine.target_argos import write_argos
+    from endocrine.backend.c import cname
+    from endocrine.backend.argos import write_argos
     import tempfile
     text = Path(model_path).read_bytes()
     key = hashlib.sha256(text + json.dumps(defines, sort_keys=True).encode()).hexdigest()[:10]
@@ -324,7 +324,7 @@ def plan(args) -> dict:
         if k == 0:
             raise ReadingError(f"{exp}: model {m.name} has the family '{fam.name}' of areas, but the loop functions "
                                "(<foraging>) define no area0_rect")
-        from endocrine.codegen_c import cname
+        from endocrine.backend.c import cname
         defines[f"{cname(m.name).upper()}_{cname(fam.name).upper()}_SIZE"] = k
         sizes[fam.name] = k
     name = args.name or (reading if not args.param else

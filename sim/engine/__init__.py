@@ -13,12 +13,12 @@
 
 What the engine offers a model (inputs, outputs, behaviours) is declared in :mod:`endocrine.sim.host`.
 """
-from . import _cache  # noqa: F401  (first: where the engine's compiled code is cached)
-from ..host import BEHAVIOURS, HOST_INPUTS, HOST_OUTPUTS  # noqa: F401
-from .core import *  # noqa: F401,F403
-from .core import INT_SETTINGS, SETTINGS, Rep, Settings, World  # noqa: F401
-from .events import apply_events, place_robot  # noqa: F401
-from .metrics import METRICS, finished, record, record_point  # noqa: F401
-from .physics import free_spot, inside_arena, respawn_item, wheels_from_heading  # noqa: F401
-from .sensing import gather_inputs, messages, nearest_item, sense  # noqa: F401
-from .loop import act, run  # noqa: F401
+from endocrine.sim.engine import _cache  # noqa: F401  (first: where the engine's compiled code is cached)
+from endocrine.sim.host import BEHAVIOURS, HOST_INPUTS, HOST_OUTPUTS  # noqa: F401
+from endocrine.sim.engine.core import *  # noqa: F401,F403
+from endocrine.sim.engine.core import INT_SETTINGS, SETTINGS, Rep, Settings, World  # noqa: F401
+from endocrine.sim.engine.events import apply_events, place_robot  # noqa: F401
+from endocrine.sim.engine.metrics import METRICS, finished, record, record_point  # noqa: F401
+from endocrine.sim.engine.physics import free_spot, inside_arena, respawn_item, wheels_from_heading  # noqa: F401
+from endocrine.sim.engine.sensing import gather_inputs, messages, nearest_item, sense  # noqa: F401
+from endocrine.sim.engine.loop import act, run  # noqa: F401

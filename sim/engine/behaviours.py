@@ -20,7 +20,7 @@ import math
 
 from numba import njit
 
-from .core import O_LEFT, O_RIGHT, O_TARGET_AREA, in_nest, nest_depth, nest_target, rand, wrap
+from endocrine.sim.engine.core import O_LEFT, O_RIGHT, O_TARGET_AREA, in_nest, nest_depth, nest_target, rand, wrap
 
 HEADING, DIRECT = 0, 1
 #: what act() does for a behaviour after it returns (the behaviour functions are leaves)

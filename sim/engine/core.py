@@ -14,7 +14,7 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
-from ..host import BEHAVIOURS, HOST_INPUTS, HOST_OUTPUTS
+from endocrine.sim.host import BEHAVIOURS, HOST_INPUTS, HOST_OUTPUTS
 
 # host input rows, output slots, behaviour ids: the names of sim/host.py, in its order
 (I_AVOIDING, I_COLLISION, I_ITEM_VISIBLE, I_HOLDING, I_AT_NEST, I_DELIVERED, I_PICKED_UP, I_DEMAND,

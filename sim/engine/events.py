@@ -5,8 +5,8 @@ import math
 
 from numba import njit
 
-from .core import CT_ACTIVE, CT_ITEMS_DIRTY, CT_ITEMS_VERSION, rand
-from .physics import free_spot
+from endocrine.sim.engine.core import CT_ACTIVE, CT_ITEMS_DIRTY, CT_ITEMS_VERSION, rand
+from endocrine.sim.engine.physics import free_spot
 
 
 @njit(cache=True, nogil=True, error_model='numpy')

@@ -4,7 +4,7 @@
     figures) -> record
 
 The model's kernel arrives as a first-class function (Numba ``FunctionType`` of the kernel
-signature every target shares, :mod:`endocrine.runtime`), so this loop is compiled once, cached
+signature every target shares, :mod:`endocrine.backend.runtime`), so this loop is compiled once, cached
 on disk, and a new model costs only its own kernel.
 """
 from __future__ import annotations
@@ -15,15 +15,15 @@ import threading
 import numpy as np
 from numba import njit, typeof, types
 
-from .behaviours import (ACT_NONE, ACT_PICK_UP, ACT_RECORD, DIRECT, HEADING, approach_item, avoid, go_home,
+from endocrine.sim.engine.behaviours import (ACT_NONE, ACT_PICK_UP, ACT_RECORD, DIRECT, HEADING, approach_item, avoid, go_home,
                          go_to_area, hormone_steer, idle, random_walk, wall_follow)
-from .core import (B_APPROACH, B_AVOID, B_GO_HOME, B_GO_TO_AREA, B_IDLE, B_RANDOM_WALK, B_STEER, B_WALL_FOLLOW,
+from endocrine.sim.engine.core import (B_APPROACH, B_AVOID, B_GO_HOME, B_GO_TO_AREA, B_IDLE, B_RANDOM_WALK, B_STEER, B_WALL_FOLLOW,
                    O_SPEED, dist_to_nest, in_nest, region_in, wrap)
-from .energy import charge_in
-from .events import apply_events
-from .metrics import finished, record, record_point
-from .physics import deposit, free_in, pick_up, wheels
-from .sensing import area_demand, gather_inputs, sense
+from endocrine.sim.engine.energy import charge_in
+from endocrine.sim.engine.events import apply_events
+from endocrine.sim.engine.metrics import finished, record, record_point
+from endocrine.sim.engine.physics import deposit, free_in, pick_up, wheels
+from endocrine.sim.engine.sensing import area_demand, gather_inputs, sense
 
 
 @njit(cache=True, nogil=True, error_model='numpy')

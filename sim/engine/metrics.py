@@ -7,7 +7,7 @@ import math
 
 from numba import njit
 
-from .core import CT_ACTIVE, CT_DELIVERED, CT_NMAP, MAP_CELL, O_TARGET_AREA, region_at
+from endocrine.sim.engine.core import CT_ACTIVE, CT_DELIVERED, CT_NMAP, MAP_CELL, O_TARGET_AREA, region_at
 
 METRICS = ("tick", "items_delivered", "energy", "energy_efficiency", "food_per_energy", "target_pct",
            "mapped_points", "correct_pct")

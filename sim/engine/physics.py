@@ -7,7 +7,7 @@ import math
 
 from numba import njit
 
-from .core import CT_AREA_DELIVERED, CT_DELIVERED, CT_ITEMS_DIRTY, CT_ITEMS_VERSION, rand, region_at, seg_point
+from endocrine.sim.engine.core import CT_AREA_DELIVERED, CT_DELIVERED, CT_ITEMS_DIRTY, CT_ITEMS_VERSION, rand, region_at, seg_point
 
 NO_TURN, SOFT_TURN, HARD_TURN = 0, 1, 2
 

@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .core import (CT_ACTIVE, CT_AREA_DELIVERED, CT_DELIVERED, CT_DROPPED, CT_ITEMS_DIRTY, CT_ITEMS_VERSION, CT_NMSG, I_AT_NEST, I_AVOIDING,
+from endocrine.sim.engine.core import (CT_ACTIVE, CT_AREA_DELIVERED, CT_DELIVERED, CT_DROPPED, CT_ITEMS_DIRTY, CT_ITEMS_VERSION, CT_NMSG, I_AT_NEST, I_AVOIDING,
                    I_COLLISION, I_DELIVERED, I_DEMAND, I_FLOOR, I_HOLDING, I_IN_AREA, I_ITEM_VISIBLE, I_OBSTACLE,
                    I_PICKED_UP, I_SPEED_NOW, I_SWARM_SIZE, I_AREA_DEMAND, O_TARGET_AREA, build_grid, in_nest, region_in,
                    seg_point, segments_cross, wrap)
