@@ -1,9 +1,13 @@
 """What `endocrine reproduce all --readings` at full counts would simulate, study by study,
 without running it: the robot-ticks each study's protocol asks for (endocrine/lab/reproduce.py, read as
 it stands) and, for the studies marked `readings=True`, once more per reading of the chapter
-that applies to it (at most READING_REPLICATES replicates, as `run_readings` does).
+that applies to it (at most READING_REPLICATES replicates, at the points of the readings file's
+`[run]` table: what `reproduce.reading_plan` gives `run_readings`).
 
-    python benchmarks/reproduce_cost.py [RATE ...]      # e.g. ch3=1.3e6 ch5=1.2e6
+    python benchmarks/reproduce_cost.py [--full-sweep] [RATE ...]      # e.g. ch3=1.3e6 ch5=1.2e6
+
+`--full-sweep`: the readings at every point of the key studies' sweeps (`reproduce
+--readings-full-sweep`).
 
 Robot-ticks are the nominal ones: replicates x points x robots x ticks. Two things make a real
 run simulate less: points with a stopping rule (Chapters 3-5: at least 20 replicates, at most
@@ -68,6 +72,8 @@ def studies(ch: str):
 
 def main(argv):
     rates = dict(RATES)
+    full = "--full-sweep" in argv
+    argv = [a for a in argv if a != "--full-sweep"]
     for a in argv:
         k, v = a.split("=")
         rates[k] = float(v)
@@ -94,11 +100,9 @@ def main(argv):
                 lo, hi = _cost(exp)
                 rd, n = 0.0, 0
                 if st.readings:
-                    for r in rs:
-                        e = RD.applied(exp, r)
-                        if e is not None:
-                            rd += _cost(e, P.READING_REPLICATES)[1]
-                            n += 1
+                    for _, _, e in P.reading_plan(ch, [st], full):
+                        rd += _cost(e)[1]         # reading_plan capped its replicates
+                        n += 1
             t_lo, t_hi, t_rd = t_lo + lo, t_hi + hi, t_rd + rd
             print(f"| {ch} | {st.name} | {lo:.2e}-{hi:.2e} | {rd:.2e} | {n} |")
         total[ch] = (t_lo, t_hi, t_rd)

@@ -759,15 +759,17 @@ class ReproduceResult:
 
 def reproduce(chapter: str = "all", out="out/reproduce", quick: bool = False, replicates: int | None = None,
               workers: int = 1, scheduler: str | None = None, progress=None, wear: str = "run",
-              report_only: bool = False, readings: bool = False) -> ReproduceResult:
+              report_only: bool = False, readings: bool = False, readings_full_sweep: bool = False) -> ReproduceResult:
     """Run the thesis' protocols of a chapter (``"ch3"`` .. ``"ch6"``, or ``"all"``) and write
     ``report.md`` and ``results.json`` into ``out/<chapter>/`` (resumable). ``quick``: the
     small version for CI. ``progress``: a callback ``(n, total)`` (restarted for each study), or
     True for progress lines on stderr. ``wear``: ``"run"`` (Chapter 6's wear loss reached over the
     175 m a robot covers in a run) or ``"thesis"`` (over 1.75 km). ``report_only``: run nothing,
     report what ``out`` holds now (a partial or still-running reproduction). ``readings``: also
-    run the key studies under every reading of ``models/<ch>/readings.toml`` (a Readings table)."""
+    run the key studies under every reading of ``models/<ch>/readings.toml`` (a Readings table), at
+    the points its ``[run]`` table names; ``readings_full_sweep``: at every point of the protocol."""
     from endocrine.lab.experiment import ExperimentError, process_pool
+    from endocrine.lab.readings import ReadingsError
     from endocrine.lab.reproduce import run_chapter
     if wear not in ("run", "thesis"):
         raise EndocrineError(f"wear must be 'run' or 'thesis', got {wear!r}", usage=True)
@@ -788,9 +790,12 @@ def reproduce(chapter: str = "all", out="out/reproduce", quick: bool = False, re
                 cb = LineProgress(ch)
             try:
                 results[ch] = run_chapter(ch, Path(out), quick, replicates, workers, scheduler, cb or None,
-                                          wear=wear, pool=pool, report_only=report_only, readings=readings)
+                                          wear=wear, pool=pool, report_only=report_only, readings=readings,
+                                          readings_full_sweep=readings_full_sweep)
             except ExperimentError as e:
                 raise EndocrineError(str(e)) from None
+            except ReadingsError as e:
+                raise EndocrineError(str(e), usage=True) from None
     finally:
         if pool is not None:
             pool.shutdown()

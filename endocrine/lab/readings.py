@@ -12,11 +12,19 @@ is a set of model parameters and scenario keys, declared in ``models/<chapter>/r
     set = {}                  # scenario keys, dotted ({"demand.target_items" = 100})
     scenarios = []            # the scenarios it applies to ("ch6/square"); [] for all
 
+    [run]                     # optional: where the readings run (the default: every point)
+    points = { "set.demand.target_items" = [50, 100, 150] }   # swept parameter -> its values
+    why = "…which comparisons of the text these points are…"
+
 ``endocrine reproduce CH --readings`` runs the chapter's key studies (``Study.readings``) once
 more under every reading that is not the default, and the report gets a **Readings** table:
 each comparison's outcome per reading, side by side (docs/fidelity.md). A reading is applied
 only where it means something: a parameter to the models that declare it, a scenario key to
 the scenarios that have it; a reading that changes nothing in a study is not run there.
+Where the file has a ``[run]`` table, a key study's sweep over a parameter named in its
+``points`` runs the readings only at those of its points (the protocol's values that are also
+listed; the default reading's own run keeps every point); ``--readings-full-sweep`` runs them at
+every point.
 """
 from __future__ import annotations
 
@@ -58,9 +66,26 @@ class Reading(BaseModel):
         return v
 
 
+class RunAt(BaseModel):
+    """Where a chapter's readings run: for each swept parameter (a sweep's ``param``, e.g.
+    ``set.demand.target_items``) the points the readings run at."""
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    points: dict[str, list[Value]] = Field(min_length=1, max_length=16)
+    why: str = Field(min_length=1, max_length=4000)
+
+    @field_validator("points")
+    @classmethod
+    def _some(cls, v: dict) -> dict:
+        for k, xs in v.items():
+            if not xs:
+                raise ValueError(f"'{k}' lists no point (leave the key out to run every point)")
+        return v
+
+
 class Readings(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
     reading: list[Reading] = Field(min_length=1, max_length=64)
+    run: RunAt | None = None
 
     @field_validator("reading")
     @classmethod
@@ -83,13 +108,7 @@ def readings_path(chapter: str) -> Path:
     return models_dir() / chapter / "readings.toml"
 
 
-def load(path: Path) -> list[Reading]:
-    """The readings of one file, checked (a message naming the file and the key otherwise).
-
-    >>> rs = load(readings_path("ch3"))
-    >>> sum(r.default for r in rs)
-    1
-    """
+def _validated(path: Path) -> Readings:
     try:
         data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
     except OSError as e:
@@ -97,17 +116,67 @@ def load(path: Path) -> list[Reading]:
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
         raise ReadingsError(f"{path}: not valid TOML: {e}") from None
     try:
-        return list(Readings.model_validate(data).reading)
+        return Readings.model_validate(data)
     except ValidationError as e:
         err = e.errors()[0]
         loc = ".".join(str(p) for p in err["loc"])
         raise ReadingsError(f"{path}: {loc}: {err['msg']} (see the format in docs/fidelity.md)") from None
 
 
+def load(path: Path) -> list[Reading]:
+    """The readings of one file, checked (a message naming the file and the key otherwise).
+
+    >>> rs = load(readings_path("ch3"))
+    >>> sum(r.default for r in rs)
+    1
+    """
+    return list(_validated(path).reading)
+
+
 def of_chapter(chapter: str) -> list[Reading]:
     """The chapter's readings, [] where it has no readings file."""
     p = readings_path(chapter)
     return load(p) if p.is_file() else []
+
+
+def run_at(chapter: str) -> RunAt | None:
+    """The chapter's ``[run]`` table (where its readings run), None where it has none.
+
+    >>> run_at("ch6").points["set.demand.target_items"]
+    [50, 100, 150]
+    """
+    p = readings_path(chapter)
+    return _validated(p).run if p.is_file() else None
+
+
+def at_points(exp, run: RunAt | None, where: str = "readings"):
+    """``exp`` with each sweep over a parameter named in ``run.points`` cut to the protocol's
+    values that are also listed there (in the protocol's order); ``exp`` itself where ``run``
+    is None or names none of its sweeps. A sweep left with no point is an error naming ``where``
+    and the key: the readings would run none of it."""
+    if run is None:
+        return exp
+    sweeps, changed = [], False
+    for sw in exp.sweeps:
+        want = run.points.get(sw.param)
+        if want is None:
+            sweeps.append(sw)
+            continue
+        keep = [v for v in sw.points() if any(_same(v, w) for w in want)]
+        if not keep:
+            raise ReadingsError(f"{where}: run.points.{sw.param} = {want} names none of the points of sweep "
+                                f"'{sw.name}' ({', '.join(f'{v:g}' for v in sw.points())}); list some of them, or "
+                                "run the readings at every point (--readings-full-sweep)")
+        changed |= len(keep) != len(sw.points())
+        sweeps.append(sw.model_copy(update={"values": keep}))
+    return exp.model_copy(update={"sweeps": sweeps}) if changed else exp
+
+
+def _same(a, b) -> bool:
+    try:
+        return float(a) == float(b)
+    except (TypeError, ValueError):
+        return a == b
 
 
 @lru_cache(maxsize=256)

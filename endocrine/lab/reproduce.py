@@ -478,13 +478,15 @@ def chapter6(quick: bool, reps: int | None, wear: str = "run") -> tuple[list[Stu
 
 
 def run_chapter(ch: str, out: Path, quick: bool, reps: int | None, workers: int, scheduler=None, progress=None,
-                wear: str = "run", pool=None, report_only: bool = False, readings: bool = False) -> dict:
+                wear: str = "run", pool=None, report_only: bool = False, readings: bool = False,
+                readings_full_sweep: bool = False) -> dict:
     """Run (or resume) one chapter's studies and write its report.md and results.json.
     ``pool``: a process pool shared by every study (see :func:`endocrine.lab.experiment.process_pool`).
     ``report_only``: run nothing; report what the databases hold now (even while another
     process is still writing them), naming the studies that have no results yet.
     ``readings``: also run the chapter's key studies under every reading of its
-    ``models/<ch>/readings.toml`` (see :mod:`endocrine.lab.readings`) and add a Readings table."""
+    ``models/<ch>/readings.toml`` (see :mod:`endocrine.lab.readings`) and add a Readings table,
+    at the points its ``[run]`` table names (``readings_full_sweep``: at every point of the protocol)."""
     import time
     from endocrine._version import __version__
     t_start = time.perf_counter()
@@ -500,6 +502,8 @@ def run_chapter(ch: str, out: Path, quick: bool, reps: int | None, workers: int,
         studies, decisions = chapter6(quick, reps, wear)
     else:
         raise ValueError(f"unknown chapter '{ch}'")
+    if readings:        # a [run] table that names none of a key study's points: say so before anything runs
+        reading_plan(ch, studies, readings_full_sweep)
     comparisons, sections, robot_ticks, seconds = [], [], 0, 0.0
     study_flags: list[str] = []
     figdir = out / "figures"
@@ -538,7 +542,8 @@ def run_chapter(ch: str, out: Path, quick: bool, reps: int | None, workers: int,
     reading_section, reading_dbs, reading_results = [], [], {}
     if readings:
         rt, secs, reading_section, reading_dbs, reading_results = run_readings(
-            ch, studies, comparisons, out, workers, scheduler, progress, pool, report_only, study_flags)
+            ch, studies, comparisons, out, workers, scheduler, progress, pool, report_only, study_flags,
+            full_sweep=readings_full_sweep)
         robot_ticks += rt
         seconds += secs
     flags = sorted({f"{c['study']}: {c['a']} vs {c['b']} ({c['metric']}, {c['robots']} robots): {f}"
@@ -587,10 +592,41 @@ def run_chapter(ch: str, out: Path, quick: bool, reps: int | None, workers: int,
 READING_REPLICATES = 20
 
 
+def reading_plan(ch: str, studies: list, full_sweep: bool = False) -> list[tuple]:
+    """What ``--readings`` runs: (study, reading, the experiment) for every key study and every
+    reading of the chapter that is not the default and changes something in it, capped at
+    READING_REPLICATES and, unless ``full_sweep``, cut to the points of the readings file's
+    ``[run]`` table (:func:`endocrine.lab.readings.at_points`)."""
+    from endocrine.lab import readings as R
+    rs = R.of_chapter(ch)
+    run = None if full_sweep else R.run_at(ch)
+    where = str(R.readings_path(ch).relative_to(R.readings_path(ch).parents[2])) if rs else ch
+    plan = []
+    for r in rs:
+        if r.default:
+            continue
+        for st in studies:
+            if not st.readings or st.exp is None:
+                continue
+            exp = R.applied(st.exp, r)
+            if exp is None:
+                continue
+            exp = R.at_points(exp, run, where)
+            plan.append((st, r, exp.model_copy(update={"replicates": min(exp.replicates, READING_REPLICATES)})))
+    return plan
+
+
+def _sweep_labels(exp) -> set[str]:
+    """The condition names an experiment runs (its conditions, and each sweep's "name=value")."""
+    return {c.name for c in exp.conditions} | {f"{sw.name}={v:g}" for sw in exp.sweeps for v in sw.points()}
+
+
 def run_readings(ch: str, studies: list, comparisons: list, out: Path, workers: int, scheduler, progress, pool,
-                 report_only: bool, study_flags: list) -> tuple:
+                 report_only: bool, study_flags: list, full_sweep: bool = False) -> tuple:
     """Run the key studies of a chapter under each of its readings that is not the default;
-    (robot-ticks, seconds, the report's Readings section, the databases, the results)."""
+    (robot-ticks, seconds, the report's Readings section, the databases, the results).
+    ``full_sweep``: at every point of the protocol's sweeps, not only at the readings file's
+    ``[run]`` points."""
     from dataclasses import replace
 
     from endocrine.lab import readings as R
@@ -604,8 +640,15 @@ def run_readings(ch: str, studies: list, comparisons: list, out: Path, workers: 
               f"(`{R.readings_path(ch).relative_to(R.readings_path(ch).parents[2])}`); the key studies "
               f"({', '.join(st.name for st in key)}) ran once more under each reading that is not the default, "
               f"with at most {READING_REPLICATES} replicates per condition. The default is the reading the models "
-              "ship with, chosen by what the text says the dynamics are (docs/fidelity.md), not by its outcome.", "",
-              "| reading | about | the text | why |", "|---|---|---|---|"]
+              "ship with, chosen by what the text says the dynamics are (docs/fidelity.md), not by its outcome.", ""]
+    run = None if full_sweep else R.run_at(ch)
+    if run is not None:
+        pts = "; ".join(f"{k} = {', '.join(str(v) for v in vs)}" for k, vs in run.points.items())
+        lines += [f"The readings ran at these points of the key studies' sweeps only ({pts}; the readings file's "
+                  f"`[run]` table; `--readings-full-sweep` runs every point). Why these: {run.why}", ""]
+    elif full_sweep:
+        lines += ["The readings ran at every point of the key studies' sweeps (`--readings-full-sweep`).", ""]
+    lines += ["| reading | about | the text | why |", "|---|---|---|---|"]
     for r in rs:
         cell = (lambda x: x.replace("|", "\\|").replace("\n", " "))
         lines.append(f"| {'**' + r.name + '** (default)' if r.default else r.name} | {cell(r.about)} | "
@@ -613,15 +656,12 @@ def run_readings(ch: str, studies: list, comparisons: list, out: Path, workers: 
     lines.append("")
     folder = out / "readings"
     rt, secs, dbs, by_reading, results = 0, 0.0, [], {}, {}
+    plan = reading_plan(ch, studies, full_sweep)
     for r in rs:
         if r.default:
             continue
         cmps: list = []
-        for st in key:
-            exp = R.applied(st.exp, r)
-            if exp is None:
-                continue
-            exp = exp.model_copy(update={"replicates": min(exp.replicates, READING_REPLICATES)})
+        for st, _, exp in [p for p in plan if p[1] is r]:
             db = folder / f"{st.name}@{r.name}.sqlite"
             dbs.append(db)
             if report_only and not db.exists():
@@ -634,7 +674,10 @@ def run_readings(ch: str, studies: list, comparisons: list, out: Path, workers: 
                 secs += res["seconds"]
             figdir = folder / f"figures-{r.name}"
             figdir.mkdir(parents=True, exist_ok=True)
-            analyse(replace(st, exp=exp), Store(db, readonly=report_only), figdir, cmps, [])
+            # only the comparisons at the points run (a database may hold more, from a run at other points)
+            ran = _sweep_labels(exp)
+            analyse(replace(st, exp=exp, compare=[c for c in st.compare if c[0] in ran and c[1] in ran]),
+                    Store(db, readonly=report_only), figdir, cmps, [])
         by_reading[r.name] = cmps
         results[r.name] = cmps
         # a reading that moves nothing is a finding to question, as two identical conditions are

@@ -480,12 +480,17 @@ def stats(db, metric, as_json, consistency):
 @click.option("--readings", is_flag=True, help="also run the chapter's key studies under every reading of the "
                                                "thesis' open points (models/CH/readings.toml) and add a Readings "
                                                "table to the report")
+@click.option("--readings-full-sweep", is_flag=True, help="with --readings: run the readings at every point of the "
+                                                          "key studies' sweeps, not only at the points the readings "
+                                                          "file's [run] table names (Chapter 6: targets 50, 100, 150)")
 @_verbosity
 def reproduce(chapter, out, quick, replicates, workers, scheduler, allow_degenerate, thesis_wear, report_only,
-              readings):
+              readings, readings_full_sweep):
     """Run the thesis' protocols for a chapter (or all) and write report.md and results.json
     into OUT/<chapter>/. Resumable: running it again runs only what is missing."""
     from endocrine.lab.api import EndocrineError, reproduce as run_reproduce
+    if readings_full_sweep and not readings:
+        raise click.UsageError("--readings-full-sweep goes with --readings")
     chapters = ["ch3", "ch4", "ch5", "ch6"] if chapter == "all" else [chapter]
     t0 = time.perf_counter()
     total_rt = 0
@@ -495,7 +500,7 @@ def reproduce(chapter, out, quick, replicates, workers, scheduler, allow_degener
         try:
             res = run_reproduce(ch, Path(out), quick, replicates, workers, scheduler, progress,
                                 wear="thesis" if thesis_wear else "run", report_only=report_only,
-                                readings=readings).results[ch]
+                                readings=readings, readings_full_sweep=readings_full_sweep).results[ch]
         except EndocrineError as e:
             raise _click_error(e) from None
         except RUNTIME_ERRORS as e:
