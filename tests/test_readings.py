@@ -209,3 +209,12 @@ def test_full_sweep_without_readings_is_a_usage_error(tmp_path):
     from conftest import run_cli
     code, out, err = run_cli("reproduce", "ch6", "--readings-full-sweep", "--report-only", "--out", tmp_path / "o")
     assert code == 2 and "--readings-full-sweep goes with --readings" in err
+
+
+def test_a_run_table_naming_no_point_of_a_key_study_stops_reproduce_before_anything_runs(tmp_path, monkeypatch):
+    from endocrine.lab.api import EndocrineError
+    monkeypatch.setattr(R, "run_at", lambda ch: R.RunAt(points={"set.demand.target_items": [7]}, why="w"))
+    with pytest.raises(EndocrineError) as e:
+        endocrine.reproduce("ch6", out=tmp_path, quick=True, readings=True)
+    assert "run.points.set.demand.target_items = [7]" in str(e.value) and "--readings-full-sweep" in str(e.value)
+    assert not list(tmp_path.rglob("*.sqlite"))          # no study ran
