@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal, Optional, Union
 
-from pydantic import BaseModel, ConfigDict, Field, model_serializer
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_serializer
 
 from .diagnostics import Span
 
@@ -92,8 +92,14 @@ class IfElse(Node):
     type: str
 
 
-CallFn = Literal["min", "max", "clamp", "abs", "sign", "exp", "log", "sqrt", "floor",
-                 "relevance", "weight_for", "base_for", "random", "random_index", "in_state"]
+def _builtin(name: str) -> str:
+    from .backend.builtins import BUILTINS      # the one table of builtins (a new one needs nothing here)
+    if name not in BUILTINS:
+        raise ValueError(f"'{name}' is not a builtin; builtins are {', '.join(BUILTINS)}")
+    return name
+
+
+CallFn = Annotated[str, AfterValidator(_builtin)]     # a name in endocrine.backend.builtins.BUILTINS
 
 
 class Call(Node):
@@ -275,7 +281,9 @@ for _cls in (Ref, Field_, Unary, Binary, IfElse, Call, Reduce, Param, Term, Horm
 
 def json_schema() -> dict:
     """The published JSON schema of the IR."""
+    from .backend.builtins import BUILTINS
     schema = Model.model_json_schema()
+    schema["$defs"]["Call"]["properties"]["func"]["enum"] = list(BUILTINS)     # the table's names, as validated
     schema["$id"] = f"https://endocrine.dev/schema/ir-v{IR_VERSION}.json"
     schema["title"] = "endocrine IR"
     return schema

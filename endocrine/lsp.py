@@ -34,33 +34,11 @@ from .diagnostics import Diagnostic, Span, too_deep
 from .explain import _f
 from .fmt import KEYWORDS, FormatError, format_text
 from .source import MAX_BYTES
+from .backend.builtins import docs as builtin_docs
 from .resolve import BASIC_TYPES, FUNCTIONS, MESSAGE_META, Loader, Merged
 
-# ---- builtins ------------------------------------------------------------------------------
-SIGNATURES: dict[str, tuple[str, str]] = {
-    "relevance": ("relevance(n, sat, fin=1)", "the decay that brings a hormone from sat down to fin "
-                  "in n ticks: (fin/sat)^(1/n) (thesis Eq. 3.4)"),
-    "weight_for": ("weight_for(sat, decay, max_stimulus)", "the weight at which a constant maximal "
-                   "stimulus just saturates: sat*(1-decay)/max_stimulus (Eq. 4.5)"),
-    "base_for": ("base_for(settle, decay)", "the base that makes a hormone settle at `settle`: "
-                 "settle*(1-decay)"),
-    "min": ("min(a, b, ...)  |  min(EXPR for v in SET, default=V)", "the smallest value"),
-    "max": ("max(a, b, ...)  |  max(EXPR for v in SET, default=V)", "the largest value"),
-    "clamp": ("clamp(x, low, high)", "x limited to low..high"),
-    "abs": ("abs(x)", "absolute value"), "sign": ("sign(x)", "-1, 0 or 1"),
-    "exp": ("exp(x)", "e to the x"), "log": ("log(x)", "natural logarithm"),
-    "sqrt": ("sqrt(x)", "square root"), "floor": ("floor(x)", "the largest whole number <= x"),
-    "sum": ("sum(EXPR for v in SET [where COND])", "the sum over received messages or a family"),
-    "count": ("count(v in SET [where COND])", "how many messages or members pass"),
-    "any": ("any(v in SET where COND)  |  any(COND for v in SET)", "some message or member passes"),
-    "all": ("all(COND for v in SET)", "every message or member passes"),
-    "argmax": ("argmax(EXPR for a in FAMILY)  |  argmax(NAME)", "the member with the largest value"),
-    "argmin": ("argmin(EXPR for a in FAMILY)  |  argmin(NAME)", "the member with the smallest value"),
-    "prev": ("prev(x)  |  prev(x[i])", "the previous tick's value of a hormone, derived value or memory"),
-    "in_state": ("in_state(S)", "the state machine is in S (at the start of the tick)"),
-    "random": ("random()", "uniform on [0, 1); a deterministic stream per robot, tick and call site"),
-    "random_index": ("random_index(FAMILY)", "a uniform member of FAMILY"),
-}
+# builtins: their signatures and docs come from the one table (endocrine/backend/builtins.py),
+# through builtin_docs(): name -> (signature, doc), asked each time (a builtin may be registered later)
 RENAMABLE = {"hormone", "param", "let", "memory", "state"}
 DEBOUNCE_S = 0.3        # diagnostics wait for a pause this long in the edits
 UINTEGER_MAX = 2 ** 31 - 1
@@ -146,7 +124,7 @@ def occurrences(module: S.Module) -> list[Occ]:
             else:
                 expr(e.base, shadow)
         elif isinstance(e, S.Call):
-            if e.func in SIGNATURES:
+            if e.func in builtin_docs():
                 ref("func", e.func, e.func_span)
             for a in e.args:
                 if e.func == "in_state" and isinstance(a, S.Name):
@@ -542,7 +520,7 @@ class Workspace:
             return None
         o, target = hit
         if o.ns == "func":
-            sig, doc = SIGNATURES[o.name]
+            sig, doc = builtin_docs()[o.name]
             return f"```endo\n{sig}\n```\n{doc}", o.span
         if o.ns == "import":
             return f"module `{o.name}`", o.span
@@ -759,7 +737,7 @@ class Workspace:
             for n, spec in prof.inputs.items():
                 if m is None or n not in m.names:
                     add(n, "input", f"host input: {spec.type} (declare it: input {n}: {spec.type})", spec.doc)
-        for f, (sig, doc) in SIGNATURES.items():
+        for f, (sig, doc) in builtin_docs().items():
             add(f, "function", sig, doc, f)
         keywords(_OPERAND_WORDS | ({"received"} if ctx == "operand-in-call" else set()))
         return items
@@ -781,8 +759,9 @@ class Workspace:
                     if ch == "[":
                         return None
                     m = re.search(r"([A-Za-z_]\w*)\s*$", before[:i])
-                    if m and m.group(1) in SIGNATURES:
-                        sig, doc = SIGNATURES[m.group(1)]
+                    docs = builtin_docs()
+                    if m and m.group(1) in docs:
+                        sig, doc = docs[m.group(1)]
                         return sig, doc, commas
                     return None
                 depth -= 1

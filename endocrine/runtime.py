@@ -31,8 +31,8 @@ import numpy as np
 
 from . import ir
 from .analysis import const_value, param_values
-from .backend.builtins import PURE, robot_seed
-from .backend.builtins import mix64 as _mix64  # noqa: F401  (sim.runner seeds replicates with it)
+from .backend.builtins import PURE
+from .backend.builtins import replicate_seed, robot_seeds  # noqa: F401  (public: the one seed derivation)
 from .diagnostics import did_you_mean
 
 PARAM_ONLY_FUNCS = PURE
@@ -256,16 +256,7 @@ def check_family_size(m: ir.Model, family: str, k) -> int:
     return int(k)
 
 
-# ---- seeds and random numbers --------------------------------------------------------------
-def robot_seeds(seed: int, n_robots: int, replicates: int = 1) -> np.ndarray:
-    """Per-robot stream seeds: replicate k gets numpy SeedSequence(seed, spawn_key=(k,)), and
-    robot i of it a seed derived from that and i; independent of batching and order."""
-    out = np.empty(replicates * n_robots, dtype=np.int64)
-    for k in range(replicates):
-        base = int(np.random.SeedSequence(seed, spawn_key=(k,)).generate_state(1, dtype=np.uint64)[0])
-        for i in range(n_robots):
-            out[k * n_robots + i] = robot_seed(base, i)
-    return out
+# robot seeds: replicate_seed and robot_seeds (imported above from .backend.builtins, the one derivation)
 
 
 # ---- per-batch state ---------------------------------------------------------------------

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from endocrine.ir import reads_messages
-from endocrine.runtime import Controller, _mix64
+from endocrine.runtime import Controller, replicate_seed, robot_seeds
 from . import engine as E
 from .scenario import Scenario, point_in_polygon
 
@@ -40,19 +40,9 @@ def engine_is_compiled() -> bool:
     return d.is_dir() and any(d.glob("loop._run-*.nbi"))
 
 
-def replicate_seed(seed: int, k: int) -> int:
-    """The replicate's own stream: numpy SeedSequence(seed, spawn_key=(k,))."""
-    return int(np.random.SeedSequence(seed, spawn_key=(k,)).generate_state(1, dtype=np.uint64)[0])
-
-
 def robot_seeds_for(seed: int, n: int, k: int) -> np.ndarray:
-    """Controller seeds of replicate k's robots; equal to ``runtime.robot_seeds(seed, n, R)``'s k-th block."""
-    base = replicate_seed(seed, k)
-    out = np.empty(n, dtype=np.int64)
-    for i in range(n):
-        v = _mix64(base ^ _mix64(i + 0x9E3779B97F4A7C15))
-        out[i] = v - (1 << 64) if v >= (1 << 63) else v
-    return out
+    """Controller seeds of replicate k's robots (``endocrine.runtime.robot_seeds``, the one derivation)."""
+    return robot_seeds(seed, n, 1, first=k)
 
 
 #: the largest swarm whose robot-to-robot lines of sight are shared through an n x n table

@@ -29,7 +29,7 @@ from __future__ import annotations
 import copy
 
 from .. import __version__, ir
-from .builtins import GOLDEN, INV_2_53, M1, M2, SHIFTS, SITE_MUL
+from .builtins import GOLDEN, SEEDSEQ
 from .lowering import (Decl, DivGuard, Env, Lowering, Program, Rand, Set, Sym, lower, params_program, reads, to_float,
                        walk, where)
 from .names import c_comment, c_macro_part, c_string, cname, py
@@ -38,7 +38,7 @@ from .registry import Target
 
 CODEGEN_VERSION = "2"
 DEFAULT_FAMILY_SIZE = 3
-CTYPE = {"float": "double", "bool": "int", "int": "int"}
+CTYPE = {"float": "double", "bool": "int", "int": "int", "u64": "uint64_t"}
 
 
 def c_type(t: str) -> str:
@@ -55,7 +55,6 @@ class CPrinter(Printer):
         self._lowering = lowering       # a fresh Lowering of this model, for constants (see _constants)
         self.p = cname(self.m.name)
         self.P = self.p.upper()
-        self.helper_prefix = self.p
         self.code_base = 0          # error codes: step's division sites first, then update_params'
 
     def _constants(self) -> Lowering:
@@ -73,6 +72,35 @@ class CPrinter(Printer):
     family_size = K
 
     # -- syntax --
+    CT = {"float": "double", "u64": "uint64_t", "i64": "int64_t", "int": "int"}
+
+    def helper_name(self, name):
+        return f"{self.p}_{name}"
+
+    def libm(self, name):
+        return name                     # <math.h>
+
+    def function(self, name, params, ret, lines, value):
+        head = f"static inline {self.CT[ret]} {name}({', '.join(f'{self.CT[t]} {n}' for t, n in params)})"
+        if not lines or all(line.startswith("/*") for line in lines):
+            return [f"{head} {{ return {value}; }}" + (f"  {lines[0]}" if lines else "")]
+        return [head + " {"] + indent(lines + [f"return {value};"]) + ["}"]
+
+    def u64(self, v):
+        return f"UINT64_C(0x{v:X})"
+
+    def shift(self, v):
+        return str(v)
+
+    def to_u64(self, x):
+        return f"(uint64_t){x}"
+
+    def seed_to_u64(self, x):
+        return x                        # the state's seed is a uint64_t
+
+    def u64_to_float(self, x):
+        return f"(double)({x})"
+
     def not_(self, x):
         return f"(!{x})"
 
@@ -223,20 +251,13 @@ class CPrinter(Printer):
 
     def helpers(self) -> list[str]:
         p = self.p
-        return [
-            "/* the builtins that need more than an expression (endocrine/backend/builtins.py) */",
-            f"static inline double {p}_min(double a, double b) {{ return b < a ? b : a; }}",
-            f"static inline double {p}_max(double a, double b) {{ return b > a ? b : a; }}",
-            f"static inline double {p}_clamp(double x, double lo, double hi) {{ return {p}_min({p}_max(x, lo), hi); }}",
-            f"static inline double {p}_sign(double x) {{ return x > 0 ? 1.0 : (x < 0 ? -1.0 : (x == 0 ? 0.0 : x)); }}",
-            "/* counter-based random numbers (splitmix64): the same on every target */",
-            f"static inline uint64_t {p}_mix64(uint64_t z) {{",
-            f"    z = (z ^ (z >> {SHIFTS[0]})) * UINT64_C(0x{M1:X});",
-            f"    z = (z ^ (z >> {SHIFTS[1]})) * UINT64_C(0x{M2:X});",
-            f"    return z ^ (z >> {SHIFTS[2]});", "}",
-            f"static inline double {p}_uniform(uint64_t seed, int64_t tick, int site) {{",
-            f"    uint64_t key = (uint64_t)tick * UINT64_C(0x{GOLDEN:X}) + (uint64_t)site * UINT64_C(0x{SITE_MUL:X});",
-            f"    return (double)({p}_mix64(seed ^ {p}_mix64(key)) >> 11) * {INV_2_53};", "}",
+        out = ["/* the builtins with a body, printed from the table (endocrine/backend/builtins.py) */"]
+        for f in self.builtin_helpers():
+            out += f
+        out.append("/* counter-based random numbers (splitmix64): the same on every target */")
+        for f in self.random_helpers():
+            out += f
+        return out + [
             f"static inline int {p}_rand_index(double u, int k) {{ int i = (int)(u * k); return i < k - 1 ? i : k - 1; }}",
         ] + seeding(p) + [""]
 
@@ -327,25 +348,29 @@ class CPrinter(Printer):
 
 
 def seeding(p: str) -> list[str]:
-    """numpy's SeedSequence(seed, spawn_key=(k,)).generate_state(1, uint64), then the robot's
-    mix: robot i of replicate k gets the seed Python's ``init(n, seed, replicates)`` gives it."""
+    """:func:`endocrine.backend.builtins.robot_seeds` in C: numpy's SeedSequence(seed,
+    spawn_key=(k,)).generate_state(1, uint64) (its constants: :data:`.builtins.SEEDSEQ`), then
+    the robot's mix: robot i of replicate k gets the seed Python's ``init(n, seed, replicates)``
+    gives it (tests/test_c_target.py compares them)."""
+    q = SEEDSEQ
+    x = lambda name: f"0x{q[name]:08x}u"
     return [
         f"static inline uint32_t {p}_ss_hashmix(uint32_t v, uint32_t *h) {{",
-        "    v ^= *h; *h *= 0x931e8875u; v *= *h; v ^= v >> 16; return v;", "}",
+        f"    v ^= *h; *h *= {x('MULT_A')}; v *= *h; v ^= v >> {q['XSHIFT']}; return v;", "}",
         f"static inline uint32_t {p}_ss_mix(uint32_t x, uint32_t y) {{",
-        "    uint32_t r = 0xca01f9ddu * x - 0x4973f715u * y; r ^= r >> 16; return r;", "}",
+        f"    uint32_t r = {x('MIX_MULT_L')} * x - {x('MIX_MULT_R')} * y; r ^= r >> {q['XSHIFT']}; return r;", "}",
         "/* robot i's seed in replicate k of a run with this seed (as endocrine.runtime.robot_seeds) */",
         f"static inline uint64_t {p}_replicate_robot_seed(uint64_t seed, uint32_t k, uint64_t i) {{",
         "    uint32_t ent[5]; int n = 0, j, d;",
-        "    uint32_t pool[4], h = 0x43b0d7e5u, hb = 0x8b51f9ddu, w[2];",
+        f"    uint32_t pool[4], h = {x('INIT_A')}, hb = {x('INIT_B')}, w[2];",
         "    ent[n++] = (uint32_t)seed;",
         "    if (seed >> 32) ent[n++] = (uint32_t)(seed >> 32);",
         "    while (n < 4) ent[n++] = 0;   /* a spawn key pads the entropy to the pool size */",
         "    ent[n++] = k;",
-        "    for (j = 0; j < 4; ++j) pool[j] = {p}_ss_hashmix(ent[j], &h);".replace("{p}", p),
-        "    for (j = 0; j < 4; ++j) for (d = 0; d < 4; ++d) if (j != d) pool[d] = {p}_ss_mix(pool[d], {p}_ss_hashmix(pool[j], &h));".replace("{p}", p),
-        "    for (j = 4; j < n; ++j) for (d = 0; d < 4; ++d) pool[d] = {p}_ss_mix(pool[d], {p}_ss_hashmix(ent[j], &h));".replace("{p}", p),
-        "    for (j = 0; j < 2; ++j) { uint32_t v = pool[j] ^ hb; hb *= 0x58f38dedu; v *= hb; v ^= v >> 16; w[j] = v; }",
+        f"    for (j = 0; j < 4; ++j) pool[j] = {p}_ss_hashmix(ent[j], &h);",
+        f"    for (j = 0; j < 4; ++j) for (d = 0; d < 4; ++d) if (j != d) pool[d] = {p}_ss_mix(pool[d], {p}_ss_hashmix(pool[j], &h));",
+        f"    for (j = 4; j < n; ++j) for (d = 0; d < 4; ++d) pool[d] = {p}_ss_mix(pool[d], {p}_ss_hashmix(ent[j], &h));",
+        f"    for (j = 0; j < 2; ++j) {{ uint32_t v = pool[j] ^ hb; hb *= {x('MULT_B')}; v *= hb; v ^= v >> {q['XSHIFT']}; w[j] = v; }}",
         f"    return {p}_mix64(((uint64_t)w[1] << 32 | w[0]) ^ {p}_mix64(i + UINT64_C(0x{GOLDEN:X})));",
         "}",
         "/* robot i's seed, as Python's init(n_robots, seed=seed) gives it */",

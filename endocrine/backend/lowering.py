@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 from typing import Optional, Union
 
 from .. import ir
+from .builtins import BUILTINS
 from ..graph import build_graph, evaluation_order
 from ..runtime import Layout, hoisted_constants, is_param_only, layout_of, _strip_key
 
@@ -392,7 +393,7 @@ class Lowering:
             s, x = self.ex(a, env)
             stmts += s
             args.append(num(x))
-        if f in ("min", "max"):
+        if BUILTINS[f].variadic:                 # min, max: left to right, two at a time
             out = args[0]
             for b in args[1:]:
                 out = Call(f, (out, b))

@@ -4,11 +4,18 @@
 few hooks for syntax (operators, literals, blocks, comments) and for the spelling of each kind
 of name; a target overrides only those (as Brian2's renderers and sqlglot's generators do).
 :class:`PythonPrinter` is Python's syntax (the Numba and JAX targets build on it); the C
-printer is in :mod:`.c`. Built-in functions are spelt from the table (:mod:`.builtins`).
+printer is in :mod:`.c`.
+
+Built-in functions come from the table (:mod:`.builtins`) and nothing here or in a target names
+one: a library function prints as the target's spelling of that C99 function
+(:meth:`Printer.libm`), a builtin with a body as a call of a helper function that
+:meth:`Printer.builtin_helpers` prints from the body; :meth:`Printer.random_helpers` prints
+splitmix64 from its steps and constants. A target gives syntax only (function definitions,
+uint64 literals and casts).
 """
 from __future__ import annotations
 
-from .builtins import BUILTINS
+from .builtins import BUILTINS, GOLDEN, INV_2_53, MIX64_STEPS, SITE_MUL, UNIFORM_SHIFT, with_body
 from .lowering import Bin, Call, Cast, Comment, Cond, Decl, DivGuard, Finite, If, Lit, Loop, MsgLoop, Program, Rand, \
     Set, Sym, Un
 from .names import cname, py, py_comment
@@ -38,8 +45,7 @@ def indent(lines: list[str], n: int = 1) -> list[str]:
 
 
 class Printer:
-    target = ""                      # the name of its spellings in the builtins table
-    helper_prefix = ""               # {p} in those spellings
+    target = ""                      # the target's name
     OPS = {"+": "+", "-": "-", "*": "*", "/": "/", "**": "**", "<": "<", "<=": "<=", ">": ">", ">=": ">=",
            "==": "==", "!=": "!="}
 
@@ -85,7 +91,62 @@ class Printer:
         return f"({a} ** {b})"
 
     def e_call(self, e: Call) -> str:
-        return BUILTINS[e.func].spell[self.target].format(*(self.expr(a) for a in e.args), p=self.helper_prefix)
+        b = BUILTINS[e.func]
+        args = ", ".join(self.expr(a) for a in e.args)
+        if b.libm is not None:
+            return f"{self.libm(b.libm)}({args})"
+        return f"{self.helper_name(b.name)}({args})"
+
+    # ---- the builtins' helper functions and the random numbers, from the table ----
+    def builtin_helpers(self) -> list[list[str]]:
+        """One function definition per builtin with a body (in the table's order)."""
+        out = []
+        for b in with_body():
+            body = self.expr(b.expression())
+            out.append(self.function(self.helper_name(b.name), [("float", p) for p in b.params], "float",
+                                     [self.comment(f"{b.name}: {b.doc}")], unwrap(body)))
+        return out
+
+    def random_helpers(self) -> list[list[str]]:
+        """splitmix64's finaliser (from :data:`.builtins.MIX64_STEPS`) and the counter-based
+        uniform number of a robot's seed, a tick and a call site."""
+        mix = self.helper_name("mix64")
+        steps = [self.statement(f"z = z ^ (z >> {self.shift(v)})" if op == "xorshift" else f"z = z * {self.u64(v)}")
+                 for op, v in MIX64_STEPS]
+        key = f"{self.to_u64('tick')} * {self.u64(GOLDEN)} + {self.to_u64('site')} * {self.u64(SITE_MUL)}"
+        word = f"{mix}({self.seed_to_u64('seed')} ^ {mix}(key)) >> {self.shift(UNIFORM_SHIFT)}"
+        return [self.function(mix, [("u64", "z")], "u64", steps, "z"),
+                self.function(self.helper_name("uniform"), [("u64", "seed"), ("i64", "tick"), ("int", "site")], "float",
+                              [self.comment("counter-based: the same numbers for a robot, tick and call site on every target"),
+                               self.statement(self.declare("key", "u64") + f" = {key}")],
+                              f"{self.u64_to_float(word)} * {INV_2_53}")]
+
+    # syntax of the helpers (every target gives these)
+    def helper_name(self, name: str) -> str:
+        return f"_{name}"
+
+    def libm(self, name: str) -> str:
+        """The target's name of the C99 math function ``name``."""
+        raise NotImplementedError
+
+    def function(self, name: str, params: list[tuple[str, str]], ret: str, lines: list[str], value: str) -> list[str]:
+        """A function definition: params (type, name) with types float | u64 | i64 | int."""
+        raise NotImplementedError
+
+    def u64(self, v: int) -> str:
+        raise NotImplementedError
+
+    def shift(self, v: int) -> str:
+        return self.u64(v)
+
+    def to_u64(self, x: str) -> str:
+        raise NotImplementedError
+
+    def seed_to_u64(self, x: str) -> str:
+        return self.to_u64(x)
+
+    def u64_to_float(self, x: str) -> str:
+        raise NotImplementedError
 
     def e_cast(self, e: Cast) -> str:
         x = self.expr(e.x)
@@ -96,7 +157,7 @@ class Printer:
         return self.bool_to_float(x) if e.x.type == "bool" else self.int_to_float(x)
 
     # how each kind of name is spelt: a format over the fields of _Fields (or a sym_<kind> method)
-    SYMS = {"loop": "k{name}", "st0": "st0", "st1": "st1", "fired": "fired"}
+    SYMS = {"loop": "k{name}", "st0": "st0", "st1": "st1", "fired": "fired", "arg": "{name}"}
 
     def e_sym(self, e: Sym) -> str:
         spell = self.SYMS.get(e.kind)
@@ -237,3 +298,22 @@ class PythonPrinter(Printer):
 
     def s_decl(self, s: Decl) -> list[str]:
         return []       # Python needs no declarations; family arrays are scratch (see the targets)
+
+    # -- helpers --
+    U64 = "np.uint64"                # the uint64 constructor (JAX: jnp.uint64)
+    LIBM = "np."                     # the C99 math functions: NumPy's ufuncs of the same names (IEEE)
+
+    def libm(self, name: str) -> str:
+        return self.LIBM + name
+
+    def function(self, name, params, ret, lines, value):
+        return [f"def {name}({', '.join(p for _, p in params)}):"] + indent(lines + [f"return {value}"])
+
+    def u64(self, v: int) -> str:
+        return f"{self.U64}({v})" if v < 256 else f"{self.U64}(0x{v:X})"
+
+    def to_u64(self, x: str) -> str:
+        return f"{self.U64}({x})"
+
+    def u64_to_float(self, x: str) -> str:
+        return f"float({x})"
