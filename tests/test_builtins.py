@@ -167,7 +167,9 @@ DOCUMENTED = [
 def _same_bits(a: float, b: float) -> bool:
     if math.isnan(b):
         return math.isnan(a)
-    return a == b and math.copysign(1.0, a) == math.copysign(1.0, b) or abs(a - b) <= 1e-14 * abs(b)
+    if a == b:
+        return math.copysign(1.0, a) == math.copysign(1.0, b)      # -0.0 is not 0.0
+    return abs(a - b) <= 1e-14 * abs(b)
 
 
 @pytest.mark.parametrize("target", available_targets())
