@@ -14,6 +14,7 @@ import pytest
 
 pytest.importorskip("pygls", reason="the language server needs the 'lsp' extra (pygls)")
 
+from endocrine.backend.builtins import BUILTINS  # noqa: E402
 from endocrine.resolve import FUNCTIONS  # noqa: E402
 from lsp_client import LspProcess  # noqa: E402
 
@@ -219,7 +220,7 @@ def test_hover(server):
     server.notify("textDocument/didChange", {"textDocument": {"uri": u, "version": 2},
                                              "contentChanges": [{"text": text}]})
     h = server.result("textDocument/hover", {"textDocument": {"uri": u}, "position": pos(text, "relevance")})
-    assert "relevance(n, sat, fin=1)" in h["contents"]["value"]
+    assert h["contents"]["value"] == f"```endo\nrelevance(n, sat, fin=1)\n```\n{BUILTINS['relevance'].doc}"   # the table's
     # an input whose type differs from nothing: a float input with unit and range
     text2 = "model q host foraging\ninput speed_now: float\nlet v = speed_now\n"
     qu = open_doc(server, server.root / "q.endo", text2)
@@ -262,6 +263,8 @@ def test_completion(server):
     for f in FUNCTIONS:                                                        # builtins with signatures
         assert f in items and "(" in items[f]["detail"], f
     assert items["weight_for"]["detail"] == "weight_for(sat, decay, max_stimulus)"
+    for f, b in BUILTINS.items():                                              # signature and doc from the table
+        assert items[f]["detail"] == b.signature and b.doc in str(items[f].get("documentation")), f
     # after 'input ', the host's inputs not yet declared, with their type
     text = MAIN + "input "
     server.notify("textDocument/didChange", {"textDocument": {"uri": u, "version": 2}, "contentChanges": [{"text": text}]})
