@@ -358,6 +358,15 @@ def mix64(z: int) -> int:
     return int(mix64_array(np.array([z & MASK64], dtype=np.uint64))[0])
 
 
+def rand_index_body(u, k):
+    """``random_index``'s member from a uniform ``u`` and the family's size ``k`` (an int), as
+    every target prints it: ``min(floor(u * k), k - 1)`` (``u >= 0``: truncation is floor)."""
+    L = _lw()
+    i = L.Cast("int", L.Bin("*", u, L.Cast("float", k), "float"))
+    last = L.Bin("-", k, L.Lit(1, "int"), "int")
+    return L.Cond(L.Bin("<", i, last, "bool"), i, last, "int")
+
+
 def uniform(seed: np.ndarray, tick: int, site: int) -> np.ndarray:
     """The random number of robots (by their int64 seeds) at a tick and call site, in [0, 1):
     ``(mix64(seed ^ mix64(tick * GOLDEN + site * SITE_MUL)) >> 11) / 2**53``."""

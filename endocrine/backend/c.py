@@ -30,7 +30,7 @@ import copy
 
 from .. import __version__, ir
 from .builtins import GOLDEN, SEEDSEQ
-from .lowering import (Decl, DivGuard, Env, Lowering, Program, Rand, Set, Sym, lower, params_program, reads, to_float,
+from .lowering import (Decl, DivGuard, Env, Lowering, Program, Set, Sym, lower, params_program, reads, to_float,
                        walk, where)
 from .names import c_comment, c_macro_part, c_string, cname, py
 from .printer import Printer, indent, unwrap
@@ -154,9 +154,8 @@ class CPrinter(Printer):
         member = f"prev_{e.name}" if e.slot == "prevlet" else cname(e.name)
         return f"s->{member}{self.index(e)}"
 
-    def e_rand(self, e: Rand):
-        u = f"{self.p}_uniform(s->seed, tick, {e.site})"
-        return u if e.family is None else f"{self.p}_rand_index({u}, {self.K(e.family)})"
+    def seed(self):
+        return "s->seed"
 
     # -- statements --
     def s_decl(self, s: Decl):
@@ -257,9 +256,7 @@ class CPrinter(Printer):
         out.append("/* counter-based random numbers (splitmix64): the same on every target */")
         for f in self.random_helpers():
             out += f
-        return out + [
-            f"static inline int {p}_rand_index(double u, int k) {{ int i = (int)(u * k); return i < k - 1 ? i : k - 1; }}",
-        ] + seeding(p) + [""]
+        return out + seeding(p) + [""]
 
     def params_functions(self) -> list[str]:
         from ..analysis import param_values

@@ -26,7 +26,7 @@ import threading
 import numpy as np
 
 from .. import __version__, ir
-from .lowering import Decl, DivGuard, Finite, If, Lit, MsgLoop, Program, Rand, Set, Sym, lower, walk, where
+from .lowering import Decl, DivGuard, Finite, If, Lit, MsgLoop, Program, Set, Sym, lower, walk, where
 from .names import py
 from .numba import ROW_PREFIX, NumbaPrinter, prelude
 from .printer import indent, unwrap
@@ -90,12 +90,8 @@ class JaxPrinter(NumbaPrinter):
     def to_int(self, x):
         return f"jnp.asarray({x}).astype(jnp.int64)"
 
-    def e_rand(self, e: Rand):
-        u = f"_uniform(I[r_seed], tick, {e.site})"
-        if e.family is None:
-            return u
-        K = self.family_size(e.family)
-        return f"jnp.minimum(jnp.floor({u} * {K}).astype(jnp.int64), {K} - 1)"
+    def seed(self):
+        return "I[r_seed]"
 
     # -- statements under a predicate --
     def guarded(self, new: str, old: str) -> str:

@@ -19,7 +19,7 @@ import numpy as np
 
 from .. import __version__, ir
 from .cache import cache_dir
-from .lowering import Decl, DivGuard, Finite, Rand, Sym, lower, where
+from .lowering import Decl, DivGuard, Finite, Sym, lower, where
 from .names import py
 from .printer import PythonPrinter, indent
 from .registry import Target
@@ -58,12 +58,8 @@ class NumbaPrinter(PythonPrinter):
         sender = [f"_s{j.name} = ms[{v}]"] if ("field", j.name) in _senders(body) else []
         return f"for {v} in range(mo[r], mo[r + 1])", sender
 
-    def e_rand(self, e: Rand) -> str:
-        u = f"_uniform(I[r_seed, r], tick, {e.site})"
-        if e.family is None:
-            return u
-        K = self.family_size(e.family)
-        return f"min(int({u} * {K}), {K} - 1)"
+    def seed(self) -> str:
+        return "I[r_seed, r]"
 
     def s_divguard(self, s: DivGuard):
         sp = self.prog.sites[s.site]

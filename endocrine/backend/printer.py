@@ -15,7 +15,7 @@ uint64 literals and casts).
 """
 from __future__ import annotations
 
-from .builtins import BUILTINS, GOLDEN, INV_2_53, MIX64_STEPS, SITE_MUL, UNIFORM_SHIFT, with_body
+from .builtins import BUILTINS, GOLDEN, INV_2_53, MIX64_STEPS, SITE_MUL, UNIFORM_SHIFT, rand_index_body, with_body
 from .lowering import Bin, Call, Cast, Comment, Cond, Decl, DivGuard, Finite, If, Lit, Loop, MsgLoop, Program, Rand, \
     Set, Sym, Un
 from .names import cname, py, py_comment
@@ -108,8 +108,8 @@ class Printer:
         return out
 
     def random_helpers(self) -> list[list[str]]:
-        """splitmix64's finaliser (from :data:`.builtins.MIX64_STEPS`) and the counter-based
-        uniform number of a robot's seed, a tick and a call site."""
+        """splitmix64's finaliser (from :data:`.builtins.MIX64_STEPS`), the counter-based
+        uniform number of a robot's seed, a tick and a call site, and random_index's member."""
         mix = self.helper_name("mix64")
         steps = [self.statement(f"z = z ^ (z >> {self.shift(v)})" if op == "xorshift" else f"z = z * {self.u64(v)}")
                  for op, v in MIX64_STEPS]
@@ -119,7 +119,18 @@ class Printer:
                 self.function(self.helper_name("uniform"), [("u64", "seed"), ("i64", "tick"), ("int", "site")], "float",
                               [self.comment("counter-based: the same numbers for a robot, tick and call site on every target"),
                                self.statement(self.declare("key", "u64") + f" = {key}")],
-                              f"{self.u64_to_float(word)} * {INV_2_53}")]
+                              f"{self.u64_to_float(word)} * {INV_2_53}"),
+                self.function(self.helper_name("rand_index"), [("float", "u"), ("int", "k")], "int",
+                              [self.comment(f"random_index: {BUILTINS['random_index'].doc}")],
+                              unwrap(self.expr(rand_index_body(Sym("arg", "u"), Sym("arg", "k", type="int")))))]
+
+    def e_rand(self, e: Rand) -> str:
+        u = f"{self.helper_name('uniform')}({self.seed()}, tick, {e.site})"
+        return u if e.family is None else f"{self.helper_name('rand_index')}({u}, {self.family_size(e.family)})"
+
+    def seed(self) -> str:
+        """The robot's seed in the tick."""
+        raise NotImplementedError
 
     # syntax of the helpers (every target gives these)
     def helper_name(self, name: str) -> str:
@@ -225,8 +236,6 @@ class Printer:
     def s_finite(self, s: Finite) -> list[str]:
         return []
 
-    def e_rand(self, e: Rand) -> str:
-        raise NotImplementedError
 
 
 class _Fields(dict):
