@@ -304,3 +304,24 @@ def test_one_robot_seed_derivation():
             assert replicate_seed(seed, k) == base
             assert [int(v) & (2**64 - 1) for v in block] == [mix64(base ^ mix64(i + 0x9E3779B97F4A7C15)) for i in range(6)]
     assert (robot_seeds(3, 5, 2, first=1) == robot_seeds(3, 5, 3)[5:]).all()
+
+
+# ---- the random numbers: every target's splitmix64 against the NumPy one ----------------------
+@pytest.mark.parametrize("target", available_targets(compiled=True))
+def test_random_numbers_on_every_target_at_extreme_seeds_and_ticks(target):
+    """random() printed from the steps and constants (builtins.MIX64_STEPS), compiled and run,
+    against builtins.uniform (NumPy, the same steps): seeds at the int64 extremes, huge ticks."""
+    from endocrine.backend.builtins import uniform
+    m = endocrine.check_text("model rnd\noutput u = random()\noutput v = random()\n", "rnd.endo").model
+    ctl = make_controller(m, target)
+    seeds = np.array([0, 1, -1, 2**63 - 1, -2**63, 0x9E3779B97F4A7C15 - 2**64, 12345678901234567], dtype=np.int64)
+    for tick in (0, 1, 2**31 + 7, 2**53 + 1, 2**62 + 3):
+        st = ctl.init(len(seeds))
+        st.I[int(st.off[ctl.layout.I[-1].index])] = seeds
+        st.tick = tick
+        O = np.zeros((len(ctl.layout.O), len(seeds)))
+        ctl.raw_step(st, np.zeros((0, len(seeds))), O, Messages.none(len(seeds)))
+        for s in ctl.layout.O:
+            site = next(o.expr.site for o in m.outputs if o.name == s.name)
+            assert (O[s.index] == uniform(seeds, tick, site)).all(), (target, tick, s.name)
+        assert (O[0] != O[1]).all() and ((O >= 0) & (O < 1)).all()
