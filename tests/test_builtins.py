@@ -292,7 +292,7 @@ def test_every_builtin_hovers_with_its_doc_from_the_table(tmp_path):
 def test_one_robot_seed_derivation():
     from endocrine.backend.builtins import mix64, replicate_seed as rs
     from endocrine.runtime import replicate_seed, robot_seeds
-    from sim.runner import robot_seeds_for
+    from endocrine.sim.runner import robot_seeds_for
     assert replicate_seed is rs
     for seed in (0, 7, 2**32 + 5, 2**63 + 12345):
         every = robot_seeds(seed, 6, 4)
