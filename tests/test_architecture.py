@@ -28,6 +28,12 @@ def layer_table(text: str) -> tuple[dict[str, str], dict[str, set[str]]]:
     return where, allowed
 
 
+def exceptions(text: str) -> set[tuple[str, str]]:
+    """The (importer, imported) pairs the doc allows by name."""
+    block = re.search(r"<!-- exceptions -->(.*?)<!-- /exceptions -->", text, re.S)
+    return set(re.findall(r"^- `([\w.]+)` -> `([\w.]+)`", block.group(1), re.M)) if block else set()
+
+
 def module_name(path: Path) -> str:
     parts = list(path.relative_to(ROOT).with_suffix("").parts)
     if parts[0] == "sim":                      # the repository's sim/ installs as endocrine.sim
@@ -71,8 +77,9 @@ def imports_of(source: str, me: str, modules: set[str]):
                     yield a.name, [], node.lineno, id(node) in top
 
 
-def violations(files: dict[str, tuple[str, str]], where, allowed) -> list[str]:
-    """Every import that breaks the table; ``files``: module -> (path shown, source)."""
+def violations(files: dict[str, tuple[str, str]], where, allowed, allowed_pairs=frozenset()) -> list[str]:
+    """Every import that breaks the table; ``files``: module -> (path shown, source);
+    ``allowed_pairs``: (importer, imported) pairs allowed by name, inside a function only."""
     modules = set(files) | {m + ".__init__" for m, (p, _) in files.items() if p.endswith("__init__.py")}
     out = []
     graph = nx.DiGraph()
@@ -86,7 +93,7 @@ def violations(files: dict[str, tuple[str, str]], where, allowed) -> list[str]:
             if theirs is None:
                 out.append(f"{path}:{line}: imports {target}, which is in no layer")
                 continue
-            if theirs not in allowed[mine]:
+            if theirs not in allowed[mine] and not ((me, target) in allowed_pairs and not _top):
                 out.append(f"{path}:{line}: {mine} module {me} imports {target} ({theirs})")
             private = [n for n in names if n.startswith("_") and not n.startswith("__")]
             if theirs != mine and mine != "lab" and private:
@@ -104,9 +111,11 @@ def package_sources() -> dict[str, tuple[str, str]]:
 
 
 def test_every_import_runs_down_the_layers_of_the_doc():
-    where, allowed = layer_table(DOC.read_text(encoding="utf-8"))
+    text = DOC.read_text(encoding="utf-8")
+    where, allowed = layer_table(text)
     assert {"base", "lang", "backend", "sim", "lab", "facade"} <= set(allowed)
-    found = violations(package_sources(), where, allowed)
+    assert len(exceptions(text)) <= 1, "docs/architecture.md allows more than one wrong-way import"
+    found = violations(package_sources(), where, allowed, exceptions(text))
     assert not found, "\n".join(found)
 
 
@@ -151,3 +160,12 @@ def test_private_names_and_cycles_and_unplaced_modules_are_found():
     assert "import cycle: endocrine.lang.x -> endocrine.lang.y -> endocrine.lang.x" in found or \
            "import cycle: endocrine.lang.y -> endocrine.lang.x -> endocrine.lang.y" in found
     assert "module endocrine.stray is in no layer" in found
+
+
+def test_an_allowed_exception_holds_only_inside_a_function():
+    pairs = {("endocrine.lang.x", "endocrine.sim.runner")}
+    files = {"endocrine.lang.x": ("endocrine/lang/x.py", "def f():\n    from endocrine.sim.runner import a\n"),
+             "endocrine.sim.runner": ("sim/runner.py", "")}
+    assert violations(files, WHERE, ALLOWED, pairs) == []
+    files["endocrine.lang.x"] = ("endocrine/lang/x.py", "from endocrine.sim.runner import a\n")
+    assert violations(files, WHERE, ALLOWED, pairs)

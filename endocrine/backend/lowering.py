@@ -34,85 +34,13 @@ from dataclasses import dataclass, field
 from typing import Optional, Union
 
 from endocrine.lang import ir
+from endocrine.lang.exprs import Bin, Call, Cast, Cond, Expr, Lit, Rand, Sym, Un, expr_nodes  # noqa: F401
+from endocrine.lang.builtins import BUILTINS
 from endocrine.lang.graph import build_graph, evaluation_order
 from endocrine.backend.runtime import Layout, hoisted_constants, is_param_only, layout_of, _strip_key
 
 
-# ---- expressions ---------------------------------------------------------------------------
-@dataclass(frozen=True)
-class Lit:
-    value: Union[float, bool, int]
-    type: str                        # float | bool | int
-
-
-@dataclass(frozen=True)
-class Sym:
-    """A named value. ``kind``: param, const, input (stored, float), x (this tick's input),
-    stored (a slot between ticks: ``slot`` is hormone, memory, prevlet, state, seed), hprev
-    (a scalar hormone's previous value), hnew, let, mem0, mem1, field / distance / bearing (of
-    received message ``msg``), out, emit, size (a family's), loop (a loop variable), st0, st1,
-    fired, done, tmp."""
-    kind: str
-    name: str = ""
-    type: str = "float"
-    index: Optional["Expr"] = None
-    slot: str = ""
-    family: Optional[str] = None
-    msg: Optional["Sym"] = None
-
-
-@dataclass(frozen=True)
-class Un:
-    op: str                          # neg | not
-    x: "Expr"
-    type: str
-
-
-@dataclass(frozen=True)
-class Bin:
-    op: str                          # + - * / ** < <= > >= == != and or
-    a: "Expr"
-    b: "Expr"
-    type: str
-
-
-@dataclass(frozen=True)
-class Cond:
-    c: "Expr"
-    a: "Expr"
-    b: "Expr"
-    type: str
-
-
-@dataclass(frozen=True)
-class Call:
-    func: str                        # a pure builtin (min and max with two arguments)
-    args: tuple
-    type: str = "float"
-
-
-@dataclass(frozen=True)
-class Cast:
-    to: str                          # float (from bool or int), bool (from float: != 0), int
-    x: "Expr"
-
-    @property
-    def type(self) -> str:
-        return self.to
-
-
-@dataclass(frozen=True)
-class Rand:
-    """``random()`` at a call site; with ``family``, ``random_index(family)``."""
-    site: int
-    family: Optional[str] = None
-
-    @property
-    def type(self) -> str:
-        return "int" if self.family else "float"
-
-
-Expr = Union[Lit, Sym, Un, Bin, Cond, Call, Cast, Rand]
+# ---- expressions: the nodes are endocrine.lang.exprs' (a builtin's body is built from them) ----
 
 
 # ---- statements ------------------------------------------------------------------------------
@@ -199,30 +127,6 @@ def walk(stmts):
             yield from walk(s.other)
         elif isinstance(s, (Loop, MsgLoop)):
             yield from walk(s.body)
-
-
-def expr_nodes(e):
-    """Every expression node under e (itself included)."""
-    yield e
-    for c in _expr_children(e):
-        if c is not None:
-            yield from expr_nodes(c)
-
-
-def _expr_children(e):
-    if isinstance(e, Sym):
-        return (e.index,)
-    if isinstance(e, Un):
-        return (e.x,)
-    if isinstance(e, Bin):
-        return (e.a, e.b)
-    if isinstance(e, Cond):
-        return (e.c, e.a, e.b)
-    if isinstance(e, Call):
-        return e.args
-    if isinstance(e, Cast):
-        return (e.x,)
-    return ()
 
 
 def where(span) -> str:
@@ -392,7 +296,7 @@ class Lowering:
             s, x = self.ex(a, env)
             stmts += s
             args.append(num(x))
-        if f in ("min", "max"):
+        if BUILTINS[f].variadic:                 # min, max: left to right, two at a time
             out = args[0]
             for b in args[1:]:
                 out = Call(f, (out, b))
