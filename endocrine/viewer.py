@@ -1,18 +1,18 @@
 """``endocrine view MODEL --scenario S``: watch a swarm in the browser as the simulation runs.
 
 A small aiohttp application on the loopback address serves one page (``viewer.html``) and a
-WebSocket. Each page that connects gets its own replicate, stepped in Python by the
-simulator's compiled phases and the model's compiled kernel (:class:`Stepper`), and receives
+WebSocket. Each page that connects gets its own replicate, stepped by the simulator's own
+compiled tick loop (:class:`Stepper`: ``sim.engine.loop.run`` from tick t for k ticks), and receives
 a frame per step batch: every robot's position, heading, state and load, the free items, the
 counters, the robots in each state, and the hormones of the robot the user clicked. The page
 sends ``play``, ``pause``, ``step``, ``speed`` (ticks per frame) and ``select`` (a robot, or
 null); each message is checked (:func:`parse_command`) and answered: ``ok`` with the new
 play/pause state, or ``error`` saying what is wrong (the socket stays open).
 
-:class:`Stepper` is the one place that knows how the simulator lays out a replicate: it does
-per tick exactly what the compiled loop of ``sim.runner`` does (events, sensing, the kernel,
-acting), so the viewer shows the same replicate as ``endocrine run`` with the same seed
-(``tests/test_viewer.py`` checks positions and states against ``run_replicate``'s paths).
+:class:`Stepper` calls the same compiled loop ``sim.runner`` does, with the same bundle of
+arguments (``Simulation.loop_args``; one compilation serves both), so the viewer shows the
+same replicate as ``endocrine run`` with the same seed (``tests/test_viewer.py`` checks
+positions and states against ``run_replicate``'s paths).
 """
 from __future__ import annotations
 
@@ -34,44 +34,30 @@ ICON = ('<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 16 16"><circle cx=
 
 
 class Stepper:
-    """One replicate, advanced a tick at a time from Python."""
+    """One replicate, advanced some ticks at a time by the simulator's compiled loop."""
 
     def __init__(self, sim, seed: int = 0, k: int = 0):
         from endocrine.sim import engine as E
         from endocrine.sim.runner import runner_module
         self.E, self.sim = E, sim
-        ctl = sim.ctl
-        L = ctl.layout
-        self.kernel = runner_module(ctl)
+        self.kernel = runner_module(sim.ctl)
         self.R, self.st, _ = sim._replicate_arrays(k, seed)
         n = self.st.n
         self.n = n
-        self.X = np.zeros((len(L.X), n))
-        self.O = np.zeros((len(L.O), n))
-        self.xmap = np.asarray([E.HOST_INPUTS.index(s.name) for s in L.X], dtype=np.int64)
-        self.omap = np.asarray([next((s.index for s in L.O if s.name == o), -1) for o in E.HOST_OUTPUTS],
-                               dtype=np.int64)
-        self.bmap = np.asarray([E.BEHAVIOURS.index(b) for b in L.behaviours] or [0], dtype=np.int64)
-        self.fam = np.asarray([self.st.families[f] for f in L.families], dtype=np.int64)
-        self.err = np.zeros(4, dtype=np.int64)
-        self.state_row = int(self.st.off[L.I[0].index])
-        self.P = ctl.param_vector()
         self.columns = sim.trace_columns()[:self.st.F.shape[0]]
         self.t = 0
         self.done = False
         self.reason = ""
         # every robot's values per tick, newest last: a ring of `cap` ticks (float32, HISTORY_BYTES
-        # at most), so that a robot's chart shows its past from the click on
+        # at most) that the loop fills, so that a robot's chart shows its past from the click on
         cols = max(1, self.st.F.shape[0])
         self.cap = int(max(100, min(HISTORY_TICKS, HISTORY_BYTES // (4 * cols * max(1, n)))))
         self.hist = np.zeros((self.cap, self.st.F.shape[0], n), dtype=np.float32)
         self.hist_t = np.full(self.cap, -1, dtype=np.int64)
-        self._record()
-
-    def _record(self) -> None:
-        k = self.t % self.cap
-        self.hist[k] = self.st.F
-        self.hist_t[k] = self.t
+        self.hist[0] = self.st.F
+        self.hist_t[0] = 0
+        self.A = sim.loop_args(self.st, hist=self.hist, hist_t=self.hist_t)
+        self.state_row = int(self.A.state_row)
 
     def history(self, robot: int, points: int = 1000) -> dict:
         """The robot's recorded values, oldest first, at most ``points`` ticks (evenly thinned)."""
@@ -87,37 +73,31 @@ class Stepper:
         return self.st.I[self.state_row]
 
     def step(self, ticks: int = 1) -> None:
-        """Advance; RuntimeError with the model's own message if the kernel fails."""
-        E, R, st, sim = self.E, self.R, self.st, self.sim
-        for _ in range(ticks):
-            if self.done or self.t >= sim.n_ticks:
-                self.done = True
-                self.reason = self.reason or f"the tick limit ({sim.n_ticks} ticks)"
-                return
-            t = self.t
-            E.apply_events(sim.W, sim.S, R, t, *sim.events, sim.start_rect)
-            E.sense(sim.W, sim.S, R, t, sim.uses_messages)
-            E.gather_inputs(R.HX, self.xmap, self.X)
-            self.kernel(self.n, t, self.P, st.F, st.I, self.X, self.O, st.EP, st.EN, st.off, self.fam,
-                        R.msg_off, R.msg_src, R.msg_dist, R.msg_bear, self.err)
-            if self.err[3] != 0:
-                self.done = True
-                try:
-                    sim.ctl._raise(self.err, st)
-                except Exception as e:          # the model's message, with its .endo location
-                    raise RuntimeError(str(e)) from None
-                raise RuntimeError("the model failed at run time")
-            st.EP[:, :] = st.EN
-            E.act(sim.W, sim.S, R, t, self.O, self.omap, self.state, self.bmap)
-            self.t = t + 1
-            self._record()
-            if E.finished(sim.S, R.counters):
-                self.done = True
-                self.reason = "the scenario's stop rule (" + ("every item delivered" if sim.S.stop == 1
-                                                             else "the demand met") + ")"
-            elif self.t >= sim.n_ticks:
-                self.done = True
-                self.reason = f"the tick limit ({sim.n_ticks} ticks)"
+        """Advance (one call of the compiled loop); RuntimeError with the model's own message if
+        the kernel fails."""
+        E, sim = self.E, self.sim
+        if self.done or self.t >= sim.n_ticks:
+            self.done = True
+            self.reason = self.reason or f"the tick limit ({sim.n_ticks} ticks)"
+            return
+        t1 = min(self.t + max(0, int(ticks)), sim.n_ticks)
+        stop = E.run(self.kernel, sim.W, sim.S, self.R, self.A, self.t, t1)
+        why = int(self.A.status[0])
+        self.t = int(stop)
+        if why == E.LOOP_MODEL_ERROR:
+            self.done = True
+            try:
+                sim.ctl._raise(self.A.err, self.st)
+            except Exception as e:          # the model's message, with its .endo location
+                raise RuntimeError(str(e)) from None
+            raise RuntimeError("the model failed at run time")
+        if why == E.LOOP_STOP_RULE:
+            self.done = True
+            self.reason = "the scenario's stop rule (" + ("every item delivered" if sim.settings.stop == E.STOP_ALL_ITEMS
+                                                         else "the demand met") + ")"
+        elif self.t >= sim.n_ticks:
+            self.done = True
+            self.reason = f"the tick limit ({sim.n_ticks} ticks)"
 
     # -- what the page sees --
     def world(self) -> dict:
@@ -125,9 +105,9 @@ class Stepper:
         sc, L, m = sim.scenario, sim.ctl.layout, sim.ctl.model
         return {
             "type": "world", "model": m.name, "scenario": sc.name, "robots": self.n,
-            "ticks": sim.n_ticks, "dt": 0.1, "radius": sc.robots.radius,
+            "ticks": sim.n_ticks, "dt": self.E.TICK_S, "radius": sc.robots.radius,
             "boundary": [list(map(float, p)) for p in sim.boundary],
-            "walls": [[float(v) for v in w] for w, g in zip(sim.W.walls, sim.W.wall_group) if g != -2],
+            "walls": [[float(v) for v in w] for w, g in zip(sim.W.walls, sim.W.wall_group) if g != self.E.WALL_BOUNDARY],
             "regions": [{"name": r.name, "kind": r.kind, "rect": list(r.rect),
                          "floor": getattr(r, "floor", None)} for r in sc.regions],
             "states": list(L.states), "behaviours": list(L.behaviours),

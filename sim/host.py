@@ -35,9 +35,13 @@ class Value:
 
 @dataclass(frozen=True)
 class Behaviour:
+    """A behaviour the engine runs: its function is ``fn`` ("module:function", compiled with
+    ``sim.engine.behaviours.behaviour``), by default the function of its name in
+    :mod:`sim.engine.behaviours`; its id is its index in :data:`BEHAVIOURS`."""
     name: str
     doc: str
     profiles: tuple[str, ...]
+    fn: str | None = None
 
 
 @dataclass(frozen=True)
@@ -121,6 +125,20 @@ BEHAVIOUR_DECLS = (
 HOST_INPUTS = tuple(v.name for v in INPUTS)
 HOST_OUTPUTS = tuple(v.name for v in OUTPUTS)
 BEHAVIOURS = tuple(b.name for b in BEHAVIOUR_DECLS)
+
+
+def declare_behaviour(b: Behaviour) -> None:
+    """Add a behaviour to the declarations at run time (a plug-in, or a test), before the
+    engine is first imported: the engine compiles its registry, and keys its cache, from the
+    declarations it finds then (a behaviour from another module adds that module's source to
+    the key). Declaring one for good is a line in :data:`BEHAVIOUR_DECLS` instead."""
+    global BEHAVIOUR_DECLS, BEHAVIOURS
+    if "endocrine.sim.engine.loop" in sys.modules or "endocrine.sim.engine.data" in sys.modules:
+        raise RuntimeError(f"behaviour '{b.name}': declare behaviours before the engine is imported")
+    if b.name in BEHAVIOURS:
+        raise ValueError(f"behaviour '{b.name}' is declared already")
+    BEHAVIOUR_DECLS = BEHAVIOUR_DECLS + (b,)
+    BEHAVIOURS = BEHAVIOURS + (b.name,)
 
 
 def profile_names() -> list[str]:

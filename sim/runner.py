@@ -18,6 +18,8 @@ import numpy as np
 from endocrine.ir import reads_messages
 from endocrine.runtime import Controller, _mix64
 from . import engine as E
+from .engine import data as D
+from .engine.geometry import seg_point
 from .scenario import Scenario, point_in_polygon
 
 class ScenarioMismatch(ValueError):
@@ -132,10 +134,10 @@ class Simulation:
         if m.host not in profile_names():
             raise ScenarioMismatch(f"model '{m.name}' is written for host '{m.host}'; the simulator provides "
                                    f"the hosts {', '.join(profile_names())}")
-        from endocrine.style import SIM_TICK_S
-        if getattr(m, "tick_s", None) is not None and abs(m.tick_s - SIM_TICK_S) > 1e-12:
+        tick_s = D.TICK_S
+        if getattr(m, "tick_s", None) is not None and abs(m.tick_s - tick_s) > 1e-12:
             raise ScenarioMismatch(f"model '{m.name}' declares a tick of {m.tick_s:g} s; the simulator's tick is "
-                                   f"{SIM_TICK_S:g} s (write 'tick {SIM_TICK_S:g} s', or durations in ticks)")
+                                   f"{tick_s:g} s (write 'tick {tick_s:g} s', or durations in ticks)")
         offer = offers(m.host)
         problems = []
         for s in L.inputs:
@@ -173,9 +175,9 @@ class Simulation:
         for a in range(len(pts)):
             (x1, y1), (x2, y2) = pts[a], pts[(a + 1) % len(pts)]
             walls.append((x1, y1, x2, y2))
-            groups.append(-2)            # the outer boundary
+            groups.append(D.WALL_BOUNDARY)
         for w in sc.walls:
-            g = names.setdefault(w.name, len(names)) if w.name else -1
+            g = names.setdefault(w.name, len(names)) if w.name else D.WALL_UNNAMED
             ps = list(w.points) + ([w.points[0]] if w.closed else [])
             for (x1, y1), (x2, y2) in zip(ps, ps[1:]):
                 walls.append((x1, y1, x2, y2))
@@ -184,7 +186,6 @@ class Simulation:
         xs = [p[0] for p in pts] + [c for w in walls for c in (w[0], w[2])]
         ys = [p[1] for p in pts] + [c for w in walls for c in (w[1], w[3])]
         bbox = (min(xs) - 0.5, min(ys) - 0.5, max(xs) + 0.5, max(ys) + 0.5)
-        self.boundary = pts
         floors = sorted({r.floor for r in sc.regions} | {"nest"})
         self.floors = floors
         areas = sc.areas
@@ -210,11 +211,11 @@ class Simulation:
         nests = [r for r in sc.regions if r.kind == "nest"]
         nest_rect = nests[0].rect if nests else (0.0, 0.0, 0.0, 0.0)
         self.boundary = pts
-        inner = [w for w, g in zip(walls, groups) if g != -2]
+        inner = [w for w, g in zip(walls, groups) if g != D.WALL_BOUNDARY]
         self.nest_open = self._open_sides(nest_rect, inner) if nests else (False, False, False, False)
         regs = sc.regions
         r, s, en, av = sc.robots, sc.sensors, sc.energy, sc.avoidance
-        vmax_tick = 0.01 * 0.1 * max([r.speed * float(ff.max())] + [60.0])
+        vmax_tick = 0.01 * D.TICK_S * max([r.speed * float(ff.max())] + [60.0])
         fcell = max(s.avoid_range + 2 * r.radius, 2 * r.radius + 2 * vmax_tick)
         ccell = max(s.rab, fcell)
         # the camera searches rings of these cells outward: half its range measured fastest (2026-12-17:
@@ -225,7 +226,7 @@ class Simulation:
         from .host import MAX_NEIGHBOURS
         coef = (list(en.coefficients) + [0.0] * 5)[:5]
         settings = dict(
-            dt=0.1, radius=r.radius, speed=r.speed, turn=math.radians(r.turn_rate) * 0.1, axle=r.axle,
+            dt=D.TICK_S, radius=r.radius, speed=r.speed, turn=math.radians(r.turn_rate) * D.TICK_S, axle=r.axle,
             avoid_range=s.avoid_range, contact_range=s.contact_range, avoid_cone=math.radians(s.avoid_cone),
             camera=s.camera, rab=s.rab, max_msgs=MAX_NEIGHBOURS,
             delta=av.delta, no_turn=math.radians(av.no_turn),
@@ -238,24 +239,27 @@ class Simulation:
             e_carry=en.carrying, p0=coef[0], p1=coef[1], p2=coef[2], p3=coef[3], p4=coef[4], zeta=r.wear_zeta,
             pickup=sc.items.pickup_distance, item_value=sc.items.value, respawn=int(sc.items.respawn),
             items_total=sc.item_total(), demand_t=float(sc.demand.target_items), allot=sc.demand.allotted_s,
-            stop={"never": 0, "all_items": 1, "target": 2}[sc.stop],
+            stop=D.STOP_RULES.index(sc.stop),
             turn_p=sc.random_walk.turn_probability, max_turn=math.radians(sc.random_walk.max_turn),
             fcell=fcell, fnx=grid(fcell)[0], fny=grid(fcell)[1], ccell=ccell, cnx=grid(ccell)[0], cny=grid(ccell)[1],
-            icell=icell, inx=grid(icell)[0], iny=grid(icell)[1], mnx=grid(E.MAP_CELL)[0], mny=grid(E.MAP_CELL)[1],
+            icell=icell, inx=grid(icell)[0], iny=grid(icell)[1], mnx=grid(D.MAP_CELL)[0], mny=grid(D.MAP_CELL)[1],
             nareas=len(areas),
-            demand_ut={"s": 1.0, "tick": 0.1, "tick_s": 0.1}[sc.demand.time_unit],
-            demand_utt={"s": 1.0, "tick": 0.1, "tick_s": 1.0}[sc.demand.time_unit],
+            demand_ut={"s": 1.0, "tick": D.TICK_S, "tick_s": D.TICK_S}[sc.demand.time_unit],
+            demand_utt={"s": 1.0, "tick": D.TICK_S, "tick_s": 1.0}[sc.demand.time_unit],
             area_share=1.0 if sc.demand.area_target == "full" or not areas else 1.0 / len(areas),
             rab_robots=int(s.rab_occluded_by_robots))
-        self.S = E.Settings(**{k: (int(v) if k in E.INT_SETTINGS else float(v)) for k, v in settings.items()})
+        #: the settings by name (Python numbers), and the vector the engine reads
+        self.settings = D.Settings(**{k: (int(v) if k in D.INT_SETTINGS else float(v)) for k, v in settings.items()})
+        self.S = D.settings_vector(self.settings)
         convex = _convex(pts)          # line of sight need not test a convex boundary's edges
-        self.W = E.World(
+        self.W = D.World(
             walls=np.asarray(walls, dtype=np.float64).reshape(-1, 4),
             wall_box=np.asarray([(min(a, c), min(b, d), max(a, c), max(b, d)) for a, b, c, d in walls],
                                 dtype=np.float64).reshape(-1, 4), wall_group=np.asarray(groups, dtype=np.int64),
-            los_walls=np.asarray([k for k, g in enumerate(groups) if g != -2 or not convex], dtype=np.int64),
+            los_walls=np.asarray([k for k, g in enumerate(groups) if g != D.WALL_BOUNDARY or not convex],
+                                 dtype=np.int64),
             reg_rect=np.asarray([x.rect for x in regs], dtype=np.float64).reshape(-1, 4),
-            reg_kind=np.asarray([0 if x.kind == "nest" else 1 for x in regs], dtype=np.int64),
+            reg_kind=np.asarray([D.REG_NEST if x.kind == "nest" else D.REG_AREA for x in regs], dtype=np.int64),
             reg_area=np.asarray([areas.index(x) if x.kind == "area" else -1 for x in regs], dtype=np.int64),
             area_center=np.asarray([((a.rect[0] + a.rect[2]) / 2, (a.rect[1] + a.rect[3]) / 2) for a in areas],
                                    dtype=np.float64).reshape(-1, 2),
@@ -265,15 +269,15 @@ class Simulation:
         ev = []
         for e in sc.events:
             if e.remove_wall is not None:
-                ev.append((e.at, 0, names[e.remove_wall], 0))
+                ev.append((e.at, D.EV_REMOVE_WALL, names[e.remove_wall], 0))
             elif e.swap_floors is not None:
-                ev.append((e.at, 1, floors.index(e.swap_floors[0]), floors.index(e.swap_floors[1])))
+                ev.append((e.at, D.EV_SWAP_FLOORS, floors.index(e.swap_floors[0]), floors.index(e.swap_floors[1])))
             elif e.add_robots is not None:
-                ev.append((e.at, 2, e.add_robots, 0))
+                ev.append((e.at, D.EV_ADD_ROBOTS, e.add_robots, 0))
             else:
-                ev.append((e.at, 3, e.remove_robots, 0))
-        ev = np.asarray(ev, dtype=np.int64).reshape(-1, 4)
-        self.events = (ev[:, 0].copy(), ev[:, 1].copy(), ev[:, 2].copy(), ev[:, 3].copy())
+                ev.append((e.at, D.EV_REMOVE_ROBOTS, e.remove_robots, 0))
+        #: the events as rows (tick, EV_ kind, a, b)
+        self.events = np.asarray(ev, dtype=np.int64).reshape(-1, 4)
         self.extra_robots = sum(e.add_robots or 0 for e in sc.events)
         from .scenario import MAX_ROBOTS
         if self.n_robots + self.extra_robots > MAX_ROBOTS:
@@ -365,23 +369,19 @@ class Simulation:
         typ[n0:] = typ[n0 - 1] if n0 else 0
         items = self._place_items(rng)
         ni = len(items)
-        F = lambda v=0.0, dt=np.float64, size=n: np.full(size, v, dtype=dt)
         cell_n = lambda nx, ny: int(nx * ny) + 1
-        S = self.S
+        S = self.settings
         from .host import MAX_NEIGHBOURS
         cap = max(1, n * min(max(n - 1, 1), MAX_NEIGHBOURS)) if self.uses_messages else 1
         mcap = 200_000 if any(b == "wall_follow" for b in self.ctl.layout.behaviours) else 1
-        R = E.Rep(
-            x=X, y=Y, th=th, typ=typ, active=np.arange(n) < n0, carry=F(-1, np.int64), energy=F(),
-            wear=F(1.0), turn_left=F(0, np.int64), turn_dir=F(), turn_mech=F(0, np.int64),
-            avoid_flag=F(False, np.bool_), settle=F(0, np.int64),
-            delivered_ev=F(False, np.bool_), picked_ev=F(False, np.bool_), speed_now=F(), beh=F(0, np.int64),
-            item_x=np.asarray([p[0] for p in items], float).reshape(ni), item_y=np.asarray([p[1] for p in items], float).reshape(ni),
-            item_state=np.zeros(ni, np.int64),
-            item_area=np.asarray([self._area_of(*p) for p in items] or [0], dtype=np.int64)[:ni],
+        n_st = max(1, len(self.ctl.layout.states))
+        f, i, b = D.robot_tables(n)
+        R = D.Rep(
+            f=f, i=i, b=b, item_f=np.asarray(items, dtype=np.float64).reshape(ni, 2).T.copy(),
+            item_i=np.asarray([[D.ITEM_FREE] * ni, [self._area_of(*p) for p in items]], dtype=np.int64).reshape(2, ni),
             wall_on=np.ones(W.walls.shape[0], np.bool_),
-            area_floor=self.area_floors.copy(), HX=np.zeros((len(E.HOST_INPUTS), n)),
-            counters=np.zeros(E.N_COUNTERS, np.int64), seed=np.asarray([rseed], dtype=np.uint64),
+            area_floor=self.area_floors.copy(), HX=np.zeros((len(D.HOST_INPUTS), n)),
+            counters=np.zeros(D.N_COUNTERS, np.int64), seed=np.asarray([rseed], dtype=np.uint64),
             rcell_start=np.zeros(cell_n(S.fnx, S.fny), np.int64), rcell_items=np.zeros(n, np.int64),
             ccell_start=np.zeros(cell_n(S.cnx, S.cny), np.int64), ccell_items=np.zeros(n, np.int64),
             icell_start=np.zeros(cell_n(S.inx, S.iny), np.int64), icell_items=np.zeros(max(ni, 1), np.int64),
@@ -390,15 +390,11 @@ class Simulation:
             msg_off=np.zeros(n + 1, np.int64), msg_src=np.zeros(cap, np.int64), msg_dist=np.zeros(cap),
             msg_bear=np.zeros(cap), los_pair=np.zeros((n, n) if self.uses_messages and n <= LOS_PAIR_MAX else (0, 0),
                                                       np.uint8),
-            near_wall_x=F(), near_wall_y=F(), near_wall_d=F(), near_rob_d=F(),
-            near_rob_b=F(), diff_x=F(), diff_y=F(), near_obst_d=F(), vis_item=F(-1, np.int64),
-            cam_x=F(np.nan), cam_y=F(np.nan), cam_ver=F(-1, np.int64),
-            blocked_ticks=F(0, np.int64), turning_ticks=F(0, np.int64), moving_ticks=F(0, np.int64), max_dist=F(),
-            state_ticks=np.zeros(max(1, len(self.ctl.layout.states)), np.int64),
-            state_blocked=np.zeros(max(1, len(self.ctl.layout.states)), np.int64),
-            state_turning=np.zeros(max(1, len(self.ctl.layout.states)), np.int64))
-        R.counters[E.CT_ACTIVE] = n0
-        R.counters[E.CT_ITEMS_DIRTY] = 1
+            state_t=np.zeros((len(D.STATE_FIELDS), n_st), np.int64))
+        R.x[:], R.y[:], R.th[:], R.typ[:] = X, Y, th, typ
+        R.active[:] = np.arange(n) < n0
+        R.counters[D.CT_ACTIVE] = n0
+        R.counters[D.CT_ITEMS_DIRTY] = 1
         st = self.ctl.init(n, seed=0, families=self.families)
         st.I[int(st.off[self.ctl.layout.I[-1].index])] = robot_seeds_for(seed, n, k)
         return R, st, cap
@@ -411,7 +407,7 @@ class Simulation:
 
     def _free_of_walls(self, x, y, r, walls=None) -> bool:
         for (x1, y1, x2, y2) in (self.W.walls if walls is None else walls):
-            d, _, _ = E.seg_point(x1, y1, x2, y2, x, y)
+            d, _, _ = seg_point(x1, y1, x2, y2, x, y)
             if d < r + 0.01:
                 return False
         return point_in_polygon(x, y, self.boundary)
@@ -461,6 +457,35 @@ class Simulation:
         cols += [f"input:{s.name}" for s in L.X] + [f"output:{s.name}" for s in L.O] + ["state"]
         return cols
 
+    def loop_args(self, st, P=None, **recording):
+        """The tick loop's bundle (:class:`sim.engine.loop.Args`) for the model state ``st`` (from
+        :meth:`_replicate_arrays`): the model's arrays and maps, the events, and what to record,
+        ``recording`` naming any of samples, trace_ids, trace, path_every, paths, snap_src, snap,
+        hist, hist_t (by default: nothing recorded). The runner and the viewer both build it here,
+        so both call the same compiled loop."""
+        L = self.ctl.layout
+        n = st.n
+        A = dict(
+            F=st.F, I=st.I, X=np.zeros((len(L.X), n)), O=np.zeros((len(L.O), n)), EP=st.EP, EN=st.EN, off=st.off,
+            fam=np.asarray([st.families[f] for f in L.families], dtype=np.int64),
+            P=self.ctl.param_vector() if P is None else P,
+            xmap=np.asarray([D.HOST_INPUTS.index(s.name) for s in L.X], dtype=np.int64),
+            omap=np.asarray([next((s.index for s in L.O if s.name == o), -1) for o in D.HOST_OUTPUTS], dtype=np.int64),
+            bmap=np.asarray([D.BEHAVIOURS.index(b) for b in L.behaviours] or [0], dtype=np.int64),
+            state_row=np.int64(st.off[L.I[0].index]), n_states=np.int64(max(1, len(L.states))),
+            need_msgs=np.int64(self.uses_messages), err=np.zeros(4, dtype=np.int64), ev=self.events,
+            start_rect=self.start_rect, sample_every=np.int64(self.scenario.sample_every),
+            samples=np.zeros((0, len(D.METRICS) + max(1, len(L.states)))),
+            trace_ids=np.zeros(0, dtype=np.int64), trace=np.zeros((1, 1, 1)), path_every=np.int64(0),
+            paths=np.zeros((1, 1, 3)), snap_src=np.zeros((0, 2), dtype=np.int64), snap=np.zeros((1, 0, 1)),
+            hist=np.zeros((0, 1, 1), dtype=np.float32), hist_t=np.zeros(1, dtype=np.int64),
+            status=np.zeros(2, dtype=np.int64))
+        for k, v in recording.items():
+            if k not in ("samples", "trace_ids", "trace", "path_every", "paths", "snap_src", "snap", "hist", "hist_t"):
+                raise TypeError(f"loop_args: unknown recording '{k}'")
+            A[k] = np.int64(v) if k == "path_every" else v
+        return E.Args(**A)
+
     def run_replicate(self, k: int, seed: int, trace_ids=(), path_every: int = 0, P=None) -> ReplicateResult:
         """Replicate k of a run with this seed. ``P``: a parameter vector to use instead of the
         controller's (``ctl.param_vector_for(...)``), so that threads can run different ones.
@@ -477,30 +502,21 @@ class Simulation:
             st = fresh
         items0 = np.stack([R.item_x.copy(), R.item_y.copy()], axis=1)
         n = st.n
-        X = np.zeros((len(L.X), n))
-        O = np.zeros((len(L.O), n))
-        xmap = np.asarray([E.HOST_INPUTS.index(s.name) for s in L.X], dtype=np.int64)
-        omap = np.asarray([next((s.index for s in L.O if s.name == o), -1) for o in E.HOST_OUTPUTS], dtype=np.int64)
-        bmap = np.asarray([E.BEHAVIOURS.index(b) for b in L.behaviours] or [0], dtype=np.int64)
-        fam = np.asarray([st.families[f] for f in L.families], dtype=np.int64)
         n_states = max(1, len(L.states))
-        samples = np.zeros((self.n_ticks // self.scenario.sample_every + 1, len(E.METRICS) + n_states))
+        samples = np.zeros((self.n_ticks // self.scenario.sample_every + 1, len(D.METRICS) + n_states))
         tids = np.asarray([t for t in trace_ids if t < n], dtype=np.int64)
         ncols = len(self.trace_columns())
         trace = np.zeros((self.n_ticks if len(tids) else 1, max(len(tids), 1), ncols))
         paths = np.full((self.n_ticks // path_every + 1 if path_every else 1, n, 3), np.nan)
-        err = np.zeros(4, dtype=np.int64)
-        state_row = int(st.off[L.I[0].index])
         rep = self.reporters
         snap_src = rep.sources if rep else np.zeros((0, 2), dtype=np.int64)
         snap = np.zeros((samples.shape[0], len(snap_src), n) if rep else (1, 0, 1))
-        PV = ctl.param_vector() if P is None else P
+        A = self.loop_args(st, P, samples=samples, trace_ids=tids, trace=trace, path_every=path_every, paths=paths,
+                           snap_src=snap_src, snap=snap)
+        PV = A.P
+        err = A.err
         t0 = time.perf_counter()
-        stop = E.run(kernel, self.W, self.S, R, st.F, st.I, X, O, st.EP, st.EN, st.off, fam,
-                          PV, xmap, omap,
-                          bmap, *self.events, self.start_rect, self.n_ticks, self.scenario.sample_every, samples,
-                          tids, trace, path_every, paths, state_row, n_states, self.uses_messages, err,
-                          snap_src, snap)
+        stop = E.run(kernel, self.W, self.S, R, A, 0, self.n_ticks)
         loop_seconds = time.perf_counter() - t0
         if err[3] != 0:
             ctl._raise(err, st)
@@ -518,8 +534,8 @@ class Simulation:
                 values[:m] = rep.values(snap[:m], PV, samples[:m, 0])
                 values[m:] = values[m - 1]
         return ReplicateResult(replicate=k, seed=seed, samples=samples, stop_tick=int(stop),
-                               delivered=int(R.counters[E.CT_DELIVERED]), energy=float(R.energy.sum()),
-                               mapped=int(R.counters[E.CT_NMAP]), messages_dropped=bool(R.counters[E.CT_DROPPED] > 0),
+                               delivered=int(R.counters[D.CT_DELIVERED]), energy=float(R.energy.sum()),
+                               mapped=int(R.counters[D.CT_NMAP]), messages_dropped=bool(R.counters[D.CT_DROPPED] > 0),
                                trace=trace[:stop] if len(tids) else None, paths=paths if path_every else None,
                                items0=items0, items_left=R.item_state.copy(), loop_seconds=loop_seconds,
                                jam=self._jam(R, int(stop)), reporters=values)
@@ -545,7 +561,7 @@ class Simulation:
                "carrying_end_pct": 100.0 * carrying / max(1, n_act),
                "max_dist_from_nest": float(R.max_dist[act].max()) if n_act else 0.0,
                "median_max_dist_from_nest": float(np.median(R.max_dist[act])) if n_act else 0.0,
-               "messages_dropped": int(R.counters[E.CT_DROPPED])}
+               "messages_dropped": int(R.counters[D.CT_DROPPED])}
         for k, s in enumerate(states):
             out[f"time:{s}"] = float(R.state_ticks[k] / total) if k < len(R.state_ticks) else 0.0
             # the share of that state's robot-time spent blocked
@@ -632,7 +648,7 @@ def metric_columns(sim: "Simulation") -> list[str]:
     """The sampled metrics of this simulation's tables: ``tick``, the engine's metrics that apply
     (:func:`metrics_that_apply`), the occupancy of each state, then the declared reporters."""
     ok = metrics_that_apply(sim)
-    cols = [m for m in E.METRICS if m not in METRIC_APPLIES or m in ok]
+    cols = [m for m in D.METRICS if m not in METRIC_APPLIES or m in ok]
     cols += [f"occupancy:{s}" for s in sim.ctl.layout.states]
     if sim.reporters:
         cols += list(sim.reporters.names)
@@ -642,8 +658,8 @@ def metric_columns(sim: "Simulation") -> list[str]:
 def sample_rows(sim: "Simulation", r: ReplicateResult) -> np.ndarray:
     """The replicate's samples with one column per :func:`metric_columns` entry."""
     ok = metrics_that_apply(sim)
-    keep = [k for k, m in enumerate(E.METRICS) if m not in METRIC_APPLIES or m in ok]
-    keep += list(range(len(E.METRICS), len(E.METRICS) + len(sim.ctl.layout.states)))
+    keep = [k for k, m in enumerate(D.METRICS) if m not in METRIC_APPLIES or m in ok]
+    keep += list(range(len(D.METRICS), len(D.METRICS) + len(sim.ctl.layout.states)))
     rows = r.samples[:, keep]
     if sim.reporters:
         vals = r.reporters if r.reporters is not None else np.full((len(rows), len(sim.reporters.names)), np.nan)
@@ -654,9 +670,9 @@ def sample_rows(sim: "Simulation", r: ReplicateResult) -> np.ndarray:
 def final_metrics(sim: "Simulation", r: ReplicateResult) -> dict:
     """The final value of every metric that applies (:func:`metrics_that_apply`), the occupancy of
     each state at the end, the stop tick, the jam figures and the declared reporters of a replicate."""
-    n_m = len(E.METRICS)
+    n_m = len(D.METRICS)
     row = r.samples[-1] if len(r.samples) else np.zeros(n_m + max(1, len(sim.ctl.layout.states)))
-    out = {m: float(row[k]) for k, m in enumerate(E.METRICS) if m != "tick"}
+    out = {m: float(row[k]) for k, m in enumerate(D.METRICS) if m != "tick"}
     if not len(r.samples):
         out["items_delivered"] = float(r.delivered)
         out["energy"] = r.energy

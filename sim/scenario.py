@@ -31,7 +31,7 @@ MAX_LIST = 1_000              # regions, walls, item rectangles and groups, robo
 MAX_COORD = 100_000.0         # |x|, |y| in metres
 MAX_ARENA_CELLS = 100_000_000 # the arena's bounding box in the mapping grid's 15 cm cells (8 bytes each)
 MAX_TICKS = 10_000_000
-MAP_CELL_M = 0.15             # sim.engine.core.MAP_CELL (not imported: loading a scenario needs no Numba)
+MAP_CELL_M = 0.15             # sim.engine.data.MAP_CELL (not imported here: a scenario loads before the engine's declarations)
 
 
 def _accepts(annotation, kind) -> bool:
@@ -174,11 +174,12 @@ def point_in_polygon(x, y, poly) -> bool:
     >>> point_in_polygon(0.5, 0.5, [(0, 0), (1, 0), (1, 1), (0, 1)]), point_in_polygon(2, 0.5, [(0, 0), (1, 0), (1, 1), (0, 1)])
     (True, False)
     """
+    from .engine.geometry import ray_crosses       # the engine's own test (no Numba needed)
     inside = False
     n = len(poly)
     for a in range(n):
         (x1, y1), (x2, y2) = poly[a], poly[(a + 1) % n]
-        if (y1 > y) != (y2 > y) and x < (x2 - x1) * (y - y1) / (y2 - y1) + x1:
+        if ray_crosses(x, y, x1, y1, x2, y2):
             inside = not inside
     return inside
 

@@ -40,11 +40,11 @@ def test_line_of_sight_blocked_by_a_wall(tmp_path):
     sc = box_scenario(walls=[{"name": "w", "points": [[1.5, 0.5], [1.5, 2.5]]}], robots={"count": 2, "start": [0.1, 0.1, 2.9, 2.9]})
     sim = Simulation(controller(IDLE, tmp_path), sc)
     R, _, _ = sim._replicate_arrays(0, 0)
-    assert not E.line_of_sight(sim.W, R, 1.0, 1.5, 2.0, 1.5)      # through the wall
-    assert E.line_of_sight(sim.W, R, 1.0, 1.5, 1.4, 1.5)          # short of it
-    assert E.line_of_sight(sim.W, R, 1.0, 2.7, 2.0, 2.7)          # above its end
+    assert not E.clear_boxed(sim.W.walls, R.wall_on, sim.W.wall_box, sim.W.los_walls, 1.0, 1.5, 2.0, 1.5)      # through the wall
+    assert E.clear_boxed(sim.W.walls, R.wall_on, sim.W.wall_box, sim.W.los_walls, 1.0, 1.5, 1.4, 1.5)          # short of it
+    assert E.clear_boxed(sim.W.walls, R.wall_on, sim.W.wall_box, sim.W.los_walls, 1.0, 2.7, 2.0, 2.7)          # above its end
     R.wall_on[-1] = False
-    assert E.line_of_sight(sim.W, R, 1.0, 1.5, 2.0, 1.5)          # removed
+    assert E.clear_boxed(sim.W.walls, R.wall_on, sim.W.wall_box, sim.W.los_walls, 1.0, 1.5, 2.0, 1.5)          # removed
 
 
 def test_message_bearing_sign_and_distance(tmp_path):
@@ -86,7 +86,7 @@ def test_rab_blocked_by_robots(tmp_path, occluded):
     sc = box_scenario(robots={"count": 4, "start": [0.1, 0.1, 2.9, 2.9]},
                       sensors={"rab": 5.0, "rab_occluded_by_robots": occluded})
     sim = Simulation(controller(text, tmp_path), sc)
-    assert sim.S.rab_robots == int(occluded)
+    assert sim.settings.rab_robots == int(occluded)
     R, _, _ = sim._replicate_arrays(0, 0)
     R.x[:4], R.y[:4] = [0.5, 1.5, 2.5, 1.5], [1.5, 1.5, 1.5, 2.5]
     heard = lambda R: [sorted(int(R.msg_src[k]) for k in range(R.msg_off[i], R.msg_off[i + 1])) for i in range(4)]
@@ -151,7 +151,7 @@ def test_line_of_sight_skips_a_convex_boundary_only(tmp_path):
         "count": 2, "start": [0.2, 0.2, 2.8, 1.0]}))
     assert len(sim.W.los_walls) == len(sim.W.walls) == 5
     R, _, _ = sim._replicate_arrays(0, 0)
-    from endocrine.sim.engine.sensing import _clear_boxed
+    from endocrine.sim.engine.core import clear_boxed as _clear_boxed
     W = sim.W
     assert not _clear_boxed(W.walls, R.wall_on, W.wall_box, W.los_walls, 0.5, 2.2, 2.5, 2.2)   # across the notch
     assert _clear_boxed(W.walls, R.wall_on, W.wall_box, W.los_walls, 0.5, 0.5, 2.5, 0.5)       # below it
@@ -236,15 +236,15 @@ def test_wall_removal_and_floor_swap_at_their_tick():
     R, _, _ = sim._replicate_arrays(0, 0)
     divider = [k for k, g in enumerate(sim.W.wall_group) if g == sim.wall_groups["divider"]]
     for t in range(4998, 5002):
-        E.apply_events(sim.W, sim.S, R, t, *sim.events, sim.start_rect)
+        E.apply_events(sim.W, sim.S, R, t, sim.events, sim.start_rect)
         assert R.wall_on[divider].all() == (t < 5000)
     ctl5 = endocrine.compile_model(ROOT / "models/ch5/hibas.endo")
     sim = Simulation(ctl5, load("ch5/two_area_swap"))
     R, _, _ = sim._replicate_arrays(0, 0)
     before = R.area_floor.copy()
-    E.apply_events(sim.W, sim.S, R, 999, *sim.events, sim.start_rect)
+    E.apply_events(sim.W, sim.S, R, 999, sim.events, sim.start_rect)
     assert (R.area_floor == before).all()
-    E.apply_events(sim.W, sim.S, R, 1000, *sim.events, sim.start_rect)
+    E.apply_events(sim.W, sim.S, R, 1000, sim.events, sim.start_rect)
     assert (R.area_floor == before[::-1]).all()
 
 

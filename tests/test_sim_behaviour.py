@@ -227,7 +227,7 @@ def test_metric_formulas_on_a_hand_computed_run(tmp_path):
     sim = placed(Simulation(ctl, sc), where)
     r = sim.run_replicate(0, 0)
     final = dict(zip(E.METRICS, r.samples[-1]))
-    S = sim.S
+    S = sim.settings
     e_c = 600 * S.e_still * S.dt                 # standing still every tick (not carrying after the deposit)
     e_a = 2 * sc.items.value
     assert final["items_delivered"] == 1

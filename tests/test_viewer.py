@@ -47,6 +47,29 @@ def test_stepper_matches_run_replicate(ctl):
     assert len(f["x"]) == s.n and f["sel"]["robot"] == 3 and len(f["sel"]["values"]) == 3
 
 
+def test_stepper_steps_the_compiled_loop_the_runner_runs(ctl):
+    """The viewer calls the runner's compiled loop with the same argument types (one compilation
+    serves both), a frame's ticks in one call; the loop records every robot's hormones each tick
+    for the charts, equal to `run_replicate`'s trace."""
+    from endocrine.sim.engine import loop
+    from endocrine.viewer import Stepper
+    from endocrine.sim.runner import Simulation
+    from endocrine.sim.scenario import load
+    sc = load("ch4/octagon")
+    r = Simulation(ctl, sc, ticks=120).run_replicate(0, 3, trace_ids=[2])
+    s = Stepper(Simulation(ctl, sc, ticks=120), seed=3)
+    s.step(50)
+    s.step(70)
+    assert s.t == 120 and s.done
+    assert len(loop._LOOPS) == 1                 # the runner's and the viewer's: one signature
+    h = s.history(2, points=10_000)
+    assert h["t"] == list(range(121))
+    nF = len(s.columns)
+    want = r.trace[:, 0, :nF].astype(np.float32)
+    got = np.asarray([v for v in h["v"][1:]], dtype=np.float32)
+    assert np.allclose(got, np.round(want, 4), atol=1e-4)
+
+
 def _start(*args):
     """Start `endocrine view ... --port 0 --no-browser`; return (process, url)."""
     pytest.importorskip("aiohttp", reason="the viewer needs the 'view' extra (aiohttp)")

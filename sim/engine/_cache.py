@@ -9,14 +9,33 @@ declaration: any change compiles the whole engine again, once, for every model.
 from __future__ import annotations
 
 import hashlib
+import importlib.util
 import os
 from pathlib import Path
 
 from numba.core import caching
 
+from ..host import BEHAVIOUR_DECLS
+
 ENGINE_DIR = Path(__file__).resolve().parent
-_SOURCES = sorted(ENGINE_DIR.glob("*.py")) + [ENGINE_DIR.parent / "host.py"]
-ENGINE_HASH = hashlib.sha256(b"".join(p.read_bytes() for p in _SOURCES)).hexdigest()[:16]
+
+
+def _sources() -> list[Path]:
+    """The engine's sources, the host declaration, and the module of every behaviour declared
+    with a function outside the engine (``Behaviour.fn``; ``host.declare_behaviour``)."""
+    out = sorted(ENGINE_DIR.glob("*.py")) + [ENGINE_DIR.parent / "host.py"]
+    for b in BEHAVIOUR_DECLS:
+        if b.fn:
+            spec = importlib.util.find_spec(b.fn.partition(":")[0])
+            if spec is None or not spec.origin:
+                raise LookupError(f"behaviour '{b.name}': no module for its function '{b.fn}'")
+            out.append(Path(spec.origin))
+    return out
+
+
+_SOURCES = _sources()
+ENGINE_HASH = hashlib.sha256(b"".join(p.read_bytes() for p in _SOURCES)
+                             + repr([(b.name, b.fn) for b in BEHAVIOUR_DECLS]).encode()).hexdigest()[:16]
 
 
 def engine_cache_dir() -> Path:
@@ -41,7 +60,7 @@ class EngineCacheLocator(caching._SourceFileBackedLocatorMixin, caching._CacheLo
     @classmethod
     def from_function(cls, py_func, py_file):
         try:
-            if Path(py_file).resolve().parent != ENGINE_DIR:
+            if Path(py_file).resolve().parent != ENGINE_DIR and Path(py_file).resolve() not in _SOURCES:
                 return None
         except OSError:
             return None

@@ -5,65 +5,85 @@
 
 The model's kernel arrives as a first-class function (Numba ``FunctionType`` of the kernel
 signature every target shares, :mod:`endocrine.runtime`), so this loop is compiled once, cached
-on disk, and a new model costs only its own kernel.
+on disk, and a new model costs only its own kernel. Everything else arrives in one bundle,
+:class:`Args`. :func:`run` advances a replicate from tick ``t0`` to ``t1``: its state stays in
+its arrays, so ``sim.runner`` runs a whole replicate in one call and the viewer
+(``endocrine view``) steps the same compiled loop a frame at a time.
 """
 from __future__ import annotations
 
 import math
 import threading
+from collections import namedtuple
 
 import numpy as np
 from numba import njit, typeof, types
 
-from .behaviours import (ACT_NONE, ACT_PICK_UP, ACT_RECORD, DIRECT, HEADING, approach_item, avoid, go_home,
-                         go_to_area, hormone_steer, idle, random_walk, wall_follow)
-from .core import (B_APPROACH, B_AVOID, B_GO_HOME, B_GO_TO_AREA, B_IDLE, B_RANDOM_WALK, B_STEER, B_WALL_FOLLOW,
-                   O_SPEED, dist_to_nest, in_nest, region_in, wrap)
-from .energy import charge_in
+from ..host import BEHAVIOUR_DECLS
+from .behaviours import Ctx, dispatch_chain
+from .core import JIT, dist_to_nest, in_nest, region_in, wrap
+from .data import *  # noqa: F401,F403  (the slot constants)
+from .energy import charge
 from .events import apply_events
 from .metrics import finished, record, record_point
 from .physics import deposit, free_in, pick_up, wheels
 from .sensing import area_demand, gather_inputs, sense
 
+#: the behaviour registry (sim/host.py's declarations, in their order)
+dispatch = dispatch_chain(BEHAVIOUR_DECLS)
 
-@njit(cache=True, nogil=True, error_model='numpy')
+#: what the loop needs besides the kernel and the world (W, S, R): the model's arrays, the
+#: events, what to record. ``status``: int64 [why the last call stopped (LOOP_*), samples taken]
+ARGS = (
+    ("F", "the model's float state (rows x robots)"), ("I", "its int state (row state_row: the state)"),
+    ("X", "its inputs"), ("O", "its outputs"), ("EP", "emissions read this tick"), ("EN", "emissions written"),
+    ("off", "the layout's row offsets"), ("fam", "family sizes"), ("P", "the parameter vector"),
+    ("xmap", "input row -> its HOST_INPUTS row"), ("omap", "O_ slot -> the output's row, or -1"),
+    ("bmap", "state -> behaviour id (B_ slot)"), ("state_row", "the row of I holding the state"),
+    ("n_states", "states"), ("need_msgs", "1: the model uses messages"), ("err", "the kernel's error record"),
+    ("ev", "events: rows of (tick, EV_ kind, a, b)"), ("start_rect", "where added robots are placed"),
+    ("sample_every", "ticks per sample"), ("samples", "sample rows (METRICS, then occupancy)"),
+    ("trace_ids", "robots traced"), ("trace", "(ticks, traced, columns)"),
+    ("path_every", "ticks per path point, 0 none"), ("paths", "(points, robots, (x, y, state))"),
+    ("snap_src", "the reporters' sources (sim.reporters)"), ("snap", "(samples, sources, robots)"),
+    ("hist", "float32 (ring, F rows, robots): F after each tick (the viewer's charts), ring 0: none"),
+    ("hist_t", "the tick of each ring slot"), ("status", "int64 (2,): LOOP_* of the last call, samples taken"),
+)
+Args = namedtuple("Args", [a[0] for a in ARGS])
+LOOP_TICKS, LOOP_STOP_RULE, LOOP_MODEL_ERROR = 0, 1, 2
+
+
+@njit(**JIT)
 def act(W, S, R, tick, O, omap, state, bmap):
     """Every robot, in index order: its behaviour, wheels, the move (refused if it would overlap),
     pick-up or deposit, energy and wear, and the jam figures."""
-    n = R.x.shape[0]
-    dt = S.dt
+    f, ri, rb = R.f, R.i, R.b
+    r_x, r_y, r_th = f[RF_X], f[RF_Y], f[RF_TH]
+    r_active = rb[RB_ACTIVE]
+    n = r_x.shape[0]
+    dt = S[S_DT]
+    r_delivered_ev, r_picked_ev = rb[RB_DELIVERED_EV], rb[RB_PICKED_EV]
     for i in range(n):
-        R.delivered_ev[i] = False
-        R.picked_ev[i] = False
-    n_st = R.state_ticks.shape[0]
-    # arrays taken out of R once (see docs/simulator.md, "The engine")
-    r_active = R.active
+        r_delivered_ev[i] = False
+        r_picked_ev[i] = False
+    st_ticks, st_blocked, st_turning = R.state_t[ST_TICKS], R.state_t[ST_BLOCKED], R.state_t[ST_TURNING]
+    n_st = st_ticks.shape[0]
     r_area_floor = R.area_floor
-    r_avoid_flag = R.avoid_flag
-    r_beh = R.beh
-    r_blocked_ticks = R.blocked_ticks
-    r_turning_ticks = R.turning_ticks
-    r_carry = R.carry
-    r_item_x = R.item_x
-    r_item_y = R.item_y
-    r_max_dist = R.max_dist
-    r_moving_ticks = R.moving_ticks
-    r_near_wall_x = R.near_wall_x
-    r_near_wall_y = R.near_wall_y
-    r_settle = R.settle
-    r_speed_now = R.speed_now
-    r_state_ticks = R.state_ticks
-    r_state_blocked = R.state_blocked
-    r_state_turning = R.state_turning
-    r_diff_y = R.diff_y
-    r_th = R.th
-    r_typ = R.typ
-    r_vis_item = R.vis_item
-    r_wear = R.wear
-    r_x = R.x
-    r_y = R.y
-    r_energy = R.energy
-    r_turn_mech = R.turn_mech
+    r_avoid_flag = rb[RB_AVOID_FLAG]
+    r_beh = ri[RI_BEH]
+    r_blocked_ticks, r_turning_ticks, r_moving_ticks = ri[RI_BLOCKED_TICKS], ri[RI_TURNING_TICKS], ri[RI_MOVING_TICKS]
+    r_carry = ri[RI_CARRY]
+    item_x, item_y = R.item_f[IF_X], R.item_f[IF_Y]
+    r_max_dist = f[RF_MAX_DIST]
+    r_near_wall_x, r_near_wall_y = f[RF_NEAR_WALL_X], f[RF_NEAR_WALL_Y]
+    r_settle = ri[RI_SETTLE]
+    r_speed_now = f[RF_SPEED_NOW]
+    r_diff_y = f[RF_DIFF_Y]
+    r_typ = ri[RI_TYP]
+    r_vis_item = ri[RI_VIS_ITEM]
+    r_wear = f[RF_WEAR]
+    r_energy = f[RF_ENERGY]
+    r_turn_mech = ri[RI_TURN_MECH]
     r_wall_on = R.wall_on
     r_rcell_start = R.rcell_start
     r_rcell_items = R.rcell_items
@@ -75,7 +95,10 @@ def act(W, S, R, tick, O, omap, state, bmap):
     w_reg_area = W.reg_area
     w_floor_factor = W.floor_factor
     bx0, by0 = W.bbox[0], W.bbox[1]
-    radius, fcell, fnx, fny = S.radius, S.fcell, S.fnx, S.fny
+    radius, fcell, fnx, fny = S[S_RADIUS], S[S_FCELL], int(S[S_FNX]), int(S[S_FNY])
+    speed = S[S_SPEED]
+    nareas = int(S[S_NAREAS])
+    C = Ctx(S, f, ri, rb, R.item_f, W.area_center, O, omap, R.seed[0])
     for i in range(n):
         if not r_active[i]:
             continue
@@ -86,41 +109,23 @@ def act(W, S, R, tick, O, omap, state, bmap):
         r_beh[i] = beh
         r_avoid_flag[i] = False
         # the commanded speed, cm/s: the model's speed output, else the nominal speed
-        cmd = S.speed
+        cmd = speed
         if omap[O_SPEED] >= 0 and O[omap[O_SPEED], i] > 0:
             cmd = O[omap[O_SPEED], i]
         factor = 1.0
-        if S.nareas > 0:
-            area_reg = region_in(w_reg_rect, w_reg_kind, r_x[i], r_y[i], 1)
+        if nareas > 0:
+            area_reg = region_in(w_reg_rect, w_reg_kind, r_x[i], r_y[i], REG_AREA)
             if area_reg >= 0:
                 factor = w_floor_factor[r_typ[i], r_area_floor[w_reg_area[area_reg]]]
         v_max = cmd * factor * r_wear[i] * 0.01 * dt          # m per tick
-        # the behaviour registry: behaviour id (the index in sim.host.BEHAVIOURS) -> its function
-        # (dispatched here, not in a function of its own: see docs/simulator.md, "The engine")
-        if beh == B_RANDOM_WALK:
-            mode, a, b, wants, action = random_walk(W, S, R, i, tick, v_max, O, omap)
-        elif beh == B_APPROACH:
-            mode, a, b, wants, action = approach_item(W, S, R, i, tick, v_max, O, omap)
-        elif beh == B_GO_HOME:
-            mode, a, b, wants, action = go_home(W, S, R, i, tick, v_max, O, omap)
-        elif beh == B_IDLE:
-            mode, a, b, wants, action = idle(W, S, R, i, tick, v_max, O, omap)
-        elif beh == B_GO_TO_AREA:
-            mode, a, b, wants, action = go_to_area(W, S, R, i, tick, v_max, O, omap)
-        elif beh == B_STEER:
-            mode, a, b, wants, action = hormone_steer(W, S, R, i, tick, v_max, O, omap)
-        elif beh == B_WALL_FOLLOW:
-            mode, a, b, wants, action = wall_follow(W, S, R, i, tick, v_max, O, omap)
-        elif beh == B_AVOID:
-            mode, a, b, wants, action = avoid(W, S, R, i, tick, v_max, O, omap)
-        else:
-            mode, a, b, wants, action = DIRECT, 0.0, 0.0, False, ACT_NONE
+        # the behaviour registry (sim/host.py's declarations): behaviour id -> its function
+        mode, a, b, wants, action = dispatch(beh, C, i, tick, v_max)
         if action == ACT_PICK_UP:
             pick_up(R, i, r_vis_item[i])
         elif action == ACT_RECORD:
             record_point(S, bx0, by0, r_map_head, r_map_next, r_map_x, r_map_y, r_counters, r_near_wall_x[i],
                          r_near_wall_y[i])
-        if mode == HEADING:
+        if mode == MODE_HEADING:
             v, w = wheels(S, r_turn_mech, i, a, b, v_max)
         else:
             v, w = a, b
@@ -146,12 +151,12 @@ def act(W, S, R, tick, O, omap, state, bmap):
                     moved = True
                     v = step
                     if r_carry[i] >= 0:
-                        r_item_x[r_carry[i]], r_item_y[r_carry[i]] = nxp, nyp
+                        item_x[r_carry[i]], item_y[r_carry[i]] = nxp, nyp
                     break
         if r_carry[i] >= 0 and in_nest(S, r_x[i], r_y[i]):
             deposit(W, S, R, i, tick)
         r_speed_now[i] = (v / (0.01 * dt)) if moved else 0.0
-        charge_in(S, r_energy, r_carry, r_wear, i, v, w, cmd)
+        charge(S, r_energy, r_carry, r_wear, i, v, w, cmd)
         # jam figures: wanted to drive and did not: a refused move (blocked by a wall or a robot)
         # or a turn in place (the behaviour chose to turn on the spot)
         if wants:
@@ -160,19 +165,19 @@ def act(W, S, R, tick, O, omap, state, bmap):
                 if tried:
                     r_blocked_ticks[i] += 1
                     if 0 <= st < n_st:
-                        r_state_blocked[st] += 1
+                        st_blocked[st] += 1
                 else:
                     r_turning_ticks[i] += 1
                     if 0 <= st < n_st:
-                        r_state_turning[st] += 1
+                        st_turning[st] += 1
         d = dist_to_nest(S, r_x[i], r_y[i])
         if d > r_max_dist[i]:
             r_max_dist[i] = d
         if 0 <= st < n_st:
-            r_state_ticks[st] += 1
+            st_ticks[st] += 1
 
 
-@njit(cache=True, nogil=True, error_model='numpy')
+@njit(**JIT)
 def snapshot(snap, si, snap_src, F, I, HX, O, active):
     """The per-robot values the declared reporters need, at sample ``si`` (sim.reporters):
     row q of ``snap[si]`` is row ``snap_src[q, 1]`` of F (kind 0), I (1), the host inputs HX (2),
@@ -193,27 +198,38 @@ def snapshot(snap, si, snap_src, F, I, HX, O, active):
                 snap[si, q, i] = 1.0 if active[i] else 0.0
 
 
-def _run(kernel, W, S, R, F, I, X, O, EP, EN, off, fam, P, xmap, omap, bmap, ev_tick, ev_kind, ev_a, ev_b,
-         start_rect, ticks, sample_every, samples, trace_ids, trace, path_every, paths, state_row, n_states,
-         need_msgs, err, snap_src, snap):
+def _run(kernel, W, S, R, A, t0, t1):
+    """Ticks t0 .. t1 - 1 of a replicate; returns the tick it stopped at (``A.status[0]`` says
+    why: LOOP_TICKS at t1, LOOP_STOP_RULE, LOOP_MODEL_ERROR at the tick the kernel failed)."""
+    F, I, X, O, EP, EN = A.F, A.I, A.X, A.O, A.EP, A.EN
+    off, fam, P, xmap, omap, bmap = A.off, A.fam, A.P, A.xmap, A.omap, A.bmap
+    state_row, n_states, need_msgs, err = A.state_row, A.n_states, A.need_msgs != 0, A.err
+    ev, start_rect, sample_every, samples = A.ev, A.start_rect, A.sample_every, A.samples
+    trace_ids, trace, path_every, paths = A.trace_ids, A.trace, A.path_every, A.paths
+    snap_src, snap, hist, hist_t, status = A.snap_src, A.snap, A.hist, A.hist_t, A.status
     n = F.shape[1]
-    si = 0
+    si = status[1]
+    status[0] = LOOP_TICKS
     # R's arrays read once: a tuple's array read inside the loop costs atomic reference counts
     HX, counters = R.HX, R.counters
     msg_off, msg_src, msg_dist, msg_bear = R.msg_off, R.msg_src, R.msg_dist, R.msg_bear
-    for t in range(ticks):
-        # a call that takes R costs about 0.6 us however little it does (the reference counts of
-        # every array in it), so apply_events is entered only on a tick with an event
-        for e in range(ev_tick.shape[0]):
-            if ev_tick[e] == t:
-                apply_events(W, S, R, t, ev_tick, ev_kind, ev_a, ev_b, start_rect)
+    xs, ys, active = R.f[RF_X], R.f[RF_Y], R.b[RB_ACTIVE]
+    nareas = int(S[S_NAREAS])
+    for t in range(t0, t1):
+        # a call that takes R costs reference counts for every array in it however little it
+        # does, so apply_events is entered only on a tick with an event
+        for e in range(ev.shape[0]):
+            if ev[e, 0] == t:
+                apply_events(W, S, R, t, ev, start_rect)
                 break
         sense(W, S, R, t, need_msgs)
-        if S.nareas > 0:
+        if nareas > 0:
             area_demand(S, HX, counters, t, O, omap)
         gather_inputs(HX, xmap, X)
         kernel(n, t, P, F, I, X, O, EP, EN, off, fam, msg_off, msg_src, msg_dist, msg_bear, err)
         if err[3] != 0:
+            status[0] = LOOP_MODEL_ERROR
+            status[1] = si
             return t
         EP[:, :] = EN
         state = I[state_row]
@@ -234,22 +250,31 @@ def _run(kernel, W, S, R, F, I, X, O, EP, EN, off, fam, P, xmap, omap, bmap, ev_
         if path_every > 0 and t % path_every == 0 and t // path_every < paths.shape[0]:
             k = t // path_every
             for i in range(n):
-                paths[k, i, 0] = R.x[i] if R.active[i] else np.nan
-                paths[k, i, 1] = R.y[i] if R.active[i] else np.nan
+                paths[k, i, 0] = xs[i] if active[i] else np.nan
+                paths[k, i, 1] = ys[i] if active[i] else np.nan
                 paths[k, i, 2] = state[i]
+        if hist.shape[0] > 0:
+            k = (t + 1) % hist.shape[0]
+            for row in range(F.shape[0]):
+                for i in range(n):
+                    hist[k, row, i] = F[row, i]
+            hist_t[k] = t + 1
         if (t + 1) % sample_every == 0 and si < samples.shape[0]:
             record(W, S, R, t + 1, samples[si], state, n_states, O, omap)
             if snap_src.shape[0] > 0:
-                snapshot(snap, si, snap_src, F, I, HX, O, R.active)
+                snapshot(snap, si, snap_src, F, I, HX, O, active)
             si += 1
         if finished(S, counters):
             if si < samples.shape[0]:
                 record(W, S, R, t + 1, samples[si], state, n_states, O, omap)
                 if snap_src.shape[0] > 0:
-                    snapshot(snap, si, snap_src, F, I, HX, O, R.active)
+                    snapshot(snap, si, snap_src, F, I, HX, O, active)
                 si += 1
+            status[0] = LOOP_STOP_RULE
+            status[1] = si
             return t + 1
-    return ticks
+    status[1] = si
+    return t1
 
 
 _LOOPS: dict = {}
@@ -258,16 +283,19 @@ _LOCK = threading.Lock()
 
 def compiled_loop(kernel, args):
     """The loop compiled for the kernel's signature and the types of the other arguments
-    (the same for every model and scenario, so one cached compilation serves them all)."""
+    (the same for every model and scenario, the runner's and the viewer's, so one cached
+    compilation serves them all)."""
     ksig = kernel.nopython_signatures[0]
     sig = types.int64(types.FunctionType(ksig), *[typeof(a) for a in args])
     with _LOCK:
         fn = _LOOPS.get(sig)
         if fn is None:
-            fn = _LOOPS[sig] = njit(sig, cache=True, nogil=True, error_model='numpy')(_run)
+            fn = _LOOPS[sig] = njit(sig, **JIT)(_run)
     return fn
 
 
-def run(kernel, *args):
-    """Run the loop (see :func:`_run` for the arguments); returns the tick it stopped at."""
+def run(kernel, W, S, R, A, t0, t1):
+    """Ticks t0 .. t1 - 1 of the replicate (W, S, R) with the bundle ``A`` (:class:`Args`);
+    returns the tick it stopped at (see :func:`_run`)."""
+    args = (W, S, R, A, np.int64(t0), np.int64(t1))
     return compiled_loop(kernel, args)(kernel, *args)

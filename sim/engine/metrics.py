@@ -7,12 +7,11 @@ import math
 
 from numba import njit
 
-from .core import CT_ACTIVE, CT_DELIVERED, CT_NMAP, MAP_CELL, O_TARGET_AREA, region_at
+from .core import JIT, around, region_in
+from .data import *  # noqa: F401,F403  (the slot constants)
+from .data import METRICS
 
-METRICS = ("tick", "items_delivered", "energy", "energy_efficiency", "food_per_energy", "target_pct",
-           "mapped_points", "correct_pct")
-
-#: every sampled metric: (formula, unit, higher is better, source); rendered into
+#: every sampled metric (the columns are declared in sim.engine.data.METRICS): (formula, unit, higher is better, source); rendered into
 #: docs/experiments.md and each reproduction report by :func:`metrics_markdown`
 METRIC_INFO = {
     "tick": ("the tick of the sample", "ticks of 0.1 s", None, "-"),
@@ -40,16 +39,14 @@ def metrics_markdown() -> str:
     return "\n".join(rows)
 
 
-@njit(cache=True, nogil=True, error_model='numpy')
+@njit(**JIT)
 def record_point(S, x0, y0, map_head, map_next, map_x, map_y, counters, px, py):
     """Count a mapped point unless a counted one is within 15 cm (the Chapter 3 metric); the map
-    grid's origin (x0, y0) is ``W.bbox``'s corner, the arrays are R's ``map_*`` and ``counters``
-    (passed one by one: see :func:`sim.engine.sensing.messages`)."""
-    nx, ny = S.mnx, S.mny
-    cx = int((px - x0) / MAP_CELL)
-    cy = int((py - y0) / MAP_CELL)
-    for gy in range(max(cy - 1, 0), min(cy + 2, ny)):
-        for gx in range(max(cx - 1, 0), min(cx + 2, nx)):
+    grid's origin (x0, y0) is ``W.bbox``'s corner, the arrays are R's ``map_*`` and ``counters``."""
+    nx, ny = int(S[S_MNX]), int(S[S_MNY])
+    cx, cy, gx0, gx1, gy0, gy1 = around(x0, y0, px, py, MAP_CELL, nx, ny)
+    for gy in range(gy0, gy1):
+        for gx in range(gx0, gx1):
             q = map_head[gy * nx + gx]
             while q >= 0:
                 if math.hypot(map_x[q] - px, map_y[q] - py) < MAP_CELL:
@@ -66,52 +63,58 @@ def record_point(S, x0, y0, map_head, map_next, map_x, map_y, counters, px, py):
     return True
 
 
-@njit(cache=True, nogil=True, error_model='numpy')
+@njit(**JIT)
 def record(W, S, R, tick, out_row, state, n_states, O, omap):
-    n = R.x.shape[0]
+    """One sample row: the METRICS columns, then the share of active robots in each state."""
+    xs, ys, energy = R.f[RF_X], R.f[RF_Y], R.f[RF_ENERGY]
+    active, typ = R.b[RB_ACTIVE], R.i[RI_TYP]
+    n = xs.shape[0]
     e = 0.0
     for i in range(n):
-        e += R.energy[i]
+        e += energy[i]
     delivered = R.counters[CT_DELIVERED]
-    total = S.items_total
-    out_row[0] = tick
-    out_row[1] = delivered
-    out_row[2] = e
-    e_a = total * S.item_value
-    out_row[3] = (delivered * S.item_value - e) / e_a if e_a > 0 else 0.0
-    out_row[4] = delivered / e if e > 0 else 0.0
-    target = S.demand_t if S.demand_t > 0 else float(total)
-    out_row[5] = 100.0 * delivered / target if target > 0 else 0.0
-    out_row[6] = R.counters[CT_NMAP]
+    total = S[S_ITEMS_TOTAL]
+    item_value = S[S_ITEM_VALUE]
+    out_row[M_TICK] = tick
+    out_row[M_ITEMS_DELIVERED] = delivered
+    out_row[M_ENERGY] = e
+    e_a = total * item_value
+    out_row[M_ENERGY_EFFICIENCY] = (delivered * item_value - e) / e_a if e_a > 0 else 0.0
+    out_row[M_FOOD_PER_ENERGY] = delivered / e if e > 0 else 0.0
+    target = S[S_DEMAND_T] if S[S_DEMAND_T] > 0 else total
+    out_row[M_TARGET_PCT] = 100.0 * delivered / target if target > 0 else 0.0
+    out_row[M_MAPPED_POINTS] = R.counters[CT_NMAP]
     # correctly categorised: working in, or heading to, an area whose floor the robot's wheel
     # type suits (the type that is fastest there, spec section 3)
     good, counted = 0, 0
     for i in range(n):
-        if not R.active[i]:
+        if not active[i]:
             continue
         counted += 1
         a = -1
-        reg = region_at(W, R.x[i], R.y[i], 1)
+        reg = region_in(W.reg_rect, W.reg_kind, xs[i], ys[i], REG_AREA)
         if reg >= 0:
             a = W.reg_area[reg]
         elif omap[O_TARGET_AREA] >= 0:
             a = int(O[omap[O_TARGET_AREA], i])
-        if a >= 0 and a < R.area_floor.shape[0] and W.type_best[R.typ[i], R.area_floor[a]]:
+        if a >= 0 and a < R.area_floor.shape[0] and W.type_best[typ[i], R.area_floor[a]]:
             good += 1
-    out_row[7] = 100.0 * good / counted if counted > 0 else 0.0
+    out_row[M_CORRECT_PCT] = 100.0 * good / counted if counted > 0 else 0.0
     for s in range(n_states):
         c = 0
         for i in range(n):
-            if R.active[i] and state[i] == s:
+            if active[i] and state[i] == s:
                 c += 1
         out_row[len(METRICS) + s] = c / max(1, R.counters[CT_ACTIVE])
 
 
-@njit(cache=True, nogil=True, error_model='numpy')
+@njit(**JIT)
 def finished(S, counters):
     """Has the run met its stop rule (``counters``: ``R.counters``)?"""
-    if S.stop == 1:
-        return counters[CT_DELIVERED] >= S.items_total and S.items_total > 0
-    if S.stop == 2:
-        return S.demand_t > 0 and counters[CT_DELIVERED] >= S.demand_t
+    stop = S[S_STOP]
+    total = S[S_ITEMS_TOTAL]
+    if stop == STOP_ALL_ITEMS:
+        return counters[CT_DELIVERED] >= total and total > 0
+    if stop == STOP_TARGET:
+        return S[S_DEMAND_T] > 0 and counters[CT_DELIVERED] >= S[S_DEMAND_T]
     return False
