@@ -24,7 +24,7 @@ _EXPORTS = {
              "in_nest", "nest_target", "nest_depth", "dist_to_nest", "build_grid", "cell_of"),
     "events": ("apply_events", "place_robot"),
     "metrics": ("METRIC_INFO", "finished", "record", "record_point", "metrics_markdown"),
-    "physics": ("free_spot", "free_in", "inside_arena", "respawn_item", "wheels"),
+    "physics": ("free_in", "inside_arena", "respawn_item", "wheels"),
     "sensing": ("sense", "messages", "nearest_item", "gather_inputs", "area_demand"),
     "loop": ("act", "run", "Args", "ARGS", "LOOP_TICKS", "LOOP_STOP_RULE", "LOOP_MODEL_ERROR"),
 }

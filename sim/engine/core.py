@@ -134,13 +134,16 @@ def cell_of(x0, y0, x, y, cell, nx, ny):
 @njit(**JIT)
 def build_grid(x0, y0, xs, ys, use, cell, nx, ny, start, items):
     """Counting sort of the points that ``use`` into cells of a grid with origin (x0, y0)."""
-    start[:] = 0
+    for c in range(start.shape[0]):
+        start[c] = 0
     for i in range(xs.shape[0]):
         if use[i]:
             start[cell_of(x0, y0, xs[i], ys[i], cell, nx, ny) + 1] += 1
     for c in range(nx * ny):
         start[c + 1] += start[c]
-    fill = start[:-1].copy()
+    fill = np.empty(nx * ny, dtype=np.int64)
+    for c in range(nx * ny):
+        fill[c] = start[c]
     for i in range(xs.shape[0]):
         if use[i]:
             c = cell_of(x0, y0, xs[i], ys[i], cell, nx, ny)

@@ -7,7 +7,7 @@ from numba import njit
 
 from .core import JIT, rand
 from .data import *  # noqa: F401,F403  (the slot constants)
-from .physics import free_spot
+from .physics import free_in
 
 
 @njit(**JIT)
@@ -15,10 +15,12 @@ def place_robot(W, S, R, i, tick, start_rect):
     """Put robot i at a free random spot of the start rectangle (tries 1000 times)."""
     r = S[S_RADIUS]
     seed = R.seed[0]
+    xs, ys, active = R.f[RF_X], R.f[RF_Y], R.b[RB_ACTIVE]
     for attempt in range(1000):
         x = start_rect[0] + r + rand(seed, tick, i, RS_PLACE_X + RS_STRIDE * attempt) * (start_rect[2] - start_rect[0] - 2 * r)
         y = start_rect[1] + r + rand(seed, tick, i, RS_PLACE_Y + RS_STRIDE * attempt) * (start_rect[3] - start_rect[1] - 2 * r)
-        if free_spot(W, S, R, i, x, y, -1):
+        if free_in(W.walls, R.wall_on, W.wall_box, xs, ys, active, R.rcell_start, R.rcell_items, r, 1.0, 1, 1,
+                   0.0, 0.0, i, x, y, -1):
             R.f[RF_X, i], R.f[RF_Y, i] = x, y
             R.f[RF_TH, i] = (rand(seed, tick, i, RS_PLACE_HEADING) * 2 - 1) * math.pi
             return True

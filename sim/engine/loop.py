@@ -231,7 +231,9 @@ def _run(kernel, W, S, R, A, t0, t1):
             status[0] = LOOP_MODEL_ERROR
             status[1] = si
             return t
-        EP[:, :] = EN
+        for row in range(EP.shape[0]):
+            for i in range(EP.shape[1]):
+                EP[row, i] = EN[row, i]
         state = I[state_row]
         act(W, S, R, t, O, omap, state, bmap)
         for q in range(trace_ids.shape[0]):

@@ -49,18 +49,10 @@ def wheels(S, turn_mech, i, hx, hy, v_max):
 
 
 @njit(**JIT)
-def free_spot(W, S, R, i, x, y, grid_ok):
-    """No wall and no active robot other than i closer than the body radius (``grid_ok`` < 0:
-    without the robot grid, checking every robot)."""
-    return free_in(W.walls, R.wall_on, W.wall_box, R.f[RF_X], R.f[RF_Y], R.b[RB_ACTIVE], R.rcell_start,
-                   R.rcell_items, S[S_RADIUS], S[S_FCELL], int(S[S_FNX]), int(S[S_FNY]), W.bbox[0], W.bbox[1],
-                   i, x, y, grid_ok)
-
-
-@njit(**JIT)
 def free_in(walls, wall_on, wbox, xs, ys, active, rstart, ritems, r, cell, nx, ny, x0, y0, i, x, y, grid_ok):
-    """:func:`free_spot` on arrays: a caller in a per-robot loop takes them out of the world
-    tuples once (an array read from a tuple costs an atomic reference-count pair per read)."""
+    """No wall and no active robot other than i closer than the body radius ``r`` at (x, y)
+    (``grid_ok`` < 0: without the robot grid, checking every robot). The arrays come one by one:
+    a caller in a per-robot loop takes them out of the world tuples once."""
     for k in range(walls.shape[0]):
         if wall_on[k] and wbox[k, 0] - r <= x <= wbox[k, 2] + r and wbox[k, 1] - r <= y <= wbox[k, 3] + r:
             d, _, _ = seg_point(walls[k, 0], walls[k, 1], walls[k, 2], walls[k, 3], x, y)

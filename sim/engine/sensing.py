@@ -36,7 +36,10 @@ def sense(W, S, R, tick, need_msgs):
     icell, inx, iny = S[S_ICELL], int(S[S_INX]), int(S[S_INY])
     istart, iitems = R.icell_start, R.icell_items
     if counters[CT_ITEMS_DIRTY]:
-        build_grid(bx0, by0, item_x, item_y, item_state == ITEM_FREE, icell, inx, iny, istart, iitems)
+        free = np.empty(item_state.shape[0], dtype=np.bool_)
+        for it in range(item_state.shape[0]):
+            free[it] = item_state[it] == ITEM_FREE
+        build_grid(bx0, by0, item_x, item_y, free, icell, inx, iny, istart, iitems)
         counters[CT_ITEMS_DIRTY] = 0
     HX = R.HX
     t_s = max(tick * S[S_DT], S[S_DT])
@@ -325,4 +328,6 @@ def area_demand(S, HX, counters, tick, O, omap):
 def gather_inputs(HX, xmap, X):
     """The model's inputs: the rows ``xmap`` of the host inputs ``HX`` (``R.HX``)."""
     for q in range(xmap.shape[0]):
-        X[q, :] = HX[xmap[q], :]
+        src = xmap[q]
+        for i in range(X.shape[1]):
+            X[q, i] = HX[src, i]
