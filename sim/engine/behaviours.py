@@ -40,6 +40,7 @@ Ctx = namedtuple("Ctx", "S f i b item_f area_center O omap seed")
 #: behaviours are inlined into act() (Numba IR): no call, no reference counts for the context;
 #: act() is cached, so they need no cache of their own
 behaviour = njit(inline='always', nogil=True, error_model='numpy')
+_link = behaviour
 
 
 @njit(**JIT)
@@ -225,7 +226,7 @@ def behaviour_function(decl):
     return fn
 
 
-@behaviour
+@_link
 def _no_behaviour(beh, C, i, tick, v_max):
     return MODE_DIRECT, 0.0, 0.0, False, ACT_NONE
 
@@ -241,7 +242,7 @@ def dispatch_chain(decls):
             return _no_behaviour
         head, rest = fns[k], link(k + 1)
 
-        @behaviour
+        @_link
         def dispatch(beh, C, i, tick, v_max):
             if beh == k:
                 return head(C, i, tick, v_max)

@@ -7,7 +7,7 @@ from .core import JIT
 from .data import *  # noqa: F401,F403  (the slot constants)
 
 
-@njit(**JIT)
+@njit(inline='always', **JIT)   # one call site (act): inlined, no reference counts
 def charge(S, energy, carry, wear, i, v, w, cmd):
     """Add one tick's energy for forward speed v (m/tick) and turn w (rad/tick): the table of
     Chapter 4 (forward, turning, stationary, +carrying, per second) or Eq. 6.1's polynomial per

@@ -11,7 +11,7 @@ from .core import JIT, around, rand, ray_crosses, region_in, seg_point
 from .data import *  # noqa: F401,F403  (the slot constants)
 
 
-@njit(**JIT)
+@njit(inline='always', **JIT)   # one call site (act): inlined, no reference counts
 def wheels(S, turn_mech, i, hx, hy, v_max):
     """(forward m/tick, turn rad/tick) for a heading vector in the robot's frame, as ARGoS's
     SetWheelSpeedsFromVector: no turn within ``no_turn``; a hard turn (in place) above
