@@ -58,6 +58,7 @@ class Stepper:
         self.hist_t[0] = 0
         self.A = sim.loop_args(self.st, hist=self.hist, hist_t=self.hist_t)
         self.state_row = int(self.A.state_row)
+        self._loop = None       # the compiled loop, found once (typing the arguments costs ms)
 
     def history(self, robot: int, points: int = 1000) -> dict:
         """The robot's recorded values, oldest first, at most ``points`` ticks (evenly thinned)."""
@@ -81,7 +82,10 @@ class Stepper:
             self.reason = self.reason or f"the tick limit ({sim.n_ticks} ticks)"
             return
         t1 = min(self.t + max(0, int(ticks)), sim.n_ticks)
-        stop = E.run(self.kernel, sim.W, sim.S, self.R, self.A, self.t, t1)
+        args = (sim.W, sim.S, self.R, self.A, np.int64(self.t), np.int64(t1))
+        if self._loop is None:
+            self._loop = E.compiled_loop(self.kernel, args)
+        stop = self._loop(self.kernel, *args)
         why = int(self.A.status[0])
         self.t = int(stop)
         if why == E.LOOP_MODEL_ERROR:

@@ -26,7 +26,7 @@ _EXPORTS = {
     "metrics": ("METRIC_INFO", "finished", "record", "record_point", "metrics_markdown"),
     "physics": ("free_in", "inside_arena", "respawn_item", "wheels"),
     "sensing": ("sense", "messages", "nearest_item", "gather_inputs", "area_demand"),
-    "loop": ("act", "run", "Args", "ARGS", "LOOP_TICKS", "LOOP_STOP_RULE", "LOOP_MODEL_ERROR"),
+    "loop": ("act", "run", "compiled_loop", "Args", "ARGS", "LOOP_TICKS", "LOOP_STOP_RULE", "LOOP_MODEL_ERROR"),
 }
 _WHERE = {name: mod for mod, names in _EXPORTS.items() for name in names}
 
