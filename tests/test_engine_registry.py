@@ -70,7 +70,7 @@ R0, _, _ = sim._replicate_arrays(0, 1)
 r = sim.run_replicate(0, 1, path_every=1)
 from endocrine.sim.engine import data as D
 print(json.dumps({"id": host.BEHAVIOURS.index("spin"), "B_SPIN": D.B_SPIN, "x0": R0.x[:3].tolist(),
-                  "x": r.paths[-1, :3, 0].tolist(), "th0": R0.th[:3].tolist(), "turn": sim.settings.turn,
+                  "x": r.paths[r.stop_tick - 1, :3, 0].tolist(), "th0": R0.th[:3].tolist(), "turn": sim.settings.turn,
                   "turning": r.jam["turning_pct"], "stop": r.stop_tick}))
 '''
 
