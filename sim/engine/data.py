@@ -17,7 +17,7 @@ slots (``I_``, ``O_``, ``B_``) are derived here too.
 
 >>> RF_X, RB_ACTIVE, FLOAT_FIELDS[RF_X].name
 (0, 0, 'x')
->>> RS_PLACE_X, RS_RESPAWN_Y, RANDOM_SITES[RS_PLACE_X].stride
+>>> RS_PLACE_X, RS_RESPAWN_Y, RS_STRIDE
 (1000, 50001, 2)
 """
 from __future__ import annotations
