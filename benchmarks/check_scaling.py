@@ -130,13 +130,23 @@ def c_generation_scaling(argv=None):
     figure: the machine may be shared (the load average is recorded with each row).
 
         python benchmarks/check_scaling.py --c-generation [--sizes 500,1000,2000,3000] [--runs 3]
+                                           [--baseline DIR]
+
+    ``--baseline DIR``: the same figures for another copy of the sources (``git archive`` of an
+    older commit into DIR), measured in the same run: every figure of both comes from fresh
+    processes taken in turn (new, old, new, old, ...), so that both see the same load; the JSON
+    then has each one's runs and medians as well as their best.
     """
     ap = argparse.ArgumentParser()
     ap.add_argument("--c-generation", action="store_true")
     ap.add_argument("--sizes", default="500,1000,2000,3000")
     ap.add_argument("--runs", type=int, default=3, help="runs of the whole command per size (the best counts)")
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "c-generation-scaling-result.json")
+    ap.add_argument("--baseline", type=Path, default=None,
+                    help="another source tree (e.g. `git archive` of an older commit) measured in turn with this one")
     a = ap.parse_args(argv)
+    if a.baseline is not None:
+        return _compare(a)
     from endocrine.backend.c import generate_c
     from endocrine.lang.frontend import check_text
 
@@ -166,28 +176,108 @@ def c_generation_scaling(argv=None):
                                  "cpu": _cpu_name(), "cores": os.cpu_count(), "rows": rows}, indent=2) + "\n")
 
 
-def command(text: str, runs: int) -> tuple[float, float]:
+def command(text: str, runs: int, tree: Path | None = None) -> tuple[float, float]:
     """The best CPU seconds (user + system) and the best wall seconds of ``endocrine compile
-    --target c`` of ``text`` in a fresh Python process."""
-    import subprocess
+    --target c`` of ``text`` in a fresh Python process (of the sources in ``tree``, else these)."""
     import tempfile
     best_cpu = best_wall = float("inf")
     with tempfile.TemporaryDirectory() as tmp:
-        model, out = Path(tmp) / "big.endo", Path(tmp) / "big.h"
+        model = Path(tmp) / "big.endo"
         model.write_text(text)
         for _ in range(runs):
-            t0 = time.perf_counter()
-            proc = subprocess.Popen([sys.executable, "-m", "endocrine", "compile", "--target", "c", str(model),
-                                     "-o", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-            _, status, usage = os.wait4(proc.pid, 0)
-            wall = time.perf_counter() - t0
-            proc.returncode = os.waitstatus_to_exitcode(status)
-            err = proc.stderr.read().decode()
-            proc.stderr.close()
-            assert proc.returncode == 0 and out.stat().st_size > 0, err[-2000:]
-            best_cpu = min(best_cpu, usage.ru_utime + usage.ru_stime)
+            cpu, wall = _one_command(model, tree)
+            best_cpu = min(best_cpu, cpu)
             best_wall = min(best_wall, wall)
     return best_cpu, best_wall
+
+
+def _env(tree: Path | None) -> dict:
+    env = dict(os.environ)
+    if tree is not None:
+        env["PYTHONPATH"] = str(tree) + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    return env
+
+
+def _one_command(model: Path, tree: Path | None) -> tuple[float, float]:
+    """CPU (user + system, os.wait4) and wall seconds of one ``compile --target c`` of ``model``."""
+    import subprocess
+    out = model.with_suffix(".h")
+    if out.exists():
+        out.unlink()
+    t0 = time.perf_counter()
+    proc = subprocess.Popen([sys.executable, "-m", "endocrine", "compile", "--target", "c", str(model),
+                             "-o", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=_env(tree))
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - t0
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    err = proc.stderr.read().decode()
+    proc.stderr.close()
+    assert proc.returncode == 0 and out.stat().st_size > 0, err[-2000:]
+    return usage.ru_utime + usage.ru_stime, wall
+
+
+_STAGES = """
+import json, sys, time
+from endocrine.backend.c import generate_c
+from endocrine.lang.frontend import check_text
+from endocrine.lang.parse import parser
+parser()
+text = open(sys.argv[1]).read()
+def cpu(f):
+    t0 = time.process_time(); f(); return time.process_time() - t0
+res = check_text(text)
+assert not res.errors
+print(json.dumps({"check": cpu(lambda: check_text(text)), "generate_c": cpu(lambda: generate_c(res.model))}))
+"""
+
+
+def _stages(model: Path, tree: Path | None) -> dict:
+    """The CPU seconds of check_text and of generate_c (after one warm-up check) in a fresh
+    process of the sources in ``tree`` (else these)."""
+    import subprocess
+    out = subprocess.run([sys.executable, "-c", _STAGES, str(model)], capture_output=True, text=True,
+                         env=_env(tree), check=True)
+    return json.loads(out.stdout)
+
+
+def _compare(a) -> None:
+    import statistics
+    import tempfile
+    trees = {"this": None, "baseline": a.baseline.resolve()}
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for n in [int(x) for x in a.sizes.split(",")]:
+            model = Path(tmp) / f"big{n}.endo"
+            model.write_text(HDR + "".join(f"hormone h{i} in 0..250 {{ decay 0.99 stimulus 0.5 * avoiding }}\n"
+                                           for i in range(n)))
+            runs = {k: {"check_cpu_s": [], "generate_c_cpu_s": [], "command_cpu_s": [], "command_wall_s": []}
+                    for k in trees}
+            loads = []
+            for _ in range(a.runs):
+                for k, tree in trees.items():
+                    st = _stages(model, tree)
+                    cpu, wall = _one_command(model, tree)
+                    r = runs[k]
+                    r["check_cpu_s"].append(round(st["check"], 3))
+                    r["generate_c_cpu_s"].append(round(st["generate_c"], 3))
+                    r["command_cpu_s"].append(round(cpu, 3))
+                    r["command_wall_s"].append(round(wall, 3))
+                    loads.append(os.getloadavg()[0])
+            row = {"hormones": n, "load_average": [round(min(loads), 1), round(max(loads), 1)]}
+            for k, r in runs.items():
+                row[k] = {"runs": r, "best": {m: min(v) for m, v in r.items()},
+                          "median": {m: round(statistics.median(v), 3) for m, v in r.items()}}
+            rows.append(row)
+            for k in trees:
+                b, md = row[k]["best"], row[k]["median"]
+                print(f"{n:>6} hormones  {k:<8}  check {b['check_cpu_s']:5.2f} s (median {md['check_cpu_s']:5.2f})  "
+                      f"C generation {b['generate_c_cpu_s']:5.2f} s (median {md['generate_c_cpu_s']:5.2f})  "
+                      f"the whole command {b['command_cpu_s']:5.2f} s of CPU (median {md['command_cpu_s']:5.2f}), "
+                      f"{b['command_wall_s']:5.2f} s wall  (load {row['load_average'][0]}-{row['load_average'][1]})",
+                      flush=True)
+    a.out.write_text(json.dumps({"python": platform.python_version(), "machine": platform.machine(),
+                                 "cpu": _cpu_name(), "cores": os.cpu_count(), "baseline": str(a.baseline),
+                                 "rows": rows}, indent=2) + "\n")
 
 
 def _cpu_name() -> str:

@@ -73,33 +73,44 @@ def _expected(names) -> str:
     return ", ".join(words)
 
 
+_NEST = re.compile(r'[\n#"([{)\]}]')
+_STRING_END = re.compile(r'["\n]')
+
+
 def _nesting(src: Source) -> Diagnostic | None:
-    depth, line, col = 0, 1, 0
-    in_comment = in_string = False
-    for ch in src.text:
-        col += 1
+    """E007 at the first bracket nested more than MAX_DEPTH deep (outside comments and strings;
+    a string ends at its closing quote or at the end of its line). The text is searched for the
+    characters that matter only, so that a long doc string costs one search."""
+    text = src.text
+    depth, line, line_start, pos = 0, 1, 0, 0
+    search, string_end = _NEST.search, _STRING_END.search
+    while True:
+        m = search(text, pos)
+        if m is None:
+            return None
+        i = m.start()
+        ch = text[i]
+        pos = i + 1
         if ch == "\n":
-            line, col, in_comment, in_string = line + 1, 0, False, False
-            continue
-        if in_comment:
-            continue
-        if in_string:
-            if ch == '"':
-                in_string = False
-            continue
-        if ch == "#":
-            in_comment = True
+            line, line_start = line + 1, i + 1
+        elif ch == "#":
+            j = text.find("\n", i)
+            if j < 0:
+                return None
+            pos = j
         elif ch == '"':
-            in_string = True
+            e = string_end(text, i + 1)
+            if e is None:
+                return None
+            pos = e.start() + (text[e.start()] == '"')
         elif ch in "([{":
             depth += 1
             if depth > MAX_DEPTH:
                 return Diagnostic.make("E007", f"brackets nested more than {MAX_DEPTH} deep",
-                                       span_at(src.path, line, col),
+                                       span_at(src.path, line, i - line_start + 1),
                                        hint=DEPTH_HINT)
-        elif ch in ")]}":
+        else:
             depth = max(0, depth - 1)
-    return None
 
 
 def parse(src: Source) -> tuple[Tree | None, list[Diagnostic]]:
@@ -228,6 +239,20 @@ def parse_recovering(src: Source) -> ParseResult:
     in ``and``) is one diagnostic, the items after it parse as they are, and every character
     is parsed at most twice (the work stays linear in the size of the file).
     """
+    early = refuse_early(src)
+    if early is not None:
+        return early
+    text = src.text
+    try:
+        tree = parser().parse(text, start="start")
+    except UnexpectedInput:
+        return parse_items(src)
+    deep = _expression_depth(src, tree)
+    return ParseResult(None, [deep]) if deep else ParseResult(tree, [])
+
+
+def refuse_early(src: Source) -> ParseResult | None:
+    """The refusals made before parsing: an empty file (E005), brackets nested too deep (E007)."""
     if not src.text.strip() or all(l.strip().startswith("#") or not l.strip() for l in src.text.split("\n")):
         return ParseResult(None, [Diagnostic.make(
             "E005", "the file holds no model", span_at(src.path),
@@ -235,16 +260,11 @@ def parse_recovering(src: Source) -> ParseResult:
     deep = _nesting(src)
     if deep:
         return ParseResult(None, [deep])
-    text = src.text
-    try:
-        tree = parser().parse(text, start="start")
-    except UnexpectedInput:
-        return _parse_items(src)
-    deep = _expression_depth(src, tree)
-    return ParseResult(None, [deep]) if deep else ParseResult(tree, [])
+    return None
 
 
-def _parse_items(src: Source) -> ParseResult:
+def parse_items(src: Source) -> ParseResult:
+    """The parse of a text that does not parse whole: item by item (see :func:`parse_recovering`)."""
     text = src.text
     toks = tokens(text)
     starts = item_starts(text, toks)

@@ -31,9 +31,9 @@ from typing import Any
 from endocrine.lang import ir
 from endocrine.lang import syntax as S
 from endocrine.lang.builtins import BUILTINS, HELPERS, PURE
-from endocrine.lang.diagnostics import Diagnostic, Span, did_you_mean, too_deep
-from endocrine.lang.lower import lower
-from endocrine.lang.parse import ParseResult, parse_recovering
+from endocrine.lang.diagnostics import Diagnostic, Span, did_you_mean
+from endocrine.lang.lower import parse_and_lower
+from endocrine.lang.parse import ParseResult
 from endocrine.lang.source import Source, read_source
 
 REDUCERS = {"sum", "count", "min", "max", "any", "all", "argmax", "argmin"}
@@ -152,17 +152,10 @@ class Loader:
 
     def _load_source(self, src: Source, base_dir: Path, stack: tuple[str, ...], key: str | None) -> Merged | None:
         self.sources[src.path] = src.text
-        parsed = parse_recovering(src)
-        tree = parsed.tree
+        parsed, module, d = parse_and_lower(src)
         self.diags += parsed.diagnostics
         if parsed.diagnostics:
             self.broken[src.path] = parsed
-        if tree is None:
-            return None
-        try:
-            module, d = lower(tree, src.path)
-        except RecursionError:
-            module, d = None, [too_deep(Span(file=src.path, line=1, col=1, end_line=1, end_col=2))]
         self.diags += d
         if module is None:
             return None
