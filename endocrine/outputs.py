@@ -195,7 +195,11 @@ def atomic_output(path, inputs: Iterable = (), option: str | None = None, force:
             yield target
         return
     parent = p.parent if str(p.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name[:80]}.", suffix=".tmp" + p.suffix, dir=parent)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{p.name[:80]}.", suffix=".tmp" + p.suffix, dir=parent)
+    except OSError as e:        # a folder that takes no new files (/sys, /proc, a read-only mount)
+        raise click.ClickException(f"{option + ': ' if option else ''}cannot write '{path}': "
+                                   f"{e.strerror or e}; nothing was written") from None
     os.close(fd)
     tmp = Path(tmp)
     os.chmod(tmp, _MODE)

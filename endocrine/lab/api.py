@@ -597,7 +597,10 @@ def experiment(spec, out=None, workers: int = 1, scheduler: str | None = None, p
     try:
         res = run_study(exp, base, out, workers, scheduler, progress or None)
     except ExperimentError as e:
-        raise EndocrineError(str(e)) from None
+        msg = str(e)
+        if file and msg.startswith("the experiment cannot run"):     # (the problems name the condition)
+            msg = f"{file}: {msg}"
+        raise EndocrineError(msg) from None
     return ExperimentResult(exp.name, Path(res["database"]), res)
 
 

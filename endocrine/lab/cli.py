@@ -120,7 +120,7 @@ def check(files, fmt, explain, color, search):
     """
     paths = _expand(files)
     if not paths:
-        raise click.UsageError("no .endo files found")
+        raise click.UsageError(f"no .endo files found in {', '.join(map(str, files))}")
     color = sys.stderr.isatty() if color is None else color
     results, any_err = [], False
     for p in paths:
@@ -372,7 +372,7 @@ def fmt_command(files, check_only, write):
     from endocrine.lang.source import read_source
     paths = _expand(files)
     if not paths:
-        raise click.UsageError("no .endo files found")
+        raise click.UsageError(f"no .endo files found in {', '.join(map(str, files))}")
     if len(paths) > 1 and not (check_only or write):
         raise click.UsageError("several files: give --write or --check")
     bad = 0
