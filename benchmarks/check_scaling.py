@@ -198,6 +198,12 @@ def _env(tree: Path | None) -> dict:
     return env
 
 
+def _cwd(tree: Path | None) -> str:
+    """The folder a process of ``tree`` starts in: ``-m`` and ``-c`` put it first on sys.path,
+    before PYTHONPATH, so started here the baseline would import these sources."""
+    return str(tree if tree is not None else ROOT)
+
+
 def _one_command(model: Path, tree: Path | None) -> tuple[float, float]:
     """CPU (user + system, os.wait4) and wall seconds of one ``compile --target c`` of ``model``."""
     import subprocess
@@ -206,7 +212,8 @@ def _one_command(model: Path, tree: Path | None) -> tuple[float, float]:
         out.unlink()
     t0 = time.perf_counter()
     proc = subprocess.Popen([sys.executable, "-m", "endocrine", "compile", "--target", "c", str(model),
-                             "-o", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=_env(tree))
+                             "-o", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=_env(tree),
+                            cwd=_cwd(tree))
     _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - t0
     proc.returncode = os.waitstatus_to_exitcode(status)
@@ -235,9 +242,11 @@ def _stages(model: Path, tree: Path | None) -> dict:
     """The CPU seconds of check_text and of generate_c (after one warm-up check) in a fresh
     process of the sources in ``tree`` (else these)."""
     import subprocess
-    out = subprocess.run([sys.executable, "-c", _STAGES, str(model)], capture_output=True, text=True,
-                         env=_env(tree), check=True)
-    return json.loads(out.stdout)
+    out = subprocess.run([sys.executable, "-c", _STAGES + "\nimport endocrine\nprint(endocrine.__file__)",
+                          str(model)], capture_output=True, text=True, env=_env(tree), cwd=_cwd(tree), check=True)
+    res, where = out.stdout.splitlines()[-2:]
+    assert Path(where).resolve().parent.parent == Path(_cwd(tree)).resolve(), (where, tree)
+    return json.loads(res)
 
 
 def _compare(a) -> None:
