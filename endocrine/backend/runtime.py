@@ -703,11 +703,14 @@ class Controller:
         if err[3] != 0:
             e = err.copy()
             err[:] = 0
-            self._raise(e, state)
+            self.raise_kernel_error(e, state)
         state.EP, state.EN = state.EN, state.EP
         state.tick += 1
 
-    def _raise(self, err, state: State):
+    def raise_kernel_error(self, err, state: State):
+        """Raise the :class:`KernelError` a checked kernel's error row ``err`` (robot, tick, value,
+        kind: 1 NaN, 2 infinite) describes, with the value's .endo location; for a host that runs
+        the kernel itself (the simulator's loop) and finds ``err[3] != 0``."""
         robot, tick, vid, kind = (int(x) for x in err)
         what, name, span = self.spans[vid] if 0 <= vid < len(self.spans) else ("value", "?", None)
         loc = f"{span.file}:{span.line}:{span.col}" if span else self.model.name

@@ -91,7 +91,7 @@ class Stepper:
         if why == E.LOOP_MODEL_ERROR:
             self.done = True
             try:
-                sim.ctl._raise(self.A.err, self.st)
+                sim.ctl.raise_kernel_error(self.A.err, self.st)
             except Exception as e:          # the model's message, with its .endo location
                 raise RuntimeError(str(e)) from None
             raise RuntimeError("the model failed at run time")
