@@ -4,7 +4,7 @@ import pytest
 
 import endocrine
 from endocrine.backend.verify import verify
-from conftest import MODELS, ROOT, run_cli
+from conftest import MODELS, ROOT, every_model, run_cli
 
 jax = pytest.importorskip("jax", reason="JAX is not installed (pip install 'endocrine[jax]')")
 FIXTURES = sorted((ROOT / "tests/fixtures/check/valid").glob("*.endo"))
@@ -15,7 +15,7 @@ def private_cache(tmp_path_factory, monkeypatch):
     monkeypatch.setenv("ENDOCRINE_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "kernel-cache"))
 
 
-@pytest.mark.parametrize("path", MODELS + FIXTURES, ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", every_model(MODELS + FIXTURES))   # the core models by default, all with -m slow
 def test_jax_matches_reference(path):
     rep = verify(endocrine.load_model(path), "jax", robots=8, ticks=60, seed=2)
     assert rep.ok, rep.table()
