@@ -167,6 +167,7 @@ ticks = 400
 """
 
 
+@pytest.mark.slow   # 35 s: the largest test of the default suite
 def test_stopping_when_consistent_runs_fewer_replicates_and_is_deterministic(tmp_path):
     """With a loose threshold (30% of the mean) energy is consistent early; with 5% the item
     count of these short runs is not and runs to the maximum; workers never change which
