@@ -225,9 +225,9 @@ int main(void) {{
 @needs_cc
 def test_check_inputs_makes_pythons_checks(tmp_path):
     m = endocrine.load_model(ROOT / "models/ch5/hibas.endo")
-    names = [s.name for s in endocrine.backend.runtime.layout_of(m).X]
+    names = [s.name for s in endocrine.backend.layout.layout_of(m).X]
     floor = names.index("floor") + 1
-    bool_in = next(k for k, s in enumerate(endocrine.backend.runtime.layout_of(m).X) if s.dtype == "bool")
+    bool_in = next(k for k, s in enumerate(endocrine.backend.layout.layout_of(m).X) if s.dtype == "bool")
     bname = names[bool_in]
     exe = compile_c(tmp_path, {"h.h": generate_c(m)[0]}, f'''#include "h.h"
 #include <stdio.h>

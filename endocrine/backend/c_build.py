@@ -18,7 +18,8 @@ from endocrine.backend.c import CPrinter, error_sites, generate_c
 from endocrine.backend.lowering import count_ops, lower
 from endocrine.backend.names import cname
 from endocrine.backend.registry import Target
-from endocrine.backend.runtime import Controller, check_family_size, layout_of
+from endocrine.backend.layout import check_family_size, layout_of
+from endocrine.backend.runtime import Controller
 
 CFLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2"]
 

@@ -37,7 +37,7 @@ from endocrine.lang import ir
 from endocrine.lang.exprs import Bin, Call, Cast, Cond, Expr, Lit, Rand, Sym, Un, expr_nodes  # noqa: F401
 from endocrine.lang.builtins import BUILTINS
 from endocrine.lang.graph import build_graph, evaluation_order
-from endocrine.backend.runtime import Layout, hoisted_constants, is_param_only, layout_of, _strip_key
+from endocrine.backend.layout import Layout, hoisted_constants, is_param_only, layout_of, strip_key
 
 
 # ---- expressions: the nodes are endocrine.lang.exprs' (a builtin's body is built from them) ----
@@ -169,7 +169,7 @@ class Lowering:
         self.m = m
         self.checked = checked
         self.layout = layout_of(m)
-        self.consts = {_strip_key(e): k for k, e in enumerate(hoisted_constants(m))}
+        self.consts = {strip_key(e): k for k, e in enumerate(hoisted_constants(m))}
         self.state_ids = {s.name: k for k, s in enumerate(m.states)}
         self.hormones = {h.name: h for h in m.hormones}
         self.lets = {l.name: l for l in m.lets}
@@ -192,7 +192,7 @@ class Lowering:
         # (only a parameter-only expression can be one of the hoisted constants: the others
         # skip the key, a JSON dump of the whole subexpression at every level of it)
         if self.consts and not isinstance(e, (ir.Num, ir.BoolConst)) and is_param_only(e):
-            k = self.consts.get(_strip_key(e))
+            k = self.consts.get(strip_key(e))
             if k is not None:
                 c = Sym("const", str(k))
                 return [], Cast("bool", c) if e.type == "bool" else c

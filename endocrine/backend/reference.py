@@ -24,7 +24,7 @@ import numpy as np
 from endocrine.lang import ir
 from endocrine.lang.graph import build_graph, evaluation_order
 from endocrine.lang.builtins import BUILTINS, uniform
-from endocrine.backend.runtime import Layout, hoisted_constants, layout_of, _strip_key
+from endocrine.backend.layout import Layout, hoisted_constants, layout_of, strip_key
 
 __all__ = ["Reference", "reference_kernel", "uniform"]
 
@@ -96,7 +96,7 @@ class Reference:
         self.lets = {l.name: l for l in model.lets}
         self.mems = {m.name: m for m in model.memories}
         self.state_ids = {s.name: k for k, s in enumerate(model.states)}
-        self.const_ids = {_strip_key(e): len(self.layout.params) + k for k, e in enumerate(hoisted_constants(model))}
+        self.const_ids = {strip_key(e): len(self.layout.params) + k for k, e in enumerate(hoisted_constants(model))}
         self.inputs = {s.name: s.index for s in self.layout.X}
         self.emit_rows = {s.name: s for s in self.layout.E}
 
@@ -208,7 +208,7 @@ class Reference:
 
     # ---- expressions ----
     def ev(self, e, t: Tick, d: Domain, late: bool = False):
-        key = _strip_key(e) if not isinstance(e, (ir.Num, ir.BoolConst)) else None
+        key = strip_key(e) if not isinstance(e, (ir.Num, ir.BoolConst)) else None
         if key is not None and key in self.const_ids:
             return _full(d, float(t.P[self.const_ids[key]]))
         return getattr(self, "ev_" + e.kind)(e, t, d, late)

@@ -171,7 +171,7 @@ def _layout(text: str) -> str:
 def _same_model(before: str, after: str, path: str) -> None:
     """The formatter's own check: the same tokens, comments and model (spans aside)."""
     from endocrine.lang.lower import lower
-    from endocrine.lang.resolve import _shape
+    from endocrine.lang.loader import _shape
     a = [(t.kind, t.text) for t in _tokens(before)]
     b = [(t.kind, t.text) for t in _tokens(after)]
     if a != b:

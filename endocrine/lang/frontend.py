@@ -21,7 +21,8 @@ from endocrine.lang.checks import CheckContext, run_checks
 from endocrine.lang.diagnostics import Diagnostic, Span, has_errors, sort_diagnostics, too_deep
 from endocrine.lang.graph import build_graph
 from endocrine.lang.profiles import Profile, ProfileError, load_profile
-from endocrine.lang.resolve import Loader, resolve
+from endocrine.lang.loader import Loader
+from endocrine.lang.resolve import resolve
 
 if TYPE_CHECKING:
     from endocrine.lang.drawing import ModelGraph

@@ -35,7 +35,8 @@ from endocrine.lang.explain import _f
 from endocrine.lang.fmt import KEYWORDS, FormatError, format_text
 from endocrine.lang.source import MAX_BYTES
 from endocrine.lang.builtins import docs as builtin_docs
-from endocrine.lang.resolve import BASIC_TYPES, FUNCTIONS, MESSAGE_META, Loader, Merged
+from endocrine.lang.loader import Loader, Merged
+from endocrine.lang.resolve import BASIC_TYPES, FUNCTIONS, MESSAGE_META
 
 # builtins: their signatures and docs come from the one table (endocrine/lang/builtins.py),
 # through builtin_docs(): name -> (signature, doc), asked each time (a builtin may be registered later)
@@ -231,7 +232,7 @@ class Index:
         self.loader = loader
         self.parent: dict[tuple, tuple] = {}
         self.occs: dict[str, list[tuple[Occ, tuple | None]]] = {}    # real path -> (occ, target)
-        self.defs: dict[tuple, object] = {}                          # target key -> resolve.Def
+        self.defs: dict[tuple, object] = {}                          # target key -> loader.Def
         merged = [m for m in loader.cache.values() if m is not None]
         self.by_file: dict[str, Merged] = {real(m.module.file): m for m in merged}
         for m in merged:
