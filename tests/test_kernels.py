@@ -263,6 +263,14 @@ def test_step_unchecked_equals_step_and_fast_checks_still_name_the_input():
         ctl.step(a, {**inputs, "collision": np.array([0, 1, np.nan, 0, 0, 0])}, msgs)
     out = ctl.step(a, {k: v.tolist() for k, v in inputs.items()}, msgs)      # lists take the slow path
     assert out["state"].shape == (6,)
+    # what the fast path must not let through: NumPy would parse strings and broadcast shapes
+    with pytest.raises(ValueError, match="collision"):
+        ctl.step(a, {**inputs, "collision": np.array(["1", "0", "0", "0", "0", "0"])}, msgs)
+    for shape in [(6, 1), (3,), ()]:
+        with pytest.raises(ValueError, match="collision"):
+            ctl.step(a, {**inputs, "collision": np.zeros(shape, dtype=bool)}, msgs)
+    with pytest.raises(ValueError, match="no input 'other'"):
+        ctl.step(a, {**{k: v for k, v in inputs.items() if k != "collision"}, "other": inputs["collision"]}, msgs)
 
 
 def test_a_constant_dividing_by_zero_names_its_line(tmp_path):

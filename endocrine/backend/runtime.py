@@ -360,20 +360,23 @@ class Controller:
         n = state.n
         names = self._x_names
         if len(inputs) == len(names):
-            X = np.empty((len(names), n))
-            k = 0
-            for name in names:
-                a = inputs.get(name)
-                if type(a) is not np.ndarray or a.shape != (n,) or a.dtype.kind not in "biuf":
-                    break
-                X[k] = a
-                k += 1
-            else:
-                plan = state.__dict__.get("_x_plan")
-                if plan is None:
-                    plan = state._x_plan = self._input_plan(state)
-                if _first_bad_input(X, plan) < 0:
-                    return X
+            try:
+                arrays = [inputs[name] for name in names]
+            except (KeyError, TypeError):
+                arrays = None
+            # NumPy arrays of a numeric dtype only (np.array would parse strings), then one
+            # conversion in C (a row at a time costs a cast per input)
+            if arrays is not None and all(type(a) is np.ndarray and a.dtype.kind in "biuf" for a in arrays):
+                try:
+                    X = np.array(arrays, dtype=np.float64)
+                except (TypeError, ValueError):          # ragged shapes
+                    X = None
+                if X is not None and X.shape == (len(names), n):
+                    plan = state.__dict__.get("_x_plan")
+                    if plan is None:
+                        plan = state._x_plan = self._input_plan(state)
+                    if _first_bad_input(X, plan) < 0:
+                        return X
         return self._inputs_array_slow(state, inputs)
 
     def _input_plan(self, state: State) -> np.ndarray:
