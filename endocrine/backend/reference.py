@@ -97,6 +97,7 @@ class Reference:
         self.mems = {m.name: m for m in model.memories}
         self.state_ids = {s.name: k for k, s in enumerate(model.states)}
         self.const_ids = {_strip_key(e): len(self.layout.params) + k for k, e in enumerate(hoisted_constants(model))}
+        self._keys: dict[int, tuple] = {}
         self.inputs = {s.name: s.index for s in self.layout.X}
         self.emit_rows = {s.name: s for s in self.layout.E}
 
@@ -208,7 +209,15 @@ class Reference:
 
     # ---- expressions ----
     def ev(self, e, t: Tick, d: Domain, late: bool = False):
-        key = _strip_key(e) if not isinstance(e, (ir.Num, ir.BoolConst)) else None
+        if isinstance(e, (ir.Num, ir.BoolConst)):
+            key = None
+        else:
+            # the node's key, computed once per node (a model_dump and a json.dumps each time
+            # was most of the interpreter's time); the node is kept so that its id stays its own
+            seen = self._keys.get(id(e))
+            if seen is None:
+                seen = self._keys[id(e)] = (e, _strip_key(e))
+            key = seen[1]
         if key is not None and key in self.const_ids:
             return _full(d, float(t.P[self.const_ids[key]]))
         return getattr(self, "ev_" + e.kind)(e, t, d, late)
