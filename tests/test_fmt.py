@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from endocrine.lang.fmt import FormatError, _tokens, format_text
-from conftest import FIXTURES
+from conftest import FIXTURES, run_cli
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = sorted((ROOT / "models").rglob("*.endo")) + sorted((FIXTURES / "check" / "valid").rglob("*.endo"))
@@ -107,20 +107,21 @@ def _cli(*args, cwd=None):
 
 
 def test_cli(tmp_path):
+    # the real entry point in a process of its own for the first call and the refused file;
+    # the other calls in-process (each `python -m endocrine` costs an interpreter and the imports)
     f = tmp_path / "m.endo"
     f.write_text(MESSY)
     out = _cli(str(f))
     assert out.returncode == 0 and out.stdout == FORMATTED and f.read_text() == MESSY
-    out = _cli("--check", str(f))
-    assert out.returncode == 1 and "not formatted" in out.stderr and f.read_text() == MESSY
-    out = _cli("--write", str(f))
-    assert out.returncode == 0 and f.read_text() == FORMATTED
-    assert _cli("--check", str(f)).returncode == 0
-    assert _cli("--check", str(ROOT / "models")).returncode == 0
+    code, _, err = run_cli("fmt", "--check", f)
+    assert code == 1 and "not formatted" in err and f.read_text() == MESSY
+    code, _, _ = run_cli("fmt", "--write", f)
+    assert code == 0 and f.read_text() == FORMATTED
+    assert run_cli("fmt", "--check", f)[0] == 0
+    assert run_cli("fmt", "--check", ROOT / "models")[0] == 0
     bad = tmp_path / "bad.endo"
     bad.write_text("model m host foraging\nparam a = * 2\n")
     out = _cli("--write", str(bad))
     assert out.returncode == 1 and "error[E001]" in out.stderr and "not formatted" in out.stderr
     assert "Traceback" not in out.stderr and bad.read_text() == "model m host foraging\nparam a = * 2\n"
-    out = _cli(str(tmp_path / "missing.endo"))
-    assert out.returncode == 2
+    assert run_cli("fmt", tmp_path / "missing.endo")[0] == 2
