@@ -226,26 +226,15 @@ def behaviour_function(decl):
     return fn
 
 
-@_link
-def _no_behaviour(beh, C, i, tick, v_max):
-    return MODE_DIRECT, 0.0, 0.0, False, ACT_NONE
-
-
 def dispatch_chain(decls):
     """``dispatch(beh, C, i, tick, v_max)``: the behaviour with id ``beh`` (its index in
-    ``decls``), as a chain of inlined tests built from the declarations (no list to keep in
-    step with them); an unknown id stands still."""
+    ``decls``), one flat chain of tests written from the declarations (no list to keep in step
+    with them) and inlined, with every behaviour, into its caller; an unknown id stands still."""
     fns = [behaviour_function(d) for d in decls]
-
-    def link(k):
-        if k == len(fns):
-            return _no_behaviour
-        head, rest = fns[k], link(k + 1)
-
-        @_link
-        def dispatch(beh, C, i, tick, v_max):
-            if beh == k:
-                return head(C, i, tick, v_max)
-            return rest(beh, C, i, tick, v_max)
-        return dispatch
-    return link(0)
+    env = {f"_b{k}": fn for k, fn in enumerate(fns)}
+    env.update(MODE_DIRECT=MODE_DIRECT, ACT_NONE=ACT_NONE)
+    src = ["def dispatch(beh, C, i, tick, v_max):"]
+    src += [f"    if beh == {k}:\n        return _b{k}(C, i, tick, v_max)" for k in range(len(fns))]
+    src += ["    return MODE_DIRECT, 0.0, 0.0, False, ACT_NONE"]
+    exec(compile("\n".join(src), f"<dispatch of {len(fns)} behaviours>", "exec"), env)
+    return _link(env["dispatch"])

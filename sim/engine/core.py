@@ -13,7 +13,9 @@ import math
 import types
 
 import numpy as np
-from numba import njit
+from numba import njit, types as nbtypes
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 from . import _cache  # noqa: F401  (first: where the engine's compiled code is cached)
 from . import geometry as _g
@@ -39,6 +41,30 @@ segments_cross = _compiled(_g.segments_cross)
 ray_crosses = _compiled(_g.ray_crosses)
 clear_boxed = _compiled(_g.clear_boxed)
 around = _compiled(_g.around)
+
+
+@intrinsic
+def borrowed(typingctx, x):
+    """``x`` (an array, or a tuple of arrays and numbers, nested) with every array's memory
+    record (``meminfo``) set to null: views that carry no reference counts. Numba counts a
+    reference whenever an array is bound, read from a tuple or passed to a function it does
+    not inline; on a null record the count is a call that returns at once instead of an atomic
+    increment or decrement. The tick loop borrows its arguments once per call (their owner, the
+    caller, holds them for the whole call); nothing borrowed may outlive the call (no borrowed
+    array is returned or stored)."""
+    def strip(context, builder, ty, val):
+        if isinstance(ty, nbtypes.Array):
+            ary = context.make_array(ty)(context, builder, val)
+            ary.meminfo = cgutils.get_null_value(ary.meminfo.type)
+            return ary._getvalue()
+        if isinstance(ty, nbtypes.BaseTuple):
+            for k, t in enumerate(ty.types):
+                val = builder.insert_value(val, strip(context, builder, t, builder.extract_value(val, k)), k)
+        return val
+
+    def codegen(context, builder, sig, args):
+        return strip(context, builder, sig.args[0], args[0])
+    return x(x), codegen
 
 
 @njit(**JIT)

@@ -21,7 +21,7 @@ from numba import njit, typeof, types
 
 from ..host import BEHAVIOUR_DECLS
 from .behaviours import Ctx, dispatch_chain
-from .core import JIT, dist_to_nest, in_nest, region_in, wrap
+from .core import JIT, borrowed, dist_to_nest, in_nest, region_in, wrap
 from .data import *  # noqa: F401,F403  (the slot constants)
 from .energy import charge
 from .events import apply_events
@@ -201,6 +201,9 @@ def snapshot(snap, si, snap_src, F, I, HX, O, active):
 def _run(kernel, W, S, R, A, t0, t1):
     """Ticks t0 .. t1 - 1 of a replicate; returns the tick it stopped at (``A.status[0]`` says
     why: LOOP_TICKS at t1, LOOP_STOP_RULE, LOOP_MODEL_ERROR at the tick the kernel failed)."""
+    # every array borrowed (core.borrowed): the caller holds them for the call, and the per-robot
+    # code binds and passes them without atomic reference counts
+    W, S, R, A = borrowed(W), borrowed(S), borrowed(R), borrowed(A)
     F, I, X, O, EP, EN = A.F, A.I, A.X, A.O, A.EP, A.EN
     off, fam, P, xmap, omap, bmap = A.off, A.fam, A.P, A.xmap, A.omap, A.bmap
     state_row, n_states, need_msgs, err = A.state_row, A.n_states, A.need_msgs != 0, A.err
