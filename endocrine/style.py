@@ -29,7 +29,8 @@ PALETTE = ("#0072b2", "#e69f00", "#009e73", "#cc79a7", "#d55e00", "#8c564b", "#f
 #: the colour of a state a figure meets that the model does not declare (a trace of another model)
 UNKNOWN_STATE = "#bdbdbd"
 
-#: seconds per simulator tick (sim/engine/core.py: one tick is 0.1 s)
+#: seconds per simulator tick, the one declaration of it (the engine's ``sim.engine.data.TICK_S`` is
+#: this value: the simulator may import this base module, never the other way)
 SIM_TICK_S = 0.1
 
 

@@ -508,7 +508,7 @@ class Simulation:
         t0 = time.perf_counter()
         stop = E.run(kernel, self.W, self.S, R, A, 0, self.n_ticks)
         loop_seconds = time.perf_counter() - t0
-        if err[3] != 0:
+        if err[D.KE_KIND] != D.KERR_NONE:
             ctl.raise_kernel_error(err, st)
         n_rec = min(stop // self.scenario.sample_every + (1 if stop < self.n_ticks else 0), samples.shape[0])
         n_full = self.n_ticks // self.scenario.sample_every

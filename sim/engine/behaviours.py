@@ -58,15 +58,21 @@ def escape_vector(S, vx, vy):
 @njit(**JIT)
 def to_frame(x, y, th, tx, ty):
     """(unit x, unit y, distance) of the point (tx, ty) in the frame of a robot at (x, y, th)."""
+    return to_frame_cs(x, y, math.cos(th), math.sin(th), tx, ty)
+
+
+@njit(**JIT)
+def to_frame_cs(x, y, c, s, tx, ty):
+    """:func:`to_frame` for a heading given by its cosine and sine (``RF_COS_TH``, ``RF_SIN_TH``:
+    sensing's, this tick's heading while the behaviour has not changed it)."""
     ex, ey = tx - x, ty - y
     d = math.sqrt(ex * ex + ey * ey)
     if d == 0.0:
         return 1.0, 0.0, 0.0
-    c, s = math.cos(th), math.sin(th)
     return (ex * c + ey * s) / d, (-ex * s + ey * c) / d, d
 
 
-@njit(**JIT)
+@njit("Tuple((float64, float64, boolean))(float64[::1], float64, float64, float64, float64, float64, boolean)", **JIT)
 def goal_heading(S, vx, vy, gx, gy, v_max, obstacles_count):
     """(heading x, heading y, avoiding?) to a goal (unit vector gx, gy in the robot's frame):
     ``goal_weight`` x the goal minus the diffusion vector (ARGoS's ReturnToNest adds the goal
@@ -117,7 +123,8 @@ def approach_item(C, i, tick, v_max):
     it = ri[RI_VIS_ITEM, i]
     if it < 0 or ri[RI_CARRY, i] >= 0:
         return MODE_DIRECT, 0.0, 0.0, False, ACT_NONE
-    gx, gy, d = to_frame(f[RF_X, i], f[RF_Y, i], f[RF_TH, i], C.item_f[IF_X, it], C.item_f[IF_Y, it])
+    gx, gy, d = to_frame_cs(f[RF_X, i], f[RF_Y, i], f[RF_COS_TH, i], f[RF_SIN_TH, i], C.item_f[IF_X, it],
+                            C.item_f[IF_Y, it])
     radius = S[S_RADIUS]
     if d <= radius + S[S_PICKUP]:
         return MODE_DIRECT, 0.0, 0.0, False, ACT_PICK_UP
@@ -134,7 +141,7 @@ def go_home(C, i, tick, v_max):
     S, f = C.S, C.f
     x, y = f[RF_X, i], f[RF_Y, i]
     tx, ty = nest_target(S, x, y, S[S_HOME_DEPTH])
-    gx, gy, d = to_frame(x, y, f[RF_TH, i], tx, ty)
+    gx, gy, d = to_frame_cs(x, y, f[RF_COS_TH, i], f[RF_SIN_TH, i], tx, ty)
     if d < 0.5 * v_max:
         return MODE_DIRECT, 0.0, 0.0, False, ACT_NONE
     hx, hy, av = goal_heading(S, f[RF_DIFF_X, i], f[RF_DIFF_Y, i], gx, gy, min(v_max, d), True)
@@ -152,7 +159,7 @@ def idle(C, i, tick, v_max):
     if ri[RI_SETTLE, i] < S[S_SETTLE_TICKS] and in_nest(S, x, y) and nest_depth(S, x, y) < rest_depth:
         ri[RI_SETTLE, i] += 1
         tx, ty = nest_target(S, x, y, rest_depth)
-        gx, gy, d = to_frame(x, y, f[RF_TH, i], tx, ty)
+        gx, gy, d = to_frame_cs(x, y, f[RF_COS_TH, i], f[RF_SIN_TH, i], tx, ty)
         hx, hy, av = goal_heading(S, f[RF_DIFF_X, i], f[RF_DIFF_Y, i], gx, gy, min(v_max, max(d, 0.5 * v_max)), True)
         C.b[RB_AVOID_FLAG, i] = av
         return MODE_HEADING, hx, hy, True, ACT_NONE
@@ -169,7 +176,7 @@ def go_to_area(C, i, tick, v_max):
     f = C.f
     a = int(C.O[C.omap[O_TARGET_AREA], i]) if C.omap[O_TARGET_AREA] >= 0 else 0
     a = max(0, min(a, centre.shape[0] - 1))
-    gx, gy, d = to_frame(f[RF_X, i], f[RF_Y, i], f[RF_TH, i], centre[a, 0], centre[a, 1])
+    gx, gy, d = to_frame_cs(f[RF_X, i], f[RF_Y, i], f[RF_COS_TH, i], f[RF_SIN_TH, i], centre[a, 0], centre[a, 1])
     hx, hy, av = goal_heading(C.S, f[RF_DIFF_X, i], f[RF_DIFF_Y, i], gx, gy, v_max, True)
     C.b[RB_AVOID_FLAG, i] = av
     return MODE_HEADING, hx, hy, True, ACT_NONE

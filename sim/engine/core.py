@@ -29,10 +29,10 @@ GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 
 
 
-def _compiled(fn):
-    """A function of :mod:`sim.engine.geometry` compiled, its globals this module's (so that the
-    geometry functions it calls are the compiled ones)."""
-    return njit(**JIT)(types.FunctionType(fn.__code__, globals(), fn.__name__, fn.__defaults__, fn.__closure__))
+def _compiled(fn, *sig):
+    """A function of :mod:`sim.engine.geometry` compiled (for ``sig`` if given), its globals this
+    module's (so that the geometry functions it calls are the compiled ones)."""
+    return njit(*sig, **JIT)(types.FunctionType(fn.__code__, globals(), fn.__name__, fn.__defaults__, fn.__closure__))
 
 
 # the geometry of sim.engine.geometry, compiled
@@ -40,7 +40,9 @@ seg_point = _compiled(_g.seg_point)
 segments_cross = _compiled(_g.segments_cross)
 ray_crosses = _compiled(_g.ray_crosses)
 clear_boxed = _compiled(_g.clear_boxed)
-around = _compiled(_g.around)
+# one signature each for the helpers called with constant arguments (a constant is typed as a
+# literal, and each literal would compile a copy of its own)
+around = _compiled(_g.around, "UniTuple(int64, 6)(float64, float64, float64, float64, float64, int64, int64)")
 
 
 @intrinsic
@@ -74,7 +76,7 @@ def _mix(z):
     return z ^ (z >> np.uint64(31))
 
 
-@njit(**JIT)
+@njit("float64(uint64, int64, int64, int64)", **JIT)
 def rand(seed, tick, robot, site):
     """Uniform [0, 1) for (replicate seed, tick, robot, call site)."""
     k = np.uint64(tick) * GOLDEN + np.uint64(robot) * np.uint64(0xD6E8FEB86659FD93) + np.uint64(site) * np.uint64(0xA0761D6478BD642F)
@@ -91,7 +93,7 @@ def wrap(a):
     return a
 
 
-@njit(**JIT)
+@njit("int64(float64[:, ::1], int64[::1], float64, float64, int64)", **JIT)
 def region_in(rr, rk, x, y, kind):
     """Index of the first region of a kind (REG_NEST, REG_AREA) containing the point, or -1
     (``rr``, ``rk``: the world's ``reg_rect`` and ``reg_kind``)."""

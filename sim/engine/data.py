@@ -28,10 +28,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...style import SIM_TICK_S
 from ..host import BEHAVIOURS, HOST_INPUTS, HOST_OUTPUTS
 
-#: seconds per tick, the one name of the simulator's tick
-TICK_S = 0.1
+#: seconds per tick: the simulator's tick, declared once in :mod:`endocrine.style` (a base module
+#: that the figures read too, and that may not import the simulator)
+TICK_S = SIM_TICK_S
 #: the 15 cm rule of the Chapter 3 mapping metric (m)
 MAP_CELL = 0.15
 
@@ -68,6 +70,8 @@ FLOAT_FIELDS = (
     _f("cam_x", "where the camera last looked from (NaN: never)", math.nan),
     _f("cam_y", "where the camera last looked from", math.nan),
     _f("max_dist", "the furthest the robot got from the nest, m"),
+    _f("cos_th", "the cosine of the heading at sensing this tick (the behaviours and a move without a turn reuse it)"),
+    _f("sin_th", "the sine of the heading at sensing this tick"),
 )
 #: int64 per robot (rows of ``R.i``)
 INT_FIELDS = (
@@ -119,7 +123,6 @@ ACTIONS = (("none", "nothing"), ("pick_up", "pick up the visible item"),
 COUNTERS = (
     ("delivered", "items deposited at the nest"),
     ("active", "active robots"),
-    ("stop_tick", "(unused: the loop returns its stop tick)"),
     ("nmap", "map points recorded"),
     ("nmsg", "messages this tick"),
     ("dropped", "messages dropped beyond max_neighbours, in all"),
@@ -129,6 +132,17 @@ COUNTERS = (
     ("area_delivered", "+ a: items delivered that were placed in area a (MAX_AREAS slots)"),
 )
 MAX_AREAS = 16
+
+#: the model kernel's error record (``err``, int64 (4,)), which every target writes the same way:
+#: its fields, and the kinds of error (``err[KE_KIND]``; 0: none). The NaN and infinity checks are
+#: the kernels' (``endocrine check``'s finite-value guards); the last three only the C target's.
+KERNEL_ERROR_FIELDS = (("robot", "the robot"), ("tick", "the tick"),
+                       ("value", "the value's id (the model's spans), the C division's site + 1, or the family size"),
+                       ("kind", "a KERR_ kind"))
+KERNEL_ERRORS = (("none", "no error"), ("nan", "a value became NaN"), ("inf", "a value became infinite"),
+                 ("division", "the C target: division by zero"),
+                 ("families", "the C target: compiled for other family sizes"),
+                 ("memory", "the C target: its message buffer could not be allocated"))
 
 
 @dataclass(frozen=True)
@@ -290,6 +304,8 @@ _SLOTS.update(_slots("EV_", [s[0] for s in EVENT_KINDS]))
 _SLOTS.update(_slots("MODE_", [s[0] for s in MOVE_MODES]))
 _SLOTS.update(_slots("ACT_", [s[0] for s in ACTIONS]))
 _SLOTS.update(_slots("CT_", [c[0] for c in COUNTERS]))
+_SLOTS.update(_slots("KE_", [c[0] for c in KERNEL_ERROR_FIELDS]))
+_SLOTS.update(_slots("KERR_", [c[0] for c in KERNEL_ERRORS]))
 _SLOTS.update({f"RS_{s.name.upper()}": s.base for s in RANDOM_SITES})
 _SLOTS.update(_slots("S_", SETTING_NAMES))
 _SLOTS.update(_slots("STOP_", STOP_RULES))
@@ -299,7 +315,8 @@ _SLOTS.update(_slots("O_", HOST_OUTPUTS))
 _SLOTS.update(_slots("B_", BEHAVIOURS))
 assert len(_SLOTS) == sum(map(len, (FLOAT_FIELDS, INT_FIELDS, BOOL_FIELDS, ITEM_FLOAT_FIELDS, ITEM_INT_FIELDS,
                                     STATE_FIELDS, ITEM_STATES, REGION_KINDS, TURN_MECHANISMS, WALL_GROUPS,
-                                    EVENT_KINDS, MOVE_MODES, ACTIONS, COUNTERS, RANDOM_SITES, SETTINGS,
+                                    EVENT_KINDS, MOVE_MODES, ACTIONS, COUNTERS, KERNEL_ERROR_FIELDS, KERNEL_ERRORS,
+                                    RANDOM_SITES, SETTINGS,
                                     STOP_RULES, METRICS, HOST_INPUTS, HOST_OUTPUTS, BEHAVIOURS))), "two slots share a name"
 globals().update(_SLOTS)
 N_COUNTERS = CT_AREA_DELIVERED + MAX_AREAS  # noqa: F821  (bound just above)

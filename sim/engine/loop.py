@@ -59,6 +59,7 @@ def act(W, S, R, tick, O, omap, state, bmap):
     pick-up or deposit, energy and wear, and the jam figures."""
     f, ri, rb = R.f, R.i, R.b
     r_x, r_y, r_th = f[RF_X], f[RF_Y], f[RF_TH]
+    r_cos_th, r_sin_th = f[RF_COS_TH], f[RF_SIN_TH]
     r_active = rb[RB_ACTIVE]
     n = r_x.shape[0]
     dt = S[S_DT]
@@ -103,6 +104,7 @@ def act(W, S, R, tick, O, omap, state, bmap):
         if not r_active[i]:
             continue
         st = state[i]
+        th_sensed = r_th[i]
         beh = bmap[st]
         if beh != B_IDLE:
             r_settle[i] = 0
@@ -132,6 +134,9 @@ def act(W, S, R, tick, O, omap, state, bmap):
         # turn, then drive unless that overlaps a wall or a robot
         th = wrap(r_th[i] + w)
         r_th[i] = th
+        # no turn (and a heading the behaviour left alone, not 0, so that th + 0 is th bit for bit):
+        # the straight move's cosine and sine are sensing's
+        straight = w == 0.0 and th == th_sensed and th != 0.0
         tried = v > 0
         moved = False
         if v > 0:
@@ -143,8 +148,12 @@ def act(W, S, R, tick, O, omap, state, bmap):
             for k in range(3):
                 a_k = k * 0.5235987755982988
                 step = v * math.cos(a_k)
-                nxp = r_x[i] + step * math.cos(th + side * a_k)
-                nyp = r_y[i] + step * math.sin(th + side * a_k)
+                if k == 0 and straight:
+                    c_k, s_k = r_cos_th[i], r_sin_th[i]
+                else:
+                    c_k, s_k = math.cos(th + side * a_k), math.sin(th + side * a_k)
+                nxp = r_x[i] + step * c_k
+                nyp = r_y[i] + step * s_k
                 if free_in(w_walls, r_wall_on, w_wall_box, r_x, r_y, r_active, r_rcell_start, r_rcell_items, radius,
                            fcell, fnx, fny, bx0, by0, i, nxp, nyp, 1):
                     r_x[i], r_y[i] = nxp, nyp
@@ -230,7 +239,7 @@ def _run(kernel, W, S, R, A, t0, t1):
             area_demand(S, HX, counters, t, O, omap)
         gather_inputs(HX, xmap, X)
         kernel(n, t, P, F, I, X, O, EP, EN, off, fam, msg_off, msg_src, msg_dist, msg_bear, err)
-        if err[3] != 0:
+        if err[KE_KIND] != KERR_NONE:
             status[0] = LOOP_MODEL_ERROR
             status[1] = si
             return t
@@ -283,19 +292,40 @@ def _run(kernel, W, S, R, A, t0, t1):
 
 
 _LOOPS: dict = {}
+_BY_SHAPE: dict = {}
 _LOCK = threading.Lock()
+
+
+def _shape_key(x):
+    """What Numba's type of an argument depends on, cheaply: an array's dtype, dimensions, layout,
+    writability and alignment; a tuple's class and members; a number's class (and for a Python
+    int whether it fits int64)."""
+    if isinstance(x, np.ndarray):
+        fl = x.flags
+        return x.dtype, x.ndim, fl.c_contiguous, fl.f_contiguous, fl.writeable, fl.aligned
+    if isinstance(x, tuple):
+        return (type(x),) + tuple(_shape_key(v) for v in x)
+    if type(x) is int:
+        return int, -2 ** 63 <= x < 2 ** 63
+    return type(x)
 
 
 def compiled_loop(kernel, args):
     """The loop compiled for the kernel's signature and the types of the other arguments
     (the same for every model and scenario, the runner's and the viewer's, so one cached
-    compilation serves them all)."""
+    compilation serves them all). The signature (``typeof`` of every array, some milliseconds)
+    is worked out once per kernel signature and :func:`_shape_key` of the arguments."""
     ksig = kernel.nopython_signatures[0]
+    key = (ksig, tuple(_shape_key(a) for a in args))
+    fn = _BY_SHAPE.get(key)
+    if fn is not None:
+        return fn
     sig = types.int64(types.FunctionType(ksig), *[typeof(a) for a in args])
     with _LOCK:
         fn = _LOOPS.get(sig)
         if fn is None:
             fn = _LOOPS[sig] = njit(sig, **JIT)(_run)
+        _BY_SHAPE[key] = fn
     return fn
 
 

@@ -17,9 +17,14 @@ def wheels(S, turn_mech, i, hx, hy, v_max):
     SetWheelSpeedsFromVector: no turn within ``no_turn``; a hard turn (in place) above
     ``hard_turn``; a soft turn (both wheels forward, one slower) above ``soft_turn`` when
     going straight, kept until within ``no_turn`` again (``turn_mech``: the robots' mechanisms)."""
-    ang = math.atan2(hy, hx)
+    if hy == 0.0 and hx > 0.0:
+        # straight ahead (the common case): atan2(+-0, x > 0) is +-0 and hypot(x, +-0) is x,
+        # exactly (C99 Annex F), and the sign of a zero angle is never read
+        ang, base = 0.0, min(hx, v_max)
+    else:
+        ang = math.atan2(hy, hx)
+        base = min(math.hypot(hx, hy), v_max)
     a = abs(ang)
-    base = min(math.hypot(hx, hy), v_max)
     mech = turn_mech[i]
     no_turn, hard_turn = S[S_NO_TURN], S[S_HARD_TURN]
     if a <= no_turn:
@@ -48,7 +53,8 @@ def wheels(S, turn_mech, i, hx, hy, v_max):
     return 0.5 * (lw + rw), w
 
 
-@njit(**JIT)
+@njit("boolean(float64[:, ::1], boolean[::1], float64[:, ::1], float64[::1], float64[::1], boolean[::1], int64[::1], "
+      "int64[::1], float64, float64, int64, int64, float64, float64, int64, float64, float64, int64)", **JIT)
 def free_in(walls, wall_on, wbox, xs, ys, active, rstart, ritems, r, cell, nx, ny, x0, y0, i, x, y, grid_ok):
     """No wall and no active robot other than i closer than the body radius ``r`` at (x, y)
     (``grid_ok`` < 0: without the robot grid, checking every robot). The arrays come one by one:

@@ -62,6 +62,7 @@ def sense(W, S, R, tick, need_msgs):
     r_near_obst_d, r_near_rob_b, r_near_rob_d = f[RF_NEAR_OBST_D], f[RF_NEAR_ROB_B], f[RF_NEAR_ROB_D]
     r_near_wall_d, r_near_wall_x, r_near_wall_y = f[RF_NEAR_WALL_D], f[RF_NEAR_WALL_X], f[RF_NEAR_WALL_Y]
     r_speed_now = f[RF_SPEED_NOW]
+    r_cos_th, r_sin_th = f[RF_COS_TH], f[RF_SIN_TH]
     r_vis_item = ri[RI_VIS_ITEM]
     w_reg_rect, w_reg_kind, w_reg_area = W.reg_rect, W.reg_kind, W.reg_area
     n_active = float(counters[CT_ACTIVE])
@@ -75,7 +76,9 @@ def sense(W, S, R, tick, need_msgs):
             r_vis_item[i] = -1
             continue
         xi, yi, ti = xs[i], ys[i], ths[i]
+        # the heading's cosine and sine, kept for act (the behaviours, and a move without a turn)
         ci, si = math.cos(ti), math.sin(ti)
+        r_cos_th[i], r_sin_th[i] = ci, si
         vx, vy = 0.0, 0.0            # the diffusion vector, in the robot's frame
         touch = False
         wd, wx, wy = 1e9, 0.0, 0.0
@@ -98,7 +101,9 @@ def sense(W, S, R, tick, need_msgs):
                     w = 1.0 - max(d, 0.0) / rng
                     vx += w * fx / L
                     vy += w * fy / L
+        # the nearest robot: its distance, and (once, after the search) its bearing
         rd, rb_ = 1e9, 0.0
+        near_fx, near_fy, near_found = 0.0, 0.0, False
         _, _, gx0, gx1, gy0, gy1 = around(bx0, by0, xi, yi, cell, nx, ny)
         for gy in range(gy0, gy1):
             for gx in range(gx0, gx1):
@@ -115,18 +120,14 @@ def sense(W, S, R, tick, need_msgs):
                         if d < contact:
                             touch = True
                         fx, fy = ex * ci + ey * si, -ex * si + ey * ci
-                        nearer = d < rd
-                        if nearer or not all_cone:
-                            b = math.atan2(fy, fx)
-                            if nearer:
-                                rd, rb_ = d, b
-                            in_cone = all_cone or abs(b) <= cone
-                        else:
-                            in_cone = True
-                        if cd > 0 and in_cone:
+                        if d < rd:
+                            rd, near_fx, near_fy, near_found = d, fx, fy, True
+                        if cd > 0 and (all_cone or abs(math.atan2(fy, fx)) <= cone):
                             w = 1.0 - max(d, 0.0) / rng
                             vx += w * fx / cd
                             vy += w * fy / cd
+        if near_found:
+            rb_ = math.atan2(near_fy, near_fx)
         r_near_wall_d[i], r_near_wall_x[i], r_near_wall_y[i] = wd, wx, wy
         r_near_rob_d[i], r_near_rob_b[i] = rd, rb_
         r_diff_x[i], r_diff_y[i] = vx, vy
@@ -136,13 +137,8 @@ def sense(W, S, R, tick, need_msgs):
         if cam > 0 and r_cam_ver[i] == items_ver and r_cam_x[i] == xi and r_cam_y[i] == yi:
             best = r_vis_item[i]          # it has not moved and nothing it could see changed
         elif cam > 0:
-            # the nearest item in range; line of sight is tested for it alone, and only if
-            # that fails are all candidates tested (same answer, far fewer tests)
             best = nearest_item(istart, iitems, item_x, item_y, item_state, walls, wall_on, wbox,
-                                los_walls, icell, inx, iny, bx0, by0, xi, yi, cam, False)
-            if best >= 0 and not clear_boxed(walls, wall_on, wbox, los_walls, xi, yi, item_x[best], item_y[best]):
-                best = nearest_item(istart, iitems, item_x, item_y, item_state, walls, wall_on, wbox,
-                                    los_walls, icell, inx, iny, bx0, by0, xi, yi, cam, True)
+                                los_walls, icell, inx, iny, bx0, by0, xi, yi, cam)
         r_vis_item[i] = best
         r_cam_x[i], r_cam_y[i], r_cam_ver[i] = xi, yi, items_ver
         area_reg = region_in(w_reg_rect, w_reg_kind, xi, yi, REG_AREA) if nareas > 0 else -1
@@ -165,34 +161,41 @@ def sense(W, S, R, tick, need_msgs):
 
 
 @njit(**JIT)
-def nearest_item(istart, iitems, ix, iy, istate, walls, wall_on, wbox, los_walls, icell, inx, iny, x0, y0, xi, yi, cam, need_los):
-    """The nearest free item within ``cam`` of (xi, yi) (with line of sight if asked), or -1."""
-    best, best_d2 = -1, cam * cam
+def nearest_item(istart, iitems, ix, iy, istate, walls, wall_on, wbox, los_walls, icell, inx, iny, x0, y0, xi, yi, cam):
+    """The nearest free item within ``cam`` of (xi, yi) with line of sight, or -1. Line of sight
+    is tested for the nearest item alone, and only if that fails is every candidate tested
+    (the same answer, far fewer tests). Rings of cells outward from the robot's own, in a fixed
+    order, the first strictly nearest kept; the search stops once a ring cannot hold anything
+    nearer than the best so far (or than the camera's range)."""
+    need_los = False
     ix0 = int((xi - x0) / icell)
     iy0 = int((yi - y0) / icell)
-    # rings of cells outward from the robot's own; stop once a ring cannot hold anything nearer
-    # than the best so far (or than the camera's range)
-    for k in range(max(inx, iny)):
-        if k >= 1 and ((k - 1) * icell) ** 2 >= best_d2:
-            break
-        for gy in range(iy0 - k, iy0 + k + 1):
-            if gy < 0 or gy >= iny:
-                continue
-            edge = gy == iy0 - k or gy == iy0 + k
-            gx = ix0 - k
-            while gx <= ix0 + k:
-                if 0 <= gx < inx:
-                    c = gy * inx + gx
-                    for q in range(istart[c], istart[c + 1]):
-                        it = iitems[q]
-                        if istate[it] != ITEM_FREE:
-                            continue
-                        dx, dy = ix[it] - xi, iy[it] - yi
-                        d2 = dx * dx + dy * dy
-                        if d2 < best_d2 and (not need_los or clear_boxed(walls, wall_on, wbox, los_walls, xi, yi, ix[it], iy[it])):
-                            best, best_d2 = it, d2
-                gx += 1 if (edge or k == 0) else 2 * k
-    return best
+    while True:
+        best, best_d2 = -1, cam * cam
+        for k in range(max(inx, iny)):
+            if k >= 1 and ((k - 1) * icell) ** 2 >= best_d2:
+                break
+            for gy in range(iy0 - k, iy0 + k + 1):
+                if gy < 0 or gy >= iny:
+                    continue
+                edge = gy == iy0 - k or gy == iy0 + k
+                gx = ix0 - k
+                while gx <= ix0 + k:
+                    if 0 <= gx < inx:
+                        c = gy * inx + gx
+                        for q in range(istart[c], istart[c + 1]):
+                            it = iitems[q]
+                            if istate[it] != ITEM_FREE:
+                                continue
+                            dx, dy = ix[it] - xi, iy[it] - yi
+                            d2 = dx * dx + dy * dy
+                            if d2 < best_d2 and (not need_los or clear_boxed(walls, wall_on, wbox, los_walls, xi, yi,
+                                                                             ix[it], iy[it])):
+                                best, best_d2 = it, d2
+                    gx += 1 if (edge or k == 0) else 2 * k
+        if need_los or best < 0 or clear_boxed(walls, wall_on, wbox, los_walls, xi, yi, ix[best], iy[best]):
+            return best
+        need_los = True
 
 
 @njit(**JIT)
