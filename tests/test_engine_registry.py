@@ -40,6 +40,45 @@ def test_a_replicate_reads_its_fields_by_name():
     assert (R.carry == -1).all() and (R.wear == 1.0).all() and np.isnan(R.cam_x).all()
 
 
+def test_the_kernel_error_record_and_the_tick_are_declared_once():
+    """The kinds the targets write into err[3] (numba: 1 NaN, 2 infinite; C: 3 division, 4 family
+    sizes, 5 memory) by name; the tick is endocrine.style's (a base module the figures read)."""
+    from endocrine import style
+    assert (D.KE_ROBOT, D.KE_TICK, D.KE_VALUE, D.KE_KIND) == (0, 1, 2, 3)
+    assert (D.KERR_NONE, D.KERR_NAN, D.KERR_INF, D.KERR_DIVISION, D.KERR_FAMILIES, D.KERR_MEMORY) == tuple(range(6))
+    assert D.TICK_S is style.SIM_TICK_S
+    assert "stop_tick" not in [c[0] for c in D.COUNTERS]
+
+
+def test_borrowed_arrays_are_the_same_memory_without_reference_counts():
+    """core.borrowed: the tick loop's arrays with null memory records; a borrowed view reads and
+    writes the caller's array, in a tuple too."""
+    from numba import njit
+    from endocrine.sim.engine.core import borrowed
+
+    @njit
+    def poke(t):
+        b = borrowed(t)
+        b[0][1] = 7.0
+        return b[0].sum() + b[1]
+
+    a = np.zeros(3)
+    assert poke((a, 2.0)) == 9.0 and a[1] == 7.0
+
+
+def test_the_loop_signature_is_cached_by_the_arguments_shapes():
+    """compiled_loop keys its cache by what Numba's types depend on, so that a differently typed
+    argument is never served another signature's loop."""
+    from endocrine.sim.engine.loop import _shape_key
+    a = np.zeros((2, 3))
+    assert _shape_key(a) == _shape_key(np.ones((2, 3)))
+    ro = np.zeros((2, 3))
+    ro.flags.writeable = False
+    for other in (np.zeros((2, 3), np.float32), np.zeros(3), np.asfortranarray(np.zeros((3, 2)).T), a[:, ::2], ro):
+        assert _shape_key(other) != _shape_key(a)
+    assert _shape_key((a, 1)) != _shape_key((a, 1.0)) and _shape_key(2 ** 63) != _shape_key(1)
+
+
 def test_declaring_a_behaviour_after_the_engine_loaded_is_refused():
     import endocrine.sim.engine.loop  # noqa: F401
     with pytest.raises(RuntimeError, match="before the engine is imported"):
