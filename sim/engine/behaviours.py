@@ -29,7 +29,7 @@ from collections import namedtuple
 
 from numba import njit
 
-from .core import INNER, JIT, in_nest, nest_depth, nest_target, rand, wrap
+from .core import JIT, in_nest, nest_depth, nest_target, rand, wrap
 from .data import *  # noqa: F401,F403  (the slot constants)
 
 #: what a behaviour gets besides the robot: the settings vector, the robots' tables (f, i, b),
@@ -43,7 +43,7 @@ behaviour = njit(inline='always', nogil=True, error_model='numpy')
 _link = behaviour
 
 
-@njit(**INNER)
+@njit(**JIT)
 def escape_vector(S, vx, vy):
     """(avoiding?, ex, ey): the unit vector away from the diffusion vector (vx, vy), in the
     robot's frame, when the vector is at least ``delta`` long; else (False, 1, 0), straight on.
@@ -55,13 +55,13 @@ def escape_vector(S, vx, vy):
     return True, -vx / L, -vy / L
 
 
-@njit(**INNER)
+@njit(**JIT)
 def to_frame(x, y, th, tx, ty):
     """(unit x, unit y, distance) of the point (tx, ty) in the frame of a robot at (x, y, th)."""
     return to_frame_cs(x, y, math.cos(th), math.sin(th), tx, ty)
 
 
-@njit(**INNER)
+@njit(**JIT)
 def to_frame_cs(x, y, c, s, tx, ty):
     """:func:`to_frame` for a heading given by its cosine and sine (``RF_COS_TH``, ``RF_SIN_TH``:
     sensing's, this tick's heading while the behaviour has not changed it)."""
@@ -72,7 +72,7 @@ def to_frame_cs(x, y, c, s, tx, ty):
     return (ex * c + ey * s) / d, (-ex * s + ey * c) / d, d
 
 
-@njit("Tuple((float64, float64, boolean))(float64[::1], float64, float64, float64, float64, float64, boolean)", **INNER)
+@njit("Tuple((float64, float64, boolean))(float64[::1], float64, float64, float64, float64, float64, boolean)", **JIT)
 def goal_heading(S, vx, vy, gx, gy, v_max, obstacles_count):
     """(heading x, heading y, avoiding?) to a goal (unit vector gx, gy in the robot's frame):
     ``goal_weight`` x the goal minus the diffusion vector (ARGoS's ReturnToNest adds the goal

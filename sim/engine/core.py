@@ -24,9 +24,6 @@ from .data import S_HAS_NEST, S_NEST_OPEN_B, S_NEST_OPEN_L, S_NEST_OPEN_R, S_NES
     S_NEST_Y0, S_NEST_Y1
 
 JIT = dict(cache=True, nogil=True, error_model='numpy')
-#: for the functions only compiled code calls: no Python or C entry point is compiled for them
-#: (a function that takes the replicate's tuples has a large one: it unpacks every array)
-INNER = dict(JIT, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 
 GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 
@@ -72,14 +69,14 @@ def borrowed(typingctx, x):
     return x(x), codegen
 
 
-@njit(**INNER)
+@njit(**JIT)
 def _mix(z):
     z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
     z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
     return z ^ (z >> np.uint64(31))
 
 
-@njit("float64(uint64, int64, int64, int64)", **INNER)
+@njit("float64(uint64, int64, int64, int64)", **JIT)
 def rand(seed, tick, robot, site):
     """Uniform [0, 1) for (replicate seed, tick, robot, call site)."""
     k = np.uint64(tick) * GOLDEN + np.uint64(robot) * np.uint64(0xD6E8FEB86659FD93) + np.uint64(site) * np.uint64(0xA0761D6478BD642F)
@@ -87,7 +84,7 @@ def rand(seed, tick, robot, site):
     return float(z >> np.uint64(11)) * (1.0 / 9007199254740992.0)
 
 
-@njit(**INNER)
+@njit(**JIT)
 def wrap(a):
     while a > math.pi:
         a -= 2 * math.pi
@@ -96,7 +93,7 @@ def wrap(a):
     return a
 
 
-@njit("int64(float64[:, ::1], int64[::1], float64, float64, int64)", **INNER)
+@njit("int64(float64[:, ::1], int64[::1], float64, float64, int64)", **JIT)
 def region_in(rr, rk, x, y, kind):
     """Index of the first region of a kind (REG_NEST, REG_AREA) containing the point, or -1
     (``rr``, ``rk``: the world's ``reg_rect`` and ``reg_kind``)."""
@@ -107,12 +104,12 @@ def region_in(rr, rk, x, y, kind):
 
 
 # The nest lives in the settings, so that per-robot functions take it with the settings vector.
-@njit(**INNER)
+@njit(**JIT)
 def in_nest(S, x, y):
     return S[S_HAS_NEST] != 0.0 and S[S_NEST_X0] <= x <= S[S_NEST_X1] and S[S_NEST_Y0] <= y <= S[S_NEST_Y1]
 
 
-@njit(**INNER)
+@njit(**JIT)
 def nest_target(S, x, y, depth):
     """The point of the nest nearest to (x, y) that lies ``depth`` m inside it from every side
     open to the arena (sides that are walls need no margin): where homing heads."""
@@ -125,7 +122,7 @@ def nest_target(S, x, y, depth):
     return min(max(x, lo_x), hi_x), min(max(y, lo_y), hi_y)
 
 
-@njit(**INNER)
+@njit(**JIT)
 def nest_depth(S, x, y):
     """How far inside the nest the point lies, from its nearest side open to the arena (m);
     negative outside; large when no side is open."""
@@ -143,7 +140,7 @@ def nest_depth(S, x, y):
     return d
 
 
-@njit(**INNER)
+@njit(**JIT)
 def dist_to_nest(S, x, y):
     if S[S_HAS_NEST] == 0.0:
         return 0.0
@@ -153,7 +150,7 @@ def dist_to_nest(S, x, y):
 
 
 # ---- grids (counting sort into cells) ------------------------------------------------------
-@njit(**INNER)
+@njit(**JIT)
 def cell_of(x0, y0, x, y, cell, nx, ny):
     cx = int((x - x0) / cell)
     cy = int((y - y0) / cell)
@@ -162,7 +159,7 @@ def cell_of(x0, y0, x, y, cell, nx, ny):
     return cy * nx + cx
 
 
-@njit(**INNER)
+@njit(**JIT)
 def build_grid(x0, y0, xs, ys, use, cell, nx, ny, start, items):
     """Counting sort of the points that ``use`` into cells of a grid with origin (x0, y0)."""
     for c in range(start.shape[0]):

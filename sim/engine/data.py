@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...style import SIM_TICK_S
+from endocrine.style import SIM_TICK_S
 from ..host import BEHAVIOURS, HOST_INPUTS, HOST_OUTPUTS
 
 #: seconds per tick: the simulator's tick, declared once in :mod:`endocrine.style` (a base module

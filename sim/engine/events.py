@@ -5,12 +5,12 @@ import math
 
 from numba import njit
 
-from .core import INNER, JIT, rand
+from .core import JIT, rand
 from .data import *  # noqa: F401,F403  (the slot constants)
 from .physics import free_in
 
 
-@njit(**INNER)
+@njit(**JIT)
 def place_robot(W, S, R, i, tick, start_rect):
     """Put robot i at a free random spot of the start rectangle (tries 1000 times)."""
     r = S[S_RADIUS]

@@ -21,7 +21,7 @@ from numba import njit, typeof, types
 
 from ..host import BEHAVIOUR_DECLS
 from .behaviours import Ctx, dispatch_chain
-from .core import INNER, JIT, borrowed, dist_to_nest, in_nest, region_in, wrap
+from .core import JIT, borrowed, dist_to_nest, in_nest, region_in, wrap
 from .data import *  # noqa: F401,F403  (the slot constants)
 from .energy import charge
 from .events import apply_events
@@ -53,7 +53,7 @@ Args = namedtuple("Args", [a[0] for a in ARGS])
 LOOP_TICKS, LOOP_STOP_RULE, LOOP_MODEL_ERROR = 0, 1, 2
 
 
-@njit(**INNER)
+@njit(**JIT)
 def act(W, S, R, tick, O, omap, state, bmap):
     """Every robot, in index order: its behaviour, wheels, the move (refused if it would overlap),
     pick-up or deposit, energy and wear, and the jam figures."""
@@ -186,7 +186,7 @@ def act(W, S, R, tick, O, omap, state, bmap):
             st_ticks[st] += 1
 
 
-@njit(**INNER)
+@njit(**JIT)
 def snapshot(snap, si, snap_src, F, I, HX, O, active):
     """The per-robot values the declared reporters need, at sample ``si`` (sim.reporters):
     row q of ``snap[si]`` is row ``snap_src[q, 1]`` of F (kind 0), I (1), the host inputs HX (2),

@@ -7,7 +7,7 @@ import math
 
 from numba import njit
 
-from .core import INNER, JIT, around, region_in
+from .core import JIT, around, region_in
 from .data import *  # noqa: F401,F403  (the slot constants)
 from .data import METRICS
 
@@ -63,7 +63,7 @@ def record_point(S, x0, y0, map_head, map_next, map_x, map_y, counters, px, py):
     return True
 
 
-@njit(**INNER)
+@njit(**JIT)
 def record(W, S, R, tick, out_row, state, n_states, O, omap):
     """One sample row: the METRICS columns, then the share of active robots in each state."""
     xs, ys, energy = R.f[RF_X], R.f[RF_Y], R.f[RF_ENERGY]
@@ -108,7 +108,7 @@ def record(W, S, R, tick, out_row, state, n_states, O, omap):
         out_row[len(METRICS) + s] = c / max(1, R.counters[CT_ACTIVE])
 
 
-@njit(**INNER)
+@njit(**JIT)
 def finished(S, counters):
     """Has the run met its stop rule (``counters``: ``R.counters``)?"""
     stop = S[S_STOP]

@@ -7,7 +7,7 @@ import math
 
 from numba import njit
 
-from .core import INNER, JIT, around, rand, ray_crosses, region_in, seg_point
+from .core import JIT, around, rand, ray_crosses, region_in, seg_point
 from .data import *  # noqa: F401,F403  (the slot constants)
 
 
@@ -54,7 +54,7 @@ def wheels(S, turn_mech, i, hx, hy, v_max):
 
 
 @njit("boolean(float64[:, ::1], boolean[::1], float64[:, ::1], float64[::1], float64[::1], boolean[::1], int64[::1], "
-      "int64[::1], float64, float64, int64, int64, float64, float64, int64, float64, float64, int64)", **INNER)
+      "int64[::1], float64, float64, int64, int64, float64, float64, int64, float64, float64, int64)", **JIT)
 def free_in(walls, wall_on, wbox, xs, ys, active, rstart, ritems, r, cell, nx, ny, x0, y0, i, x, y, grid_ok):
     """No wall and no active robot other than i closer than the body radius ``r`` at (x, y)
     (``grid_ok`` < 0: without the robot grid, checking every robot). The arrays come one by one:
@@ -81,7 +81,7 @@ def free_in(walls, wall_on, wbox, xs, ys, active, rstart, ritems, r, cell, nx, n
     return True
 
 
-@njit(**INNER)
+@njit(**JIT)
 def pick_up(R, i, it):
     R.i[RI_CARRY, i] = it
     R.item_i[II_STATE, it] = ITEM_CARRIED
@@ -89,7 +89,7 @@ def pick_up(R, i, it):
     R.counters[CT_ITEMS_VERSION] += 1
 
 
-@njit(**INNER)
+@njit(**JIT)
 def deposit(W, S, R, i, tick):
     """Robot i, carrying, is on the nest floor: its item is deposited (ARGoS's loop functions do
     it whatever the controller's state) and respawns if the scenario says so."""
@@ -107,7 +107,7 @@ def deposit(W, S, R, i, tick):
         R.item_i[II_STATE, it] = ITEM_DELIVERED
 
 
-@njit(**INNER)
+@njit(**JIT)
 def respawn_item(W, S, R, it, tick):
     """Put a delivered item back at a random spot of the area it was picked up in (or, if it
     lay in no area, anywhere outside the nest)."""
@@ -126,7 +126,7 @@ def respawn_item(W, S, R, it, tick):
     return False
 
 
-@njit(**INNER)
+@njit(**JIT)
 def inside_arena(W, wall_on, x, y):
     """Away from every wall by 2 cm and inside the outer boundary (the even-odd ray test on it)."""
     walls = W.walls

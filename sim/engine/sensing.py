@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .core import INNER, JIT, around, build_grid, clear_boxed, in_nest, region_in, seg_point, wrap
+from .core import JIT, around, build_grid, clear_boxed, in_nest, region_in, seg_point, wrap
 from .data import *  # noqa: F401,F403  (the slot constants)
 
 
@@ -160,7 +160,7 @@ def sense(W, S, R, tick, need_msgs):
                  R.msg_off, R.msg_src, R.msg_dist, R.msg_bear, R.los_pair, counters)
 
 
-@njit(**INNER)
+@njit(**JIT)
 def nearest_item(istart, iitems, ix, iy, istate, walls, wall_on, wbox, los_walls, icell, inx, iny, x0, y0, xi, yi, cam):
     """The nearest free item within ``cam`` of (xi, yi) with line of sight, or -1. Line of sight
     is tested for the nearest item alone, and only if that fails is every candidate tested
