@@ -2,6 +2,7 @@
 names of Numba's compiled functions (docs/performance.md, "Where the time goes").
 
     python benchmarks/perf_engine.py [--workload ch4-active] [--robots 20] [--ticks 100000]
+    python benchmarks/perf_engine.py --best 7 --ticks 10000     # no perf: best-of-7 CPU per robot-tick
 
 Numba's JIT code has no symbols that ``perf`` can see, so this script writes
 ``/tmp/perf-<pid>.map`` (the map file ``perf report`` reads for JIT code) with every function of
@@ -12,12 +13,17 @@ function and, for Numba's reference-count helpers, which function called them (t
 at the stack pointer: the helpers are leaves that touch no stack). Needs ``perf`` (linux-perf)
 and permission to sample (``perf_event_paranoid`` <= 1, or root). A function LLVM inlined is
 counted in its caller.
+
+``--best K`` runs no ``perf``: it times K replicates of the loop alone with the thread's CPU clock
+and prints the best, in ns per robot-tick (on a shared machine the best of several is the figure
+least disturbed by the other jobs; compare two engines run alternately).
 """
 from __future__ import annotations
 
 import argparse
 import bisect
 import collections
+import math
 import os
 import re
 import signal
@@ -117,6 +123,7 @@ def main(argv=None):
     ap.add_argument("--robots", type=int, default=20)
     ap.add_argument("--ticks", type=int, default=100_000)
     ap.add_argument("--freq", type=int, default=4000, help="samples per second")
+    ap.add_argument("--best", type=int, default=0, metavar="K", help="no perf: the best of K timed replicates")
     a = ap.parse_args(argv)
     from numba.core.runtime import nrt
     from endocrine.lab.sim_commands import workload
@@ -126,6 +133,17 @@ def main(argv=None):
     ctl, sc = workload(a.workload)
     sc = scaled(sc, a.robots)
     Simulation(ctl, sc, robots=a.robots, ticks=5).run_replicate(0, 0)        # compile or load the engine
+    if a.best:
+        sim = Simulation(ctl, sc, robots=a.robots, ticks=a.ticks)
+        best = math.inf
+        for _ in range(a.best):
+            c0 = time.thread_time()
+            r = sim.run_replicate(0, 1)
+            best = min(best, time.thread_time() - c0)
+        rt = a.robots * r.stop_tick
+        print(f"{a.workload}, {a.robots} robots, {r.stop_tick} ticks: best of {a.best} {1e9 * best / rt:.0f} ns CPU "
+              f"per robot-tick ({rt / best:.3e} robot-ticks per CPU-second)")
+        return
     entries = []
     for fn in loop._LOOPS.values():
         for cres in fn.overloads.values():
