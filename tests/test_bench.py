@@ -67,3 +67,13 @@ def test_mesa_version_does_the_task():
     assert {r.state for r in m.robots} <= {"search", "approach", "carry"}          # Th_A: no retreat, no rest
     assert any(r.state != "search" for r in m.robots) or m.delivered > 0
     assert sum(r.energy for r in m.robots) > 0
+
+
+def test_bench_ch3_runs_whole_sweep_point_replicates():
+    # the Chapter 3 workload: the maze's Th_b sweep point at its 10 robots, 10 replicates
+    code, out, err = run_cli("bench", "--workload", "ch3", "--ticks", 20)
+    assert code == 0, err
+    rows = [line.split() for line in out.splitlines() if "robot-ticks/s" in line]
+    assert len(rows) == 1 and rows[0][0] == "10" and rows[0][2] == "200"      # 10 x 20 ticks, none stopped
+    assert "(10 replicates)" in out and "stopped" not in out
+    assert "workload ch3: dispersion_system1 in maze" in err

@@ -177,6 +177,13 @@ BENCH_WORKLOADS = {
                    "changes": {"stop": "never", "respawn": True}, "base": 20},
     "hibas": {"model": "ch5/hibas.endo", "scenario": "ch5/two_area", "params": {},
               "changes": {"stop": "never", "respawn": True}, "base": 20},
+    # the Chapter 3 runs that dominate `reproduce`: a point of the maze's Th_b sweep (System 1 at its
+    # default Th_b = 150, 10 robots, 16,000 ticks; the maze's and office's Th_b and D sweeps are 2/3
+    # of Chapter 3's robot-ticks). A mapping run never stops early (no items); the swarm spreads out
+    # from its corner over the 16,000 ticks, so the bench runs whole sweep-point replicates
+    # (`reps` of them, seeds 1, 2, ...) rather than one long run in which it would stay spread out.
+    "ch3": {"model": "ch3/system1.endo", "scenario": "ch3/maze", "params": {}, "changes": {}, "base": None,
+            "sizes": (10,), "ticks": 16000, "reps": 10},
 }
 
 
@@ -680,7 +687,8 @@ def plot_trace(trace, output, model, scenario, title, xlabel, ylabel, style, for
 @click.command()
 @click.option("--workload", type=click.Choice(list(BENCH_WORKLOADS)), default="default", show_default=True,
               help="default: the Chapter 4 sleep model (robots rest most of the time); ch4-active: the Chapter 4 "
-                   "timer that never sleeps, every robot foraging; hibas: Chapter 5 with its messages")
+                   "timer that never sleeps, every robot foraging; hibas: Chapter 5 with its messages; ch3: a "
+                   "point of Chapter 3's maze Th_b sweep (10 robots, 10 replicates of 16,000 ticks by default)")
 @click.option("--model", "model", default=None, type=click.Path(),
               help="the default workload's model (default: models/ch4/sleep.endo)")
 @click.option("--scenario", default=None, help="the default workload's scenario (default: ch4/octagon)")
@@ -712,7 +720,8 @@ def bench(workload, model, scenario, sizes, ticks, sets=()):
     model = model or str(models_dir() / w["model"])
     from pydantic import ValidationError
     from endocrine.sim.scenario import ScenarioError
-    sizes = sorted(sizes or (20, 200, 2000, 20000))
+    sizes = sorted(sizes or w.get("sizes", (20, 200, 2000, 20000)))
+    reps = w.get("reps", 1)
     try:
         from endocrine.lab.experiment import scenario_with
         sc0 = scenario_with(scenario or w["scenario"], parse_sets(sets),
@@ -729,24 +738,31 @@ def bench(workload, model, scenario, sizes, ticks, sets=()):
             sc = scaled(sc0, n)
         except ValidationError as e:
             raise click.ClickException(f"scenario '{sc0.name}' scaled to {n} robots is invalid: {e}")
-        T = ticks or max(20, int(2e6 / n))
+        T = ticks or w.get("ticks") or max(20, int(2e6 / n))
         sim = Simulation(ctl, sc, robots=n, ticks=T)
         t_warm = time.perf_counter()
         Simulation(ctl, sc, robots=n, ticks=5).run_replicate(0, 0)          # compile / warm up
         _say(f"{n} robots: arena scaled by {math.sqrt(n / sc0.robots.count):.3g} in length; warm-up "
-             f"{time.perf_counter() - t_warm:.2f} s; timing {T} ticks", verbose_only=True)
-        cpu0 = time.thread_time()
-        r = sim.run_replicate(0, 1)
-        cpu = time.thread_time() - cpu0           # CPU seconds of the replicate, set-up included
-        dt, ran = r.loop_seconds, r.stop_tick     # the compiled tick loop, not the set-up
+             f"{time.perf_counter() - t_warm:.2f} s; timing {T} ticks" + (f" x {reps} replicates" if reps > 1 else ""),
+             verbose_only=True)
+        cpu, dt, ran = 0.0, 0.0, 0
+        delivered = 0
+        for k in range(reps):                     # replicates 0, 1, ... of seed 1
+            cpu0 = time.thread_time()
+            r = sim.run_replicate(k, 1)
+            cpu += time.thread_time() - cpu0      # CPU seconds of the replicates, set-up included
+            dt += r.loop_seconds                  # the compiled tick loop, not the set-up
+            ran += r.stop_tick
+            delivered += r.delivered
         rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss     # KiB on Linux
         per_robot = _replicate_bytes(ctl, sc, n) / n
         rows.append((n, ran, dt, n * ran / dt))
         resting = 100.0 * sum(r.jam.get(f"time:{s}", 0.0) for s in rest)
         click.echo(f"{n:>7} robots  {ran:>7} ticks  {n * ran / dt:>12.3e} robot-ticks/s  {dt / ran * 1e3:8.3f} ms/tick"
+                   + (f" ({reps} replicates)" if reps > 1 else "") +
                    f"  peak RSS {rss / 1024:7.1f} MiB  {per_robot:8.0f} B/robot"
-                   f"  {n * ran / cpu:10.3e} per CPU-s  resting {resting:5.1f} %  delivered {r.delivered}"
-                   + (f"  (stopped at tick {ran} of {T})" if ran < T else ""))
+                   f"  {n * ran / cpu:10.3e} per CPU-s  resting {resting:5.1f} %  delivered {delivered}"
+                   + (f"  (stopped at tick {ran} of {T})" if ran < T * reps else ""))
     if len(rows) > 1:
         (n0, T0, d0, _), (n1, T1, d1, _) = rows[0], rows[-1]
         exp = math.log((d1 / T1) / (d0 / T0)) / math.log(n1 / n0)
