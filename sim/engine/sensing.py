@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .core import JIT, around, build_grid, clear_boxed, in_nest, region_in, seg_point, wrap
+from .core import JIT, around, build_grid, clear_boxed, in_nest, region_in, seg_point, segments_cross, wrap
 from .data import *  # noqa: F401,F403  (the slot constants)
 
 
@@ -210,7 +210,13 @@ def messages(S, walls, wall_on, wbox, los_walls, bbox, xs, ys, ths, active, csta
     Line of sight is symmetric: robot i tests it for each j > i in range and keeps the answer in
     ``R.los_pair[i, j]``, which j reads at its own turn (j's candidates and i's are found by the
     same grid and the same distance, so the entry is always this tick's). Swarms too large for
-    an n x n table (``los_pair`` is 0 x 0) test every pair both ways."""
+    an n x n table (``los_pair`` is 0 x 0) test every pair both ways.
+
+    Both tests decide exactly what testing each wall (robot) in turn does: in large swarms
+    (:data:`BLOCKS_FROM`) they test :data:`BLOCK` walls (robots) at a time without branches, by
+    the same floating-point operations, which the compiler turns into vector instructions
+    (:func:`_walls_clear_blocks`, :func:`_robots_clear_blocks`); below that one at a time, stopping
+    at the first that blocks (:func:`clear_boxed`, :func:`_robots_clear`)."""
     n = xs.shape[0]
     rab2 = S[S_RAB] * S[S_RAB]
     shared = pair.shape[0] >= n
@@ -227,6 +233,10 @@ def messages(S, walls, wall_on, wbox, los_walls, bbox, xs, ys, ths, active, csta
     nb_x = np.empty(n)
     nb_y = np.empty(n)
     nb_d2 = np.empty(n)
+    # walls in blocks only for large swarms (at 10 robots one by one was faster, the bounding boxes
+    # of short segments missing most walls at once)
+    wall_blocks = los_walls.shape[0] >= BLOCK and n >= BLOCKS_FROM
+    lw = _los_walls_of(walls, wall_on, los_walls) if wall_blocks else np.empty((8, 0))
     k = 0
     dropped = 0
     msg_off[0] = 0
@@ -255,9 +265,15 @@ def messages(S, walls, wall_on, wbox, los_walls, bbox, xs, ys, ths, active, csta
                 if shared and j < i:
                     seen = pair[j, i] == 1          # found at j's turn
                 else:
-                    seen = clear_boxed(walls, wall_on, wbox, los_walls, xi, yi, xs[j], ys[j])
+                    if wall_blocks:
+                        seen = _walls_clear_blocks(lw, xi, yi, xs[j], ys[j])
+                    else:
+                        seen = clear_boxed(walls, wall_on, wbox, los_walls, xi, yi, xs[j], ys[j])
                     if seen and occlude:
-                        seen = _robots_clear(nb_x, nb_y, nb_d2, m, a, ex, ey, d2, r2)
+                        if m >= BLOCKS_FROM:
+                            seen = _robots_clear_blocks(nb_x, nb_y, nb_d2, m, a, ex, ey, d2, r2)
+                        else:
+                            seen = _robots_clear(nb_x, nb_y, nb_d2, m, a, ex, ey, d2, r2)
                     if shared:
                         pair[i, j] = 1 if seen else 0
                 if seen:
@@ -272,6 +288,16 @@ def messages(S, walls, wall_on, wbox, los_walls, bbox, xs, ys, ths, active, csta
         msg_off[i + 1] = k
     counters[CT_DROPPED] += dropped
     counters[CT_NMSG] = k
+
+
+#: robots (walls) tested at once, without branches, by :func:`_robots_clear_blocks`
+#: (:func:`_walls_clear_blocks`): a block of a fixed length the compiler turns into vector
+#: instructions; the remainder is tested one by one, stopping at the first blocker
+BLOCK = 16
+#: the blocks are used from this many robots in range of the receiver on (for the walls: from this many robots
+#: in the swarm); below it the one-by-one tests were as fast or faster (benchmarks/messages_micro.py,
+#: docs/performance.md)
+BLOCKS_FROM = 32
 
 
 @njit(**JIT)
@@ -297,6 +323,100 @@ def _robots_clear(nb_x, nb_y, nb_d2, m, a, ex, ey, d2, r2):
             if fx * fx + fy * fy < r2:
                 return False
         else:
+            return False
+    return True
+
+
+@njit(**JIT)
+def _robots_clear_blocks(nb_x, nb_y, nb_d2, m, a, ex, ey, d2, r2):
+    """:func:`_robots_clear` for ``m >= BLOCK``: blocks of :data:`BLOCK` robots tested without
+    branches (its tests as masks, written as its tests and not their converses so that a NaN
+    decides alike; a blocker ends the test after its block), then the rest one by one."""
+    reach = math.sqrt(d2) + math.sqrt(r2)
+    reach *= reach
+    lim = r2 * d2
+    b0 = 0
+    while b0 + BLOCK <= m:
+        hits = 0
+        for b in range(b0, b0 + BLOCK):
+            kx, ky, kd2 = nb_x[b], nb_y[b], nb_d2[b]
+            cr = kx * ey - ky * ex
+            dot = kx * ex + ky * ey
+            fx, fy = kx - ex, ky - ey
+            before, past = dot <= 0.0, dot >= d2
+            inside = (before & (kd2 < r2)) | ((before ^ True) & past & (fx * fx + fy * fy < r2)) | \
+                ((before ^ True) & (past ^ True))
+            hits += (b != a) & ((kd2 >= reach) ^ True) & ((cr * cr >= lim) ^ True) & inside
+        if hits:
+            return False
+        b0 += BLOCK
+    for b in range(b0, m):
+        if b == a or nb_d2[b] >= reach:
+            continue
+        kx, ky = nb_x[b], nb_y[b]
+        cr = kx * ey - ky * ex
+        if cr * cr >= lim:
+            continue
+        dot = kx * ex + ky * ey
+        if dot <= 0.0:
+            if nb_d2[b] < r2:
+                return False
+        elif dot >= d2:
+            fx, fy = kx - ex, ky - ey
+            if fx * fx + fy * fy < r2:
+                return False
+        else:
+            return False
+    return True
+
+
+@njit(**JIT)
+def _los_walls_of(walls, wall_on, los_walls):
+    """The line-of-sight walls that are on, as rows x1, y1, x2, y2 and their bounding boxes
+    (rows 4-7: min x, min y, max x, max y), one column per wall."""
+    nl = 0
+    for q in range(los_walls.shape[0]):
+        if wall_on[los_walls[q]]:
+            nl += 1
+    out = np.empty((8, nl))
+    nl = 0
+    for q in range(los_walls.shape[0]):
+        w = los_walls[q]
+        if wall_on[w]:
+            a, b, c, d = walls[w, 0], walls[w, 1], walls[w, 2], walls[w, 3]
+            out[0, nl], out[1, nl], out[2, nl], out[3, nl] = a, b, c, d
+            out[4, nl], out[5, nl], out[6, nl], out[7, nl] = min(a, c), min(b, d), max(a, c), max(b, d)
+            nl += 1
+    return out
+
+
+@njit(**JIT)
+def _walls_clear_blocks(lw, ax, ay, bx, by):
+    """:func:`clear_boxed` from (ax, ay) to (bx, by) over the walls ``lw`` of :func:`_los_walls_of`:
+    no wall crosses the segment. Blocks of :data:`BLOCK` walls are tested without branches by
+    the expressions of :func:`segments_cross` (the same floating-point operations, so the same
+    answer for every wall), then the rest one by one, as :func:`clear_boxed` does (walls whose
+    bounding box misses the segment's skipped)."""
+    nl = lw.shape[1]
+    q0 = 0
+    while q0 + BLOCK <= nl:
+        hits = 0
+        for q in range(q0, q0 + BLOCK):
+            cx, cy, dx, dy = lw[0, q], lw[1, q], lw[2, q], lw[3, q]
+            d1 = (dx - cx) * (ay - cy) - (dy - cy) * (ax - cx)
+            d2 = (dx - cx) * (by - cy) - (dy - cy) * (bx - cx)
+            d3 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+            d4 = (bx - ax) * (dy - ay) - (by - ay) * (dx - ax)
+            hits += (((d1 > 0) & (d2 < 0)) | ((d1 < 0) & (d2 > 0))) & (((d3 > 0) & (d4 < 0)) | ((d3 < 0) & (d4 > 0)))
+        if hits:
+            return False
+        q0 += BLOCK
+    lo_x, hi_x = min(ax, bx), max(ax, bx)
+    lo_y, hi_y = min(ay, by), max(ay, by)
+    for q in range(q0, nl):
+        if lw[6, q] < lo_x or lw[4, q] > hi_x or lw[7, q] < lo_y or lw[5, q] > hi_y:
+            continue
+        if segments_cross(ax, ay, bx, by, lw[0, q], lw[1, q], lw[2, q], lw[3, q]):
             return False
     return True
 
