@@ -329,7 +329,7 @@ def _robots_clear(nb_x, nb_y, nb_d2, m, a, ex, ey, d2, r2):
 
 @njit(**JIT)
 def _robots_clear_blocks(nb_x, nb_y, nb_d2, m, a, ex, ey, d2, r2):
-    """:func:`_robots_clear` for ``m >= BLOCK``: blocks of :data:`BLOCK` robots tested without
+    """:func:`_robots_clear` for ``m >= BLOCKS_FROM``: blocks of :data:`BLOCK` robots tested without
     branches (its tests as masks, written as its tests and not their converses so that a NaN
     decides alike; a blocker ends the test after its block), then the rest one by one."""
     reach = math.sqrt(d2) + math.sqrt(r2)
