@@ -373,13 +373,13 @@ def _lsp_cases(tmp):
         ("a Content-Length of 10^11", b'Content-Length: 99999999999\r\n\r\n'
                                       b'{"jsonrpc": "2.0", "method": "initialized", "params": {}}', None),
         ("a body that is an array", frame(b"[]"), -32600),
-        ("a body that is a number", frame(b"5"), None),
-        ("a body that is null", frame(b"null"), None),
+        ("a body that is a number", frame(b"5"), -32600),
+        ("a body that is null", frame(b"null"), -32600),
         ("a body that is not UTF-8", frame(b'{"jsonrpc": "2.0", "id": 56, "method": "x\xff\xfe"}'), -32700),
         ("a header line of a million bytes", b"X-Junk: " + b"a" * 1_000_000 + b"\r\n", None),
         ("an id that is an object", frame({"jsonrpc": "2.0", "id": {"a": 1}, "method": "textDocument/hover",
-                                           "params": {}}), None),
-        ("a method that is a number", frame({"jsonrpc": "2.0", "id": 55, "method": 5}), -32602),
+                                           "params": {}}), -32600),
+        ("a method that is a number", frame({"jsonrpc": "2.0", "id": 55, "method": 5}), -32600),
         ("a cancel of an unknown request", frame({"jsonrpc": "2.0", "method": "$/cancelRequest",
                                                   "params": {"id": 424242}}), None),
         ("a document of two million '('", frame({"jsonrpc": "2.0", "method": "textDocument/didOpen", "params": {
@@ -429,21 +429,78 @@ def test_hostile_language_server_messages_are_answered_or_skipped_and_the_server
         c.close()
 
 
-@pytest.mark.xfail(strict=True, reason="found by this batch: an empty JSON object is logged as "
-                   "\"could not be handled: AttributeError: 'dict' object has no attribute 'jsonrpc'\" and not "
-                   "answered with -32600 Invalid Request as an array is; the fix belongs in "
-                   "endocrine/lang/lsp.py (another helper's file)")
-def test_an_empty_object_is_an_invalid_request(tmp_path):
+# Malformed JSON-RPC envelopes (found by this batch: `{}` was logged as "could not be handled:
+# AttributeError" and not answered). Each gets what the JSON-RPC 2.0 specification gives: -32700
+# for text that is not JSON, -32600 (with a null id where the id itself is missing or wrong) for
+# what is not a request, -32602 for params that are neither an object nor an array; the server
+# answers the next request.
+ENVELOPES = [
+    ("an empty object", b"{}", -32600, None),
+    ("an object with only jsonrpc", b'{"jsonrpc": "2.0"}', -32600, None),
+    ("a request without a method", b'{"jsonrpc": "2.0", "id": 70}', -32600, 70),
+    ("a request without jsonrpc", b'{"id": 71, "method": "shutdown"}', -32600, 71),
+    ("a request with jsonrpc 1.0", b'{"jsonrpc": "1.0", "id": 72, "method": "shutdown"}', -32600, 72),
+    ("a request with a numeric jsonrpc", b'{"jsonrpc": 2.0, "id": 73, "method": "shutdown"}', -32600, 73),
+    ("a method that is null", b'{"jsonrpc": "2.0", "id": 74, "method": null}', -32600, 74),
+    ("a method that is a list", b'{"jsonrpc": "2.0", "id": 75, "method": ["shutdown"]}', -32600, 75),
+    ("an id that is a list", b'{"jsonrpc": "2.0", "id": [1], "method": "shutdown"}', -32600, None),
+    ("an id that is true", b'{"jsonrpc": "2.0", "id": true, "method": "shutdown"}', -32600, None),
+    ("an id that is a float", b'{"jsonrpc": "2.0", "id": 1.5, "method": "shutdown"}', -32600, None),
+    ("an id beyond 32 bits", b'{"jsonrpc": "2.0", "id": 4294967296, "method": "shutdown"}', -32600, None),
+    ("a non-object: a string", b'"hello"', -32600, None),
+    ("a non-object: true", b"true", -32600, None),
+    ("a non-object: null", b"null", -32600, None),
+    ("a non-object: a number", b"5", -32600, None),
+    ("an empty batch", b"[]", -32600, None),
+    ("a batch of two requests", b'[{"jsonrpc": "2.0", "id": 76, "method": "shutdown"}, '
+                                b'{"jsonrpc": "2.0", "id": 77, "method": "shutdown"}]', -32600, None),
+    ("params that are a string", b'{"jsonrpc": "2.0", "id": 78, "method": "textDocument/hover", "params": "x"}',
+     -32602, 78),
+    ("params that are a number", b'{"jsonrpc": "2.0", "id": 79, "method": "shutdown", "params": 5}', -32602, 79),
+    ("params that are a list", b'{"jsonrpc": "2.0", "id": 80, "method": "textDocument/hover", "params": [1, 2]}',
+     -32602, 80),
+    ("not JSON: a missing colon", b'{"jsonrpc" "2.0", "id": 81}', -32700, None),
+    ("JSON with a trailing comma", b'{"jsonrpc": "2.0", "id": 82, "method": "shutdown",}', -32700, None),
+]
+
+
+def test_a_malformed_envelope_gets_its_json_rpc_error_and_the_server_goes_on(tmp_path):
+    """One server for every case (a server start costs seconds): each envelope is answered with
+    its code and id, then a request is answered normally; no traceback, the server alive."""
+    c = Raw(tmp_path)
+    c.root = tmp_path
+    try:
+        c.send({"jsonrpc": "2.0", "id": 1, "method": "initialize",
+                "params": {"processId": None, "rootUri": tmp_path.as_uri(), "capabilities": {}}})
+        c.answer(1)
+        c.send({"jsonrpc": "2.0", "method": "initialized", "params": {}})
+        u = open_model(c)
+        for k, (name, body, code, rid) in enumerate(ENVELOPES):
+            c.write(frame(body))
+            err = c.wait(lambda m: "error" in m and "method" not in m)
+            assert err["error"]["code"] == code and err.get("id") == rid and err["error"]["message"], (name, err)
+            c.send(hover(500 + k, u, 3, 10))
+            assert "stress" in c.answer(500 + k)["result"]["contents"]["value"], name
+            assert c.proc.poll() is None, name
+        time.sleep(0.2)
+        assert not any("could not be handled" in line or "Traceback" in line for line in c.stderr), "".join(c.stderr)
+    finally:
+        c.close()
+
+
+def test_a_notification_with_bad_params_is_not_answered_but_logged(tmp_path):
+    """A notification (no id) is never answered, also when invalid (JSON-RPC 2.0, section 4.1)."""
     c = Raw(tmp_path)
     try:
         c.send({"jsonrpc": "2.0", "id": 1, "method": "initialize",
                 "params": {"processId": None, "rootUri": tmp_path.as_uri(), "capabilities": {}}})
         c.answer(1)
-        c.write(frame(b"{}"))
+        c.write(frame(b'{"jsonrpc": "2.0", "method": "textDocument/didOpen", "params": "x"}'))
         c.send({"jsonrpc": "2.0", "id": 2, "method": "shutdown"})
         c.answer(2)
-        time.sleep(0.3)
-        assert not any("could not be handled" in line for line in c.stderr), "".join(c.stderr)
+        assert not [m for m in c.seen if "error" in m]
+        time.sleep(0.2)
+        assert any("ignored" in line for line in c.stderr), "".join(c.stderr)
     finally:
         c.close()
 

@@ -222,6 +222,53 @@ def test_bad_messages_are_answered_and_the_socket_kept():
         _stop(proc)
 
 
+def test_an_oversized_message_is_refused_and_the_socket_kept():
+    """Over a real WebSocket to `endocrine view`: a text frame of 70,000 characters and a
+    binary frame of 100,000 bytes (both over the viewer's 64 KiB) are each answered with an
+    error naming the limit, and the page's socket goes on stepping; a frame over aiohttp's
+    read limit (FRAME_LIMIT, 4 MiB) closes the socket with 1009, as the viewer documents."""
+    aiohttp = pytest.importorskip("aiohttp", reason="the viewer needs the 'view' extra (aiohttp)")
+    import asyncio
+    from endocrine.lab.viewer import FRAME_LIMIT, MAX_MESSAGE
+    proc, url = _start("--scenario", "ch4/octagon", "--ticks", "500")
+    try:
+        async def talk():
+            async with aiohttp.ClientSession() as s:
+                async with s.ws_connect(url + "ws") as ws:
+                    await _next(ws, "frame")
+                    for k, send in enumerate((lambda: ws.send_str('{"cmd": "play", "x": "' + "a" * 70_000 + '"}'),
+                                              lambda: ws.send_bytes(b"\x00" * 100_000),
+                                              lambda: ws.send_str(" " * (MAX_MESSAGE + 1)))):
+                        await send()
+                        err = await _next(ws, "error")
+                        assert err["about"] == "message" and f"over the viewer's limit of {MAX_MESSAGE:,}" in \
+                            err["message"], err
+                        await ws.send_json({"cmd": "step"})
+                        assert (await _next(ws, "ok"))["cmd"] == "step"
+                        assert (await _next(ws, "frame"))["tick"] == k + 1
+                    await ws.send_str('{"cmd": "speed", "value": 5}' + " " * (MAX_MESSAGE - 40))   # under it: read
+                    assert (await _next(ws, "ok"))["speed"] == 5
+                    assert not ws.closed
+                    try:                                # the server may close while this is still sent
+                        await ws.send_bytes(b"\x00" * (FRAME_LIMIT + 1))
+                    except ConnectionError:
+                        pass
+                    while not ws.closed:
+                        msg = await ws.receive(timeout=30)
+                        if msg.type in (aiohttp.WSMsgType.CLOSE, aiohttp.WSMsgType.CLOSED,
+                                        aiohttp.WSMsgType.CLOSING, aiohttp.WSMsgType.ERROR):
+                            break
+                    # 1009 from the server, or 1006 where the client was still sending when it closed
+                    assert ws.closed and ws.close_code in (1009, 1006), ws.close_code
+                async with s.ws_connect(url + "ws") as ws:        # the viewer serves a new page
+                    await _next(ws, "frame")
+                    await ws.send_json({"cmd": "step"})
+                    assert (await _next(ws, "ok"))["cmd"] == "step"
+        asyncio.run(talk())
+    finally:
+        _stop(proc)
+
+
 def test_view_robots_is_runs_robots():
     """`view --robots 20` watches the condition `run --robots 20` runs: the scenario's arena and
     items with 20 robots; `--scale-arena` is the constant-density scaling."""

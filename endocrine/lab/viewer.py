@@ -29,6 +29,12 @@ FPS = 30
 HISTORY_TICKS = 20_000          # the ticks of history kept per robot ...
 HISTORY_BYTES = 64 << 20        # ... within this memory (a 1,000-robot swarm keeps fewer)
 MAX_SPEED = 1000                # ticks per frame
+# A command is a few dozen bytes. A message over MAX_MESSAGE is refused with an error the page
+# shows, and the socket is kept; aiohttp itself reads frames up to FRAME_LIMIT (it has to hold a
+# whole message to answer it) and closes the socket with code 1009 (message too big) on a larger
+# one: aiohttp cannot skip an oversized frame and go on (it stops reading the stream there).
+MAX_MESSAGE = 1 << 16           # 64 KiB
+FRAME_LIMIT = 1 << 22           # 4 MiB
 ICON = ('<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 16 16"><circle cx="8" cy="8" r="7" '
         'fill="#0072b2"/><path d="M8 8h6" stroke="#fff" stroke-width="2"/></svg>')
 
@@ -182,6 +188,8 @@ def parse_command(text, n_robots: int) -> dict:
     """
     if not isinstance(text, str):
         raise BadMessage("messages are JSON text, not binary")
+    if len(text) > MAX_MESSAGE:             # (characters; checked in bytes by the socket as well)
+        raise BadMessage(f"a message of {len(text):,} characters is over the viewer's limit of {MAX_MESSAGE:,}")
     try:
         msg = json.loads(text, parse_constant=_no_constant)
     except BadMessage:
@@ -250,7 +258,7 @@ def make_app(make_sim, seed: int = 0, autoplay: bool = True):
         return web.Response(text=ICON, content_type="image/svg+xml")
 
     async def socket(request):
-        ws = web.WebSocketResponse(heartbeat=30, max_msg_size=1 << 16)
+        ws = web.WebSocketResponse(heartbeat=30, max_msg_size=FRAME_LIMIT)
         await ws.prepare(request)
         loop = asyncio.get_running_loop()
         stepper = await loop.run_in_executor(None, lambda: Stepper(make_sim(), seed))
@@ -307,6 +315,10 @@ def make_app(make_sim, seed: int = 0, autoplay: bool = True):
                 if msg.type not in (WSMsgType.TEXT, WSMsgType.BINARY):
                     continue
                 try:
+                    if len(msg.data) > MAX_MESSAGE:     # bytes of a binary frame, characters of a text one
+                        raise BadMessage(f"a message of {len(msg.data):,} "
+                                         f"{'characters' if msg.type == WSMsgType.TEXT else 'bytes'} is over the "
+                                         f"viewer's limit of {MAX_MESSAGE:,}")
                     cmd = parse_command(msg.data if msg.type == WSMsgType.TEXT else b"", stepper.n)
                 except BadMessage as e:          # said back; the socket stays open
                     await send({"type": "error", "about": "message", "message": f"message refused: {e}"})

@@ -1161,7 +1161,7 @@ class Framer:
             if lm is None:
                 return self._resync(1, f"a Content-Length that is not a number ({header.splitlines()[0][:60]!r})")
             self.length = int(lm.group(1))
-            body = end + 4
+            body = self._raw_body = end + 4
             while body < len(buf) and buf[body] in b" \t\r\n":
                 body += 1
             self._scan = [body, body, 0, False, False]
@@ -1169,6 +1169,20 @@ class Framer:
         if i >= len(buf):
             return None
         if i == body and buf[i] not in b"{[":
+            # A scalar (`5`, `null`, `"x"`, `true`) is a message too, answered with Invalid Request
+            # (or a parse error), when its Content-Length holds it and a header or nothing follows.
+            start, length = self._raw_body, self.length
+            if 0 < length <= 4096:
+                if len(buf) < start + length:
+                    return None                 # not all here yet
+                rest = start + length
+                while rest < len(buf) and buf[rest] in b" \t\r\n":
+                    rest += 1
+                if rest == len(buf) or _HEADER.match(buf, rest):
+                    msg = bytes(buf[start:start + length])
+                    del buf[:start + length]
+                    self._scan = None
+                    return ("message", msg)
             return self._resync(body, f"a body that is not a JSON object (Content-Length {self.length})")
         n = len(buf)
         while i < n:
@@ -1221,8 +1235,22 @@ def _dispatch(server, body: bytes, log) -> None:
         log(f"a message that is not JSON ({e}); answered with a parse error")
         proto._send_response(None, error=ResponseError(code=-32700, message=f"parse error: {e}"))
         return
-    if not isinstance(raw, dict):
-        proto._send_response(None, error=ResponseError(code=-32600, message="a message must be a JSON object"))
+    problem, rid = _envelope_problem(raw)
+    if problem is not None:
+        log(f"an invalid message ({problem}); answered with Invalid Request")
+        proto._send_response(rid, error=ResponseError(code=-32600, message=f"invalid request: {problem}"))
+        return
+    if "method" not in raw:                 # a response to a request of this server's: pygls matches it
+        if rid is None or not ("result" in raw or "error" in raw):
+            log("ignored a response without an id or without a result or an error")
+            return
+    elif "id" in raw and "params" in raw and not isinstance(raw["params"], (dict, list)):
+        proto._send_response(rid, error=ResponseError(
+            code=-32602, message=f"invalid parameters for {raw['method'][:100]}: params must be an object or an "
+                                 f"array, got {type(raw['params']).__name__}"))
+        return
+    elif "params" in raw and not isinstance(raw["params"], (dict, list)):
+        log(f"ignored a {raw['method']:.60} notification whose params are a {type(raw['params']).__name__}")
         return
     method = raw.get("method")
     if method in ("textDocument/didChange", "textDocument/didClose", "textDocument/didOpen", "textDocument/didSave"):
@@ -1246,6 +1274,36 @@ def _dispatch(server, body: bytes, log) -> None:
         log(f"ignored a {raw.get('method', 'message')!s:.60} with invalid parameters: {detail}")
         return
     proto.handle_message(message)
+
+
+def _envelope_problem(raw) -> tuple[str | None, object]:
+    """What makes ``raw`` not a JSON-RPC 2.0 request, notification or response (None if
+    nothing), and the id to answer with (null where the id itself is missing or wrong, as
+    the JSON-RPC specification says). The language server protocol has no batches: an array
+    is an invalid request too."""
+    if isinstance(raw, list):
+        return "a batch (a JSON array) is not part of the language server protocol; send one object a message", None
+    if not isinstance(raw, dict):
+        return f"a message must be a JSON object, not {'null' if raw is None else type(raw).__name__}", None
+    rid = raw.get("id")
+    if "id" in raw and (isinstance(rid, bool) or not isinstance(rid, (int, str)) and rid is not None):
+        return f"the id must be an integer or a string, not {type(rid).__name__}", None
+    if isinstance(rid, int) and not -2 ** 31 <= rid < 2 ** 31:
+        return f"the id {rid} is not a 32-bit integer", None
+    if raw.get("jsonrpc") != "2.0":
+        got = "missing" if "jsonrpc" not in raw else json_text(raw["jsonrpc"])
+        return f"'jsonrpc' must be \"2.0\" ({got})", rid
+    if "method" in raw:
+        if not isinstance(raw["method"], str):
+            return f"the method must be a string, not {type(raw['method']).__name__}", rid
+    elif not ("result" in raw or "error" in raw):
+        return "a message needs a method (a request or notification) or a result or an error (a response)", rid
+    return None, rid
+
+
+def json_text(v) -> str:
+    import json
+    return json.dumps(v)[:60]
 
 
 def _validation_text(e: BaseException) -> str:
