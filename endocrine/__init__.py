@@ -31,14 +31,17 @@ if not (_Path(__file__).resolve().parent / "sim").is_dir() and (_SOURCE_SIM / "_
     if not any(type(f).__name__ == "_SourceSim" for f in _sys.meta_path):
         _sys.meta_path.insert(0, _SourceSim())
 
-from endocrine.lang.frontend import CheckResult, check_file, check_text, load_model  # noqa: E402
-from endocrine.backend.runtime import Controller, KernelError, Messages, State  # noqa: E402
-from endocrine.backend.targets import compile_model  # noqa: E402
-
-# The Python API of the simulator, loaded on first use: `import endocrine` stays light (no
-# pandas, no simulator engine) until one of these names is used.
-_LAZY = {name: ("lab.api", name) for name in ("run", "experiment", "reproduce", "load_results", "prepare", "simulate",
-                                  "RunResult", "ExperimentResult", "ReproduceResult", "Results", "EndocrineError")}
+# Every public name is loaded on first use (a module ``__getattr__``): ``import endocrine``, and
+# so every ``python -m endocrine`` command and every ``import endocrine.x``, costs no pydantic,
+# numpy or networkx until a name that needs them is used. ``endocrine.check_file`` etc. work as
+# before; the front end's names load the front end (pydantic, the IR), the kernels' load numpy,
+# the simulator's API loads pandas and the engine.
+_LAZY = {name: ("lang.frontend", name) for name in ("CheckResult", "check_file", "check_text", "load_model")}
+_LAZY.update({name: ("backend.runtime", name) for name in ("Controller", "KernelError", "Messages", "State")})
+_LAZY["compile_model"] = ("backend.targets", "compile_model")
+_LAZY.update({name: ("lab.api", name) for name in ("run", "experiment", "reproduce", "load_results", "prepare",
+                                                   "simulate", "RunResult", "ExperimentResult", "ReproduceResult",
+                                                   "Results", "EndocrineError")})
 _LAZY["draw"] = ("lang.frontend", "draw_model")
 _LAZY["ModelGraph"] = ("lang.drawing", "ModelGraph")
 
@@ -57,5 +60,4 @@ def __dir__():
     return sorted(set(globals()) | set(_LAZY))
 
 
-__all__ = ["__version__", "CheckResult", "check_file", "check_text", "load_model", "compile_model",
-           "Controller", "KernelError", "Messages", "State"] + sorted(_LAZY)
+__all__ = ["__version__"] + sorted(_LAZY)

@@ -534,6 +534,28 @@ def constant(m: ir.Model, e) -> Expr:
     return x
 
 
+def _ops_in(e) -> int:
+    """The operations, comparisons and calls in an expression (its Un, Bin, Cond, Call and Rand nodes)."""
+    n, stack = 0, [e]
+    while stack:
+        x = stack.pop()
+        if x is None:
+            continue
+        if isinstance(x, (Un, Bin, Cond, Call, Rand)):
+            n += 1
+        if isinstance(x, Sym):
+            stack.append(x.index)
+        elif isinstance(x, Bin):
+            stack += (x.a, x.b)
+        elif isinstance(x, (Un, Cast)):
+            stack.append(x.x)
+        elif isinstance(x, Cond):
+            stack += (x.c, x.a, x.b)
+        elif isinstance(x, Call):
+            stack += x.args
+    return n
+
+
 def count_ops(prog: Program, sizes: dict[str, int]) -> dict[str, int]:
     """Arithmetic operations, comparisons and calls of one tick (loops over a family counted
     once per member), and those done once per received message."""
@@ -543,7 +565,7 @@ def count_ops(prog: Program, sizes: dict[str, int]) -> dict[str, int]:
         for s in stmts:
             exprs = [getattr(s, a) for a in ("value", "cond") if getattr(s, a, None) is not None]
             for e in exprs:
-                out[key] += times * sum(isinstance(n, (Un, Bin, Cond, Call, Rand)) for n in expr_nodes(e))
+                out[key] += times * _ops_in(e)
             if isinstance(s, DivGuard):
                 out[key] += times
             if isinstance(s, If):
@@ -562,11 +584,24 @@ def reads(stmts) -> set:
     out = set()
 
     def see(e):
-        for n in expr_nodes(e):
+        stack = [e]                     # (expr_nodes, without a generator per node)
+        while stack:
+            n = stack.pop()
+            if n is None:
+                continue
             if isinstance(n, Sym):
                 out.add((n.kind, n.name))
                 if n.msg is not None:
                     out.add((n.msg.kind, n.msg.name))
+                stack.append(n.index)
+            elif isinstance(n, Bin):
+                stack += (n.a, n.b)
+            elif isinstance(n, (Un, Cast)):
+                stack.append(n.x)
+            elif isinstance(n, Cond):
+                stack += (n.c, n.a, n.b)
+            elif isinstance(n, Call):
+                stack += n.args
     for s in walk(stmts):
         if isinstance(s, Set):
             see(s.value)

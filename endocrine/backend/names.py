@@ -85,6 +85,9 @@ def c_macro_part(name: str) -> str:
 
 
 def _ascii(text: str) -> str:
+    text = str(text)
+    if text.isascii() and text.isprintable():       # (printable ASCII: 32..126) as it is
+        return text
     out = []
     for c in str(text):
         o = ord(c)

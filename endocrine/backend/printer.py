@@ -207,10 +207,10 @@ class Printer:
         return [self.assign(s.target, s.value, s.decl)]
 
     def assign(self, target: Sym, value, decl) -> str:
-        t, v = self.expr(target), self.expr(value)
+        t = self.expr(target)
         if isinstance(value, Bin) and value.op in ("+", "-") and value.a == target:
             return self.statement(f"{t} {value.op}= {unwrap(self.expr(value.b))}")
-        v = unwrap(v)
+        v = unwrap(self.expr(value))
         return self.statement(self.declare(t, decl) + f" = {v}" if decl else f"{t} = {v}")
 
     def s_if(self, s: If) -> list[str]:

@@ -42,14 +42,22 @@ class UnknownTarget(ValueError):
 _CACHE: dict[str, Target] = {}
 
 
+_SPECS: dict[str, str] | None = None
+
+
 def _specs() -> dict[str, str]:
-    specs = dict(BUILTIN)
-    try:
-        for ep in metadata.entry_points(group=GROUP):
-            specs[ep.name] = ep.value
-    except Exception:          # broken metadata: the built-in targets still work
-        pass
-    return specs
+    # The installed entry points are read once a process: reading them scans every installed
+    # distribution's metadata (~0.03 s each time; the command line asks a dozen times at start-up).
+    global _SPECS
+    if _SPECS is None:
+        specs = dict(BUILTIN)
+        try:
+            for ep in metadata.entry_points(group=GROUP):
+                specs[ep.name] = ep.value
+        except Exception:          # broken metadata: the built-in targets still work
+            pass
+        _SPECS = specs
+    return dict(_SPECS)
 
 
 def names() -> list[str]:
