@@ -883,8 +883,92 @@ class Worker:
         return json.loads(line.decode())
 
 
+def _memory_limit() -> int:
+    """The RLIMIT_AS a forked case gets: the campaign process's address space now (Numba's and
+    LLVM's mappings included, which a child shares) plus 4 GiB for the case."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmSize:"):
+                return int(line.split()[1]) * 1024 + (4 << 30)
+    except OSError:
+        pass
+    return 16 << 30
+
+
+class ForkPerCase:
+    """A fork server: the campaign process has imported and warmed up endocrine once; for each
+    case it ``os.fork()``s a child that sets its own RLIMIT_CPU (the case's allowance: a forked
+    child's CPU time starts at 0) and RLIMIT_AS before running the case, and writes its result
+    to a pipe. This process waits with a wall-clock limit, SIGKILLs the child past it, and
+    classifies the outcome as :class:`Worker` does (a child killed by SIGXCPU or SIGKILL: a hang;
+    by another signal or exiting mid-case: a failure). No case sees another's leftovers."""
+
+    def __init__(self, fmt: str, cpu_limit: float, wall_limit: float, memory_limit: int | None = None):
+        self.fmt, self.cpu_limit, self.wall_limit = fmt, cpu_limit, wall_limit
+        if fmt == "scenario":           # the command line's own path run once here, so every child has it loaded
+            warm = Path(tempfile.mkdtemp(prefix="endocrine-fuzz-warm-"))
+            for sc in ("models/ch4/scenarios/octagon.toml", "models/ch5/scenarios/two_area.toml"):
+                shutil.copy(ROOT / sc, warm / "case.toml")
+                _case_in_child(fmt, warm)
+            shutil.rmtree(warm, ignore_errors=True)
+        import gc
+        gc.freeze()                     # the warmed-up objects: not traversed (so not copied) by a child's collector
+        self.memory_limit = memory_limit or _memory_limit()
+
+    def run(self, case_dir: Path) -> dict:
+        import resource
+        rx, tx = os.pipe()
+        pid = os.fork()
+        if pid == 0:                                   # the child: one case, then _exit
+            os.close(rx)
+            try:
+                cpu = int(math.ceil(self.cpu_limit))
+                resource.setrlimit(resource.RLIMIT_CPU, (cpu, cpu + 5))
+                resource.setrlimit(resource.RLIMIT_AS, (self.memory_limit, self.memory_limit))
+                try:
+                    res = _case_in_child(self.fmt, case_dir)
+                except BaseException as e:             # noqa: BLE001 - the harness itself failed
+                    res = {"exit": -1, "traceback": "".join(traceback.format_exception(e))[-3000:]}
+                data = (json.dumps(res) + "\n").encode()
+                while data:
+                    data = data[os.write(tx, data):]
+            finally:
+                os._exit(0)
+        os.close(tx)
+        buf, t0, status = b"", time.monotonic(), None
+        try:
+            while True:
+                left = self.wall_limit - (time.monotonic() - t0)
+                if left <= 0:
+                    os.kill(pid, signal.SIGKILL)
+                    os.waitpid(pid, 0)
+                    return {"hang": f"still running after {self.wall_limit:.0f} s of wall time (killed)"}
+                ready, _, _ = select.select([rx], [], [], min(left, 0.5))
+                if ready:
+                    chunk = os.read(rx, 1 << 16)
+                    if chunk:
+                        buf += chunk
+                        continue
+                    _, status = os.waitpid(pid, 0)       # EOF: the child has ended (or closed the pipe)
+                    break
+        finally:
+            os.close(rx)
+        if b"\n" in buf:
+            return json.loads(buf.split(b"\n", 1)[0].decode())
+        if os.WIFSIGNALED(status):
+            sig = os.WTERMSIG(status)
+            if sig in (signal.SIGXCPU, signal.SIGKILL):
+                return {"hang": f"killed by {signal.Signals(sig).name} after {self.cpu_limit:g} s of CPU"}
+            return {"traceback": f"the process died of {signal.Signals(sig).name}"}
+        return {"traceback": f"the process exited {os.WEXITSTATUS(status)} in the middle of the case"}
+
+    def stop(self):
+        pass
+
+
 def run_formats(fmt: str, n_inputs: int, seed: int, out: Path, cpu_limit: float = 20.0, wall_limit: float = 300.0,
-                progress_every: int = 500, max_seconds: float | None = None) -> dict:
+                progress_every: int = 500, max_seconds: float | None = None, isolation: str = "worker",
+                record_outcomes: list | None = None) -> dict:
     """The campaign for one file format, ``scenario`` (``endocrine run MODEL --scenario FILE``)
     or ``experiment`` (``endocrine experiment FILE``, then ``stats`` and ``export`` of what it
     stored)."""
@@ -902,6 +986,8 @@ def run_formats(fmt: str, n_inputs: int, seed: int, out: Path, cpu_limit: float 
 
     def record(text: str, res: dict):
         counts["inputs"] += 1
+        if record_outcomes is not None:       # (each case's classification, for comparing the isolations)
+            record_outcomes.append(_classify(res))
         for what, count in (("hang", "hangs"), ("traceback", "tracebacks"), ("unnamed", "unnamed")):
             if what in res:
                 counts[count] += 1
@@ -921,7 +1007,8 @@ def run_formats(fmt: str, n_inputs: int, seed: int, out: Path, cpu_limit: float 
             _write_formats(out, fmt, counts, outcomes, kinds, examples, n_inputs, seed, time.perf_counter() - t0,
                            cpu_limit, done=False)
 
-    worker = Worker(fmt, cpu_limit, wall_limit)
+    worker = ForkPerCase(fmt, cpu_limit, wall_limit) if isolation == "fork-per-case" else \
+        Worker(fmt, cpu_limit, wall_limit)
     k = 0
     stopped = False
     while counts["inputs"] < n_inputs and not stopped:
@@ -951,6 +1038,14 @@ def run_formats(fmt: str, n_inputs: int, seed: int, out: Path, cpu_limit: float 
     return result
 
 
+def _classify(res: dict) -> str:
+    """A case's outcome in one word: traceback, hang, unnamed (a refusal naming no file) or exit N."""
+    for what in ("hang", "traceback", "unnamed"):
+        if what in res:
+            return what
+    return f"exit {res['exit']}"
+
+
 def _write_formats(out, fmt, counts, outcomes, kinds, examples, n_inputs, seed, seconds, cpu_limit, done) -> dict:
     import hypothesis
     result = {"format": fmt, "done": done, "requested": n_inputs, **counts,
@@ -963,6 +1058,40 @@ def _write_formats(out, fmt, counts, outcomes, kinds, examples, n_inputs, seed, 
     return result
 
 
+def compare_isolations(fmt: str, n: int, seed: int, out: Path, cpu_limit: float) -> int:
+    """The same ``n`` cases (same seed, so the same documents) run fork-per-case and in the older
+    worker mode: each case's classification side by side, the CPU and wall time of each."""
+    rows = {}
+    tmp_out = Path(tempfile.mkdtemp(prefix="endocrine-fuzz-compare-"))
+    for isolation in ("fork-per-case", "worker"):
+        seen: list[str] = []
+        r0 = resource_usage()
+        t0 = time.perf_counter()
+        res = run_formats(fmt, n, seed, tmp_out / f"{isolation}.json", cpu_limit=cpu_limit, isolation=isolation,
+                          record_outcomes=seen, progress_every=10 ** 9)
+        r1 = resource_usage()
+        rows[isolation] = {"outcomes": res["outcomes"], "failures": res["failures"], "per_case": seen,
+                           "wall_s": round(time.perf_counter() - t0, 1),
+                           "cpu_s": round(r1 - r0, 1)}
+    a, b = rows["fork-per-case"]["per_case"], rows["worker"]["per_case"]
+    differ = [k for k, (x, y) in enumerate(zip(a, b)) if x != y]
+    result = {"format": fmt, "cases": n, "seed": seed, "identical": not differ and len(a) == len(b) == n,
+              "differing_cases": differ[:50],
+              **{iso: {k: v for k, v in r.items() if k != "per_case"} for iso, r in rows.items()},
+              "python": platform.python_version(), "machine": f"{platform.machine()}, {os.cpu_count()} cores"}
+    out.write_text(json.dumps(result, indent=2) + "\n")
+    print(json.dumps({k: v for k, v in result.items() if k != "differing_cases"}, indent=2))
+    shutil.rmtree(tmp_out, ignore_errors=True)
+    return 0 if result["identical"] else 1
+
+
+def resource_usage() -> float:
+    """CPU seconds (user + system) of this process and its waited-for children so far."""
+    import resource
+    s, c = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return s.ru_utime + s.ru_stime + c.ru_utime + c.ru_stime
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--inputs", type=int, default=100_000)
@@ -973,11 +1102,21 @@ def main(argv=None):
                     help="models: the front-end campaign (grammar, mutants, command lines); scenario / experiment: "
                          "hostile TOML files, each case in a forked child under RLIMIT_CPU")
     ap.add_argument("--cpu-limit", type=float, default=20.0, help="--format scenario/experiment: CPU seconds per case")
+    ap.add_argument("--isolation", choices=["fork-per-case", "worker"], default="worker",
+                    help="--format scenario/experiment: worker (a worker forked from the warmed-up campaign process "
+                         "runs 100 cases in turn, its RLIMIT_CPU raised before each; the faster: docs/fuzzing.md) or "
+                         "fork-per-case (a child forked for each case, setting its own RLIMIT_CPU and RLIMIT_AS)")
+    ap.add_argument("--compare-isolations", action="store_true",
+                    help="run the --inputs cases (same seed) in both isolations and say whether every case is "
+                         "classified alike")
     a = ap.parse_args(argv)
+    if a.compare_isolations:
+        return compare_isolations(a.format, a.inputs, a.seed, a.out, a.cpu_limit)
     if a.format != "models":
         out = a.out if a.out != ROOT / "benchmarks" / "fuzz-result.json" else \
             ROOT / "benchmarks" / f"fuzz-{a.format}-result.json"
-        res = run_formats(a.format, a.inputs, a.seed, out, cpu_limit=a.cpu_limit, max_seconds=a.max_seconds)
+        res = run_formats(a.format, a.inputs, a.seed, out, cpu_limit=a.cpu_limit, max_seconds=a.max_seconds,
+                          isolation=a.isolation)
         print(json.dumps({k: res[k] for k in ("inputs", "outcomes", "hangs", "tracebacks", "unnamed", "seconds")},
                          indent=2))
         return 0 if res["failures"] == 0 else 1

@@ -20,7 +20,8 @@ What is drawn: JSON objects with a ``cmd`` (the five commands, other strings, ot
 and fields (the right ones, unknown ones) whose values are any JSON: null, booleans, integers
 (up to 10^30), floats with NaN and the infinities written as JSON does not allow (``NaN``,
 ``Infinity``, ``1e400``), strings, nested arrays and objects; valid commands with one byte
-mutated; arbitrary text; deep nesting (up to 30,000 levels); and binary frames. The figures go
+mutated; arbitrary text; deep nesting (up to 30,000 levels); binary frames; and messages around
+and over the viewer's 64 KiB limit (65,500 bytes to 1 MiB, text and binary). The figures go
 to ``benchmarks/fuzz-viewer-result.json`` and ``docs/fuzzing.md`` ("Viewer").
 """
 from __future__ import annotations
@@ -144,7 +145,11 @@ def child(cases: int, seed: int) -> dict:
     deep = st.builds(lambda k, n: "[" * n + "]" * n if k else '{"cmd": ' + "[" * n + "]" * n + "}",
                      st.booleans(), st.sampled_from([10, 100, 1000, 5000, 30000]))
     raw = st.one_of(st.text(max_size=60), st.binary(max_size=40))
-    messages = st.one_of(objects, objects, good, mutants, mutants, deep, raw)
+    # around the viewer's 64 KiB limit (refused with an error over it, the socket kept) and up to 1 MiB
+    big = st.builds(lambda n, kind: ('{"cmd": "play", "x": "' + "a" * n + '"}') if kind == 0 else
+                    (" " * n + '{"cmd": "step"}') if kind == 1 else b"\x00" * n,
+                    st.sampled_from([65_500, 65_520, 65_536, 65_537, 70_000, 200_000, 1 << 20]), st.integers(0, 2))
+    messages = st.one_of(objects, objects, good, mutants, mutants, deep, raw, big)
 
     @hseed(seed)
     @settings(max_examples=cases, deadline=None, database=None, derandomize=False,
