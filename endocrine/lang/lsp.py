@@ -1252,6 +1252,13 @@ def _dispatch(server, body: bytes, log) -> None:
     elif "params" in raw and not isinstance(raw["params"], (dict, list)):
         log(f"ignored a {raw['method']:.60} notification whose params are a {type(raw['params']).__name__}")
         return
+    bad = _bad_position(raw.get("params")) if "method" in raw else None
+    if bad is not None:
+        if "id" in raw:
+            proto._send_response(rid, error=ResponseError(
+                code=-32602, message=f"invalid parameters for {raw['method'][:100]}: {bad}"))
+        log(f"ignored a {raw['method']:.60} with invalid parameters: {bad}")
+        return
     method = raw.get("method")
     if method in ("textDocument/didChange", "textDocument/didClose", "textDocument/didOpen", "textDocument/didSave"):
         doc = raw.get("params", {}).get("textDocument") if isinstance(raw.get("params"), dict) else None
@@ -1299,6 +1306,33 @@ def _envelope_problem(raw) -> tuple[str | None, object]:
     elif not ("result" in raw or "error" in raw):
         return "a message needs a method (a request or notification) or a result or an error (a response)", rid
     return None, rid
+
+
+def _bad_position(params, depth: int = 0) -> str | None:
+    """What is wrong with a position (``{"line", "character"}``, also a range's start and end) in
+    ``params``: each must be a whole number (pygls' converter would read 1.5 as 1, true as 1 and
+    "3" as 3). None if nothing is."""
+    if depth > 8:
+        return None
+    if isinstance(params, dict):
+        if "line" in params and "character" in params:
+            for k in ("line", "character"):
+                v = params[k]
+                whole = (isinstance(v, int) and not isinstance(v, bool)) or (isinstance(v, float) and v.is_integer())
+                if not whole:
+                    return f"a position's {k} must be a whole number, got {json_text(v)}"
+        for v in params.values():
+            if isinstance(v, (dict, list)):
+                bad = _bad_position(v, depth + 1)
+                if bad:
+                    return bad
+    elif isinstance(params, list):
+        for v in params[:1000]:
+            if isinstance(v, (dict, list)):
+                bad = _bad_position(v, depth + 1)
+                if bad:
+                    return bad
+    return None
 
 
 def json_text(v) -> str:
