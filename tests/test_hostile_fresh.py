@@ -482,6 +482,11 @@ def test_a_malformed_envelope_gets_its_json_rpc_error_and_the_server_goes_on(tmp
             c.send(hover(500 + k, u, 3, 10))
             assert "stress" in c.answer(500 + k)["result"]["contents"]["value"], name
             assert c.proc.poll() is None, name
+        # params that are null are taken as none (editors send them with shutdown and exit)
+        c.write(frame(b'{"jsonrpc": "2.0", "id": 83, "method": "shutdown", "params": null}'))
+        assert "error" not in c.answer(83)
+        c.write(frame(b'{"jsonrpc": "2.0", "method": "exit", "params": null}'))
+        c.proc.wait(timeout=30)
         time.sleep(0.2)
         assert not any("could not be handled" in line or "Traceback" in line for line in c.stderr), "".join(c.stderr)
     finally:

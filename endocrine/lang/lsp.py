@@ -1244,12 +1244,13 @@ def _dispatch(server, body: bytes, log) -> None:
         if rid is None or not ("result" in raw or "error" in raw):
             log("ignored a response without an id or without a result or an error")
             return
-    elif "id" in raw and "params" in raw and not isinstance(raw["params"], (dict, list)):
+    elif "id" in raw and raw.get("params") is not None and not isinstance(raw["params"], (dict, list)):
         proto._send_response(rid, error=ResponseError(
             code=-32602, message=f"invalid parameters for {raw['method'][:100]}: params must be an object or an "
                                  f"array, got {type(raw['params']).__name__}"))
         return
-    elif "params" in raw and not isinstance(raw["params"], (dict, list)):
+    elif raw.get("params") is not None and not isinstance(raw["params"], (dict, list)):
+        # (null is taken as no params: editors send `"params": null` with shutdown and exit)
         log(f"ignored a {raw['method']:.60} notification whose params are a {type(raw['params']).__name__}")
         return
     bad = _bad_position(raw.get("params")) if "method" in raw else None
