@@ -911,8 +911,9 @@ class ForkPerCase:
                 shutil.copy(ROOT / sc, warm / "case.toml")
                 _case_in_child(fmt, warm)
             shutil.rmtree(warm, ignore_errors=True)
-        import gc
-        gc.freeze()                     # the warmed-up objects: not traversed (so not copied) by a child's collector
+        if fmt in ("scenario", "experiment"):
+            import gc
+            gc.freeze()                 # the warmed-up objects: not traversed (so not copied) by a child's collector
         self.memory_limit = memory_limit or _memory_limit()
 
     def run(self, case_dir: Path) -> dict:

@@ -60,3 +60,31 @@ def test_the_fuzz_harness_catches_a_hang(tmp_path):
     finally:
         w.stop()
     assert "hang" in res and "SIGXCPU" in res["hang"], res
+
+
+def test_the_fork_per_case_harness_catches_a_hang_and_a_crash(tmp_path):
+    """The fork server's child sets its own RLIMIT_CPU: a case that spins dies of SIGXCPU and is
+    a hang; a child that dies of another signal is a failure, not a hang."""
+    fuzz = _fuzz()
+    res = fuzz.ForkPerCase("selftest-spin", cpu_limit=1, wall_limit=120).run(tmp_path)
+    assert "hang" in res and "SIGXCPU" in res["hang"], res
+    f = fuzz.ForkPerCase("selftest-spin", cpu_limit=1, wall_limit=120)
+    real = fuzz._case_in_child
+    fuzz._case_in_child = lambda fmt, d: __import__("os").kill(__import__("os").getpid(), 11)
+    try:
+        res = f.run(tmp_path)
+    finally:
+        fuzz._case_in_child = real
+    assert res == {"traceback": "the process died of SIGSEGV"}, res
+
+
+@pytest.mark.slow
+def test_both_isolations_classify_a_sample_alike(tmp_path):
+    fuzz = _fuzz()
+    seen = {}
+    for iso in ("fork-per-case", "worker"):
+        seen[iso] = []
+        res = fuzz.run_formats("scenario", 12, seed=7, out=tmp_path / f"{iso}.json", cpu_limit=60,
+                               progress_every=10 ** 9, isolation=iso, record_outcomes=seen[iso])
+        assert res["failures"] == 0
+    assert seen["fork-per-case"] == seen["worker"] and len(seen["worker"]) == 12

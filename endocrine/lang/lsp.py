@@ -1299,7 +1299,7 @@ def _envelope_problem(raw) -> tuple[str | None, object]:
     if isinstance(rid, int) and not -2 ** 31 <= rid < 2 ** 31:
         return f"the id {rid} is not a 32-bit integer", None
     if raw.get("jsonrpc") != "2.0":
-        got = "missing" if "jsonrpc" not in raw else json_text(raw["jsonrpc"])
+        got = "missing" if "jsonrpc" not in raw else _json_text(raw["jsonrpc"])
         return f"'jsonrpc' must be \"2.0\" ({got})", rid
     if "method" in raw:
         if not isinstance(raw["method"], str):
@@ -1321,7 +1321,7 @@ def _bad_position(params, depth: int = 0) -> str | None:
                 v = params[k]
                 whole = (isinstance(v, int) and not isinstance(v, bool)) or (isinstance(v, float) and v.is_integer())
                 if not whole:
-                    return f"a position's {k} must be a whole number, got {json_text(v)}"
+                    return f"a position's {k} must be a whole number, got {_json_text(v)}"
         for v in params.values():
             if isinstance(v, (dict, list)):
                 bad = _bad_position(v, depth + 1)
@@ -1336,7 +1336,7 @@ def _bad_position(params, depth: int = 0) -> str | None:
     return None
 
 
-def json_text(v) -> str:
+def _json_text(v) -> str:
     import json
     return json.dumps(v)[:60]
 
