@@ -70,7 +70,12 @@ def test_the_fork_per_case_harness_catches_a_hang_and_a_crash(tmp_path):
     assert "hang" in res and "SIGXCPU" in res["hang"], res
     f = fuzz.ForkPerCase("selftest-spin", cpu_limit=1, wall_limit=120)
     real = fuzz._case_in_child
-    fuzz._case_in_child = lambda fmt, d: __import__("os").kill(__import__("os").getpid(), 11)
+    def crash(fmt, d):
+        import faulthandler
+        import os
+        faulthandler.disable()         # pytest's handler, inherited by the child, would print a dump
+        os.kill(os.getpid(), 11)
+    fuzz._case_in_child = crash
     try:
         res = f.run(tmp_path)
     finally:
