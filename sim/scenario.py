@@ -422,8 +422,9 @@ class Sensors(_S):
 class Avoidance(_S):
     """Avoidance and turning as ARGoS's foraging controller does them (footbot_foraging.cpp and
     its foraging.argos settings): a diffusion vector, then soft and hard turns."""
-    delta: float = Field(0.1, ge=0, description="a diffusion vector shorter than this is ignored (one reading "
-                         "weighs 1 - distance / avoid_range: 0.1 is a robot or wall 45 cm away)")
+    delta: float = Field(0.1, gt=0, description="a diffusion vector shorter than this is ignored (one reading "
+                         "weighs 1 - distance / avoid_range: 0.1 is a robot or wall 45 cm away); more than 0, "
+                         "since a vector of length 0 has no direction to escape from")
     no_turn: float = Field(10.0, ge=0, le=180, description="degrees: headings within this drive straight")
     soft_turn: float = Field(70.0, ge=0, le=180, description="degrees: above this (from straight) a soft turn starts")
     hard_turn: float = Field(90.0, gt=0, le=180, description="degrees: above this the robot turns in place")

@@ -113,6 +113,10 @@ REFUSED = [
     ("an event at 1e300", RECT + "[[events]]\nat = 1e300\nadd_robots = 1\n", "events.0.at", ""),
     ("an event that adds 0 robots", RECT + "[[events]]\nat = 5\nadd_robots = 0\n", "events.0.add_robots",
      "greater than or equal to 1"),
+    # found by the scenario campaign of seed 63 (docs/fuzzing.md): a zero-length diffusion vector
+    # passed the threshold, its direction was 0/0, and NaN energies ended in a traceback in the table
+    ("an avoidance delta of 0", RECT + "[avoidance]\ndelta = 0.0\n", "avoidance.delta", "greater than 0"),
+    ("an avoidance delta of -0.0", RECT + "[avoidance]\ndelta = -0.0\n", "avoidance.delta", "greater than 0"),
 ]
 
 
@@ -564,3 +568,9 @@ def test_hostile_language_server_messages_of_batch4(tmp_path):
             "".join(c.stderr)[-3000:]
     finally:
         c.close()
+
+
+def test_the_run_table_prints_an_undefined_metric_as_nan():
+    """A metric that is NaN (null in the run's JSON) is printed as nan, not a traceback."""
+    from endocrine.lab.sim_commands import _fmt
+    assert [_fmt(v) for v in (None, float("nan"), float("inf"), 3.0, 0.25)] == ["nan", "nan", "inf", "3", "0.25"]

@@ -305,7 +305,8 @@ def run(model, scenario, robots, trials, seed, params, params_file, ticks, worke
     head = ["replicate"] + shown
     rows = [[str(rep["replicate"])] + [_fmt(rep["final"][k]) for k in shown] for rep in reps]
     if len(reps) > 1:
-        rows.append(["median"] + [_fmt(float(np.median([rep["final"][k] for rep in reps]))) for k in shown])
+        rows.append(["median"] + [_fmt(float(np.median([np.nan if rep["final"][k] is None else rep["final"][k]
+                                                         for rep in reps]))) for k in shown])
     widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(head)]
     click.echo(f"{ctl.model.name} in {sim.scenario.name}: {sim.n_robots} robots, {sim.n_ticks} ticks, seed {seed}")
     click.echo("  ".join(h.rjust(w) for h, w in zip(head, widths)))
@@ -888,7 +889,9 @@ def _print_jam(sim, reps):
                    f"{MAX_NEIGHBOURS} neighbours)", err=True)
 
 
-def _fmt(v: float) -> str:
+def _fmt(v: float | None) -> str:
+    if v is None or not math.isfinite(v):          # a metric that is undefined (JSON's null is NaN)
+        return "nan" if v is None or math.isnan(v) else str(v)
     if float(v).is_integer() and abs(v) < 1e9:
         return str(int(v))
     return f"{v:.4g}"
