@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 from typing import Optional, Union
 
 from endocrine.lang import ir
-from endocrine.lang.exprs import Bin, Call, Cast, Cond, Expr, Lit, Rand, Sym, Un, expr_nodes  # noqa: F401
+from endocrine.lang.exprs import Bin, Call, Cast, Cond, Expr, Lit, Rand, Sym, Un, expr_nodes  # noqa: F401  (re-exported)
 from endocrine.lang.builtins import BUILTINS
 from endocrine.lang.graph import build_graph, evaluation_order
 from endocrine.backend.layout import Layout, hoisted_constants, is_param_only, layout_of, strip_key
@@ -534,15 +534,16 @@ def constant(m: ir.Model, e) -> Expr:
     return x
 
 
-def _ops_in(e) -> int:
-    """The operations, comparisons and calls in an expression (its Un, Bin, Cond, Call and Rand nodes)."""
-    n, stack = 0, [e]
+def _nodes(e) -> list:
+    """Every node of an expression (a Sym's index included; the nodes of ``expr_nodes``), as
+    a list built with a stack: no generator per node, which the C generation of large models
+    paid for every expression it read."""
+    out, stack = [], [e]
     while stack:
         x = stack.pop()
         if x is None:
             continue
-        if isinstance(x, (Un, Bin, Cond, Call, Rand)):
-            n += 1
+        out.append(x)
         if isinstance(x, Sym):
             stack.append(x.index)
         elif isinstance(x, Bin):
@@ -553,7 +554,12 @@ def _ops_in(e) -> int:
             stack += (x.c, x.a, x.b)
         elif isinstance(x, Call):
             stack += x.args
-    return n
+    return out
+
+
+def _ops_in(e) -> int:
+    """The operations, comparisons and calls in an expression (its Un, Bin, Cond, Call and Rand nodes)."""
+    return sum(1 for x in _nodes(e) if isinstance(x, (Un, Bin, Cond, Call, Rand)))
 
 
 def count_ops(prog: Program, sizes: dict[str, int]) -> dict[str, int]:
@@ -584,24 +590,11 @@ def reads(stmts) -> set:
     out = set()
 
     def see(e):
-        stack = [e]                     # (expr_nodes, without a generator per node)
-        while stack:
-            n = stack.pop()
-            if n is None:
-                continue
+        for n in _nodes(e):
             if isinstance(n, Sym):
                 out.add((n.kind, n.name))
                 if n.msg is not None:
                     out.add((n.msg.kind, n.msg.name))
-                stack.append(n.index)
-            elif isinstance(n, Bin):
-                stack += (n.a, n.b)
-            elif isinstance(n, (Un, Cast)):
-                stack.append(n.x)
-            elif isinstance(n, Cond):
-                stack += (n.c, n.a, n.b)
-            elif isinstance(n, Call):
-                stack += n.args
     for s in walk(stmts):
         if isinstance(s, Set):
             see(s.value)
