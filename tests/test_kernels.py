@@ -273,6 +273,55 @@ def test_step_unchecked_equals_step_and_fast_checks_still_name_the_input():
         ctl.step(a, {**{k: v for k, v in inputs.items() if k != "collision"}, "other": inputs["collision"]}, msgs)
 
 
+@pytest.mark.filterwarnings("ignore::PendingDeprecationWarning")     # np.matrix
+def test_the_compiled_input_path_takes_what_the_slow_path_takes_and_refuses_the_rest():
+    """The fast path (one compiled call) must agree with the slow path on every kind of array a
+    host may pass: the same X where both accept, the slow path's message where it refuses."""
+    ctl = compile_model(HIBAS)
+    st = ctl.init(6, seed=3, families={"area": 2})
+    rng = np.random.default_rng(5)
+    base = {s.name: (rng.integers(0, 2, 6) if s.dtype.startswith("index:") else rng.random(6) < 0.3)
+            for s in ctl.layout.inputs}
+    col = base["collision"]
+    accepted = {
+        "read-only": np.frombuffer(col.astype(np.uint8).tobytes(), dtype=np.uint8),
+        "strided": np.repeat(col, 2)[::2],
+        "big-endian": col.astype(">f8"),
+        "float16": col.astype(np.float16),
+        "masked": np.ma.masked_array(col.astype(float), mask=np.zeros(6, bool)),
+        "list": col.tolist(),
+    }
+    for what, a in accepted.items():
+        inputs = {**base, "collision": a}
+        X = ctl.inputs_array(st, inputs)
+        np.testing.assert_array_equal(X, ctl._inputs_array_slow(st, inputs), err_msg=what)
+        assert X[[s.name for s in ctl.layout.X].index("collision")].tolist() == col.astype(float).tolist(), what
+    refused = {
+        "0-d": (np.array(1.0), "shape"),
+        "matrix": (np.asmatrix(col.astype(float)), "shape"),
+        "too long": (np.zeros(7, bool), "shape"),
+        "complex": (col.astype(complex), "dtype"),
+        "strings": (np.array(["1"] * 6), "dtype"),
+        "objects": (np.array([0] * 6, dtype=object), "dtype"),
+        "not 0/1": (np.full(6, 2, dtype=np.int64), "bool"),
+        "NaN": (np.full(6, np.nan), "NaN"),
+        "infinite": (np.full(6, -np.inf), "NaN or infinity"),
+    }
+    for what, (a, msg) in refused.items():
+        with pytest.raises(ValueError, match=f"input 'collision'.*{msg}") as e:
+            ctl.step(st, {**base, "collision": a})
+        assert "collision" in str(e.value), what
+    # a family member out of range, through the fast path's plan
+    with pytest.raises(ValueError, match="input 'floor' is a member of 'area'"):
+        ctl.step(st, {**base, "floor": np.full(6, 2, dtype=np.int64)})
+    # the step's reused input buffer never leaks into what it returns
+    first = ctl.step(st, base)
+    snapshot = {k: v.copy() for k, v in first.items()}
+    ctl.step(st, {**base, "collision": ~col})
+    for k in first:
+        np.testing.assert_array_equal(first[k], snapshot[k])
+
+
 def test_a_constant_dividing_by_zero_names_its_line(tmp_path):
     p = tmp_path / "k.endo"
     p.write_text("model k host foraging\nparam w = 2\ninput demand: float\nlet y = demand * (1 / w)\noutput speed = y\n")

@@ -24,6 +24,7 @@ F and I are updated in place. :class:`Controller` wraps a kernel for plain-Pytho
 """
 from __future__ import annotations
 
+import operator
 from dataclasses import dataclass
 from typing import Callable, Mapping
 
@@ -170,8 +171,16 @@ class Controller:
         self._x_lo = np.array([s.lo if s.lo is not None and s.hi is not None else -np.inf for s in X], dtype=np.float64)
         self._x_hi = np.array([s.hi if s.lo is not None and s.hi is not None else np.inf for s in X], dtype=np.float64)
         self._x_family = [s.dtype[6:] if s.dtype.startswith("index:") else None for s in X]
+        # the fast input path: every input fetched in one C call, then checked and copied into X by
+        # one compiled call (padded to 4, 8, 16 or 32 arguments; more inputs take the slow path)
+        self._x_get = operator.itemgetter(*self._x_names) if self._x_names else None
+        width = next((w for w in _WIDTHS if len(X) <= w), None)
+        self._x_pad = (_PAD,) * (width - len(X)) if width else None
+        self._x_width = width
+        self._x_k = len(X)
         self._no_messages: dict[int, Messages] = {}
         self._o_names = tuple(s.name for s in self.layout.O)
+        self._o_k = len(self._o_names)
         self._state_slot = self.layout.I[0].index
         if params:
             self.set_params(params)
@@ -355,29 +364,40 @@ class Controller:
     def inputs_array(self, state: State, inputs: Mapping[str, object]) -> np.ndarray:
         """Validate the inputs of a tick into the X array; ValueError naming what is wrong.
 
-        The usual case (NumPy arrays of the right shape and a numeric dtype, all admissible) is
-        checked in one compiled pass; anything else takes the slow path, which names the input."""
-        n = state.n
-        names = self._x_names
-        if len(inputs) == len(names):
-            try:
-                arrays = [inputs[name] for name in names]
-            except (KeyError, TypeError):
-                arrays = None
-            # NumPy arrays of a numeric dtype only (np.array would parse strings), then one
-            # conversion in C (a row at a time costs a cast per input)
-            if arrays is not None and all(type(a) is np.ndarray and a.dtype.kind in "biuf" for a in arrays):
-                try:
-                    X = np.array(arrays, dtype=np.float64)
-                except (TypeError, ValueError):          # ragged shapes
-                    X = None
-                if X is not None and X.shape == (len(names), n):
-                    plan = state.__dict__.get("_x_plan")
-                    if plan is None:
-                        plan = state._x_plan = self._input_plan(state)
-                    if _first_bad_input(X, plan) < 0:
-                        return X
-        return self._inputs_array_slow(state, inputs)
+        The usual case (NumPy arrays of the right shape and a plain numeric dtype, all
+        admissible) is fetched, checked and copied in one compiled call; anything else takes the
+        slow path, which converts what it can and names what is wrong."""
+        X = self._inputs_fast(state, inputs, None)
+        return X if X is not None else self._inputs_array_slow(state, inputs)
+
+    def _inputs_fast(self, state: State, inputs: Mapping[str, object], X) -> np.ndarray | None:
+        """X (the given buffer, or a new one) from the fast path, or None for the slow path."""
+        k = self._x_k
+        if len(inputs) != k or self._x_width is None:
+            return None if k or len(inputs) else np.empty((0, state.n))
+        try:
+            arrays = self._x_get(inputs)
+        except (KeyError, TypeError):
+            return None
+        if k == 1:
+            arrays = (arrays,)
+        # a plain numeric dtype only: strings, objects and complex numbers take the slow path (so
+        # do values without a dtype, lists among them); the compiled check takes the rest
+        try:
+            if not set(map(_DTYPE, arrays)) <= _FAST_DTYPES:
+                return None
+        except AttributeError:
+            return None
+        plan = state.__dict__.get("_x_plan")
+        if plan is None:
+            plan = state._x_plan = self._input_plan(state)
+        if X is None:
+            X = np.empty((k, state.n))
+        try:
+            bad = (_COMPILED.get(self._x_width) or _gather(self._x_width))(X, plan, k, *arrays, *self._x_pad)
+        except Exception:                     # a type Numba does not take (a pandas Series, ...)
+            return None
+        return X if bad < 0 else None
 
     def _input_plan(self, state: State) -> np.ndarray:
         """Rows: kind (0 float, 1 bool, 2 family member), low, high, family size."""
@@ -451,7 +471,14 @@ class Controller:
         """Advance every robot one tick. Returns the outputs by name, and "state"."""
         if not isinstance(state, State) or state.layout is not self.layout and state.layout.model != self.model.name:
             raise ValueError("state must come from this controller's init()")
-        return self._run(state, self.inputs_array(state, inputs), self.messages_arrays(state, messages))
+        d = state.__dict__
+        buf = d.get("_x_buf")                # the X of the last step: the kernel only reads it
+        if buf is None:
+            buf = state._x_buf = np.empty((self._x_k, state.n))
+        X = self._inputs_fast(state, inputs, buf)
+        if X is None:
+            X = self._inputs_array_slow(state, inputs)
+        return self._run(state, X, self.messages_arrays(state, messages))
 
     def step_unchecked(self, state: State, inputs: Mapping[str, object], messages=None) -> dict[str, np.ndarray]:
         """:meth:`step` without checking anything: for a host that knows its inputs are
@@ -465,22 +492,24 @@ class Controller:
         return self._run(state, X, messages)
 
     def _run(self, state: State, X: np.ndarray, msgs: "Messages") -> dict[str, np.ndarray]:
-        O = np.empty((len(self.layout.O), state.n))       # the kernel writes every output of every robot
+        O = np.empty((self._o_k, state.n))                 # the kernel writes every output of every robot
         self.raw_step(state, X, O, msgs)
         out = dict(zip(self._o_names, O))                  # rows of a fresh array: no copies needed
-        out["state"] = state.I[state.off[self._state_slot]].copy()
+        out["state"] = state.I[state._state_row].copy()
         return out
 
     def raw_step(self, state: State, X: np.ndarray, O: np.ndarray, msgs: Messages) -> None:
         """One tick on already-validated arrays (what a fast host calls)."""
-        d = state.__dict__
-        fam, err = d.get("_fam"), d.get("_err")
-        if fam is None:
-            fam = state._fam = np.asarray([state.families[f] for f in self.layout.families], dtype=np.int64)
-            err = state._err = np.zeros(4, dtype=np.int64)
-        self.kernel(state.n, state.tick, self._param_vector(), state.F, state.I, X, O, state.EP, state.EN,
+        fast = state.__dict__.get("_fast")
+        if fast is None:
+            fast = state._fast = (np.asarray([state.families[f] for f in self.layout.families], dtype=np.int64),
+                                  np.zeros(4, dtype=np.int64))
+            state._state_row = int(state.off[self._state_slot])
+        fam, err = fast
+        P = self._P if self._P is not None else self._param_vector()
+        self.kernel(state.n, state.tick, P, state.F, state.I, X, O, state.EP, state.EN,
                     state.off, fam, msgs.offsets, msgs.sender, msgs.distance, msgs.bearing, err)
-        if err[3] != 0:
+        if err[3]:
             e = err.copy()
             err[:] = 0
             self.raise_kernel_error(e, state)
@@ -520,24 +549,6 @@ def _njit(name, fn, signature):
     return f
 
 
-def _first_bad_input_py(X, plan):
-    for k in range(X.shape[0]):
-        kind, lo, hi, limit = plan[0, k], plan[1, k], plan[2, k], plan[3, k]
-        for r in range(X.shape[1]):
-            v = X[k, r]
-            if not (v - v == 0.0):           # NaN or infinite
-                return k
-            if kind == 1.0 and v != 0.0 and v != 1.0:
-                return k
-            if kind == 2.0 and (v < 0.0 or v >= limit or v != np.floor(v)):
-                return k
-            if kind == 3.0 and v != np.floor(v):
-                return k
-            if v < lo or v > hi:
-                return k
-    return -1
-
-
 def _csr_ok_py(off, src, dist, bear, n):
     if off.shape[0] != n + 1 or off[0] != 0 or dist.shape[0] != src.shape[0] or bear.shape[0] != src.shape[0]:
         return False
@@ -553,9 +564,186 @@ def _csr_ok_py(off, src, dist, bear, n):
     return True
 
 
-def _first_bad_input(X, plan) -> int:
-    f = _COMPILED.get("inputs") or _njit("inputs", _first_bad_input_py, "int64(float64[:, ::1], float64[:, ::1])")
-    return f(X, plan)
+_NDARRAY = frozenset({np.ndarray})
+_DTYPE = operator.attrgetter("dtype")
+_FAST_DTYPES = frozenset(np.dtype(t) for t in (np.bool_, np.int8, np.int16, np.int32, np.int64, np.uint8, np.uint16,
+                                                np.uint32, np.uint64, np.float32, np.float64))
+_PAD = np.zeros(1)
+_WIDTHS = (4, 8, 16, 32)                   # the compiled gathers; a model with more inputs takes the slow path
+
+
+def _row_py(X, plan, k, a):
+    """Check input ``a`` (row ``k`` of the plan) and copy it into ``X[k]``; ``k`` if it is not
+    admissible (not of shape (n,), NaN or infinite, outside its kind or range), else -1."""
+    n = X.shape[1]
+    if a.ndim != 1 or a.size != n:
+        return k
+    kind, lo, hi, limit = plan[0, k], plan[1, k], plan[2, k], plan[3, k]
+    for r in range(n):
+        v = np.float64(a.flat[r])
+        if not (v - v == 0.0):           # NaN or infinite
+            return k
+        if kind == 1.0 and v != 0.0 and v != 1.0:
+            return k
+        if kind == 2.0 and (v < 0.0 or v >= limit or v != np.floor(v)):
+            return k
+        if kind == 3.0 and v != np.floor(v):
+            return k
+        if v < lo or v > hi:
+            return k
+        X[k, r] = v
+    return -1
+
+
+def _gather4_py(X, plan, k, a0, a1, a2, a3):
+    """The first ``k`` of the arrays checked and copied into X: the first bad input's index, or -1."""
+    b = _row(X, plan, 0, a0)
+    if b < 0 and k > 1:
+        b = _row(X, plan, 1, a1)
+    if b < 0 and k > 2:
+        b = _row(X, plan, 2, a2)
+    if b < 0 and k > 3:
+        b = _row(X, plan, 3, a3)
+    return b
+
+
+def _gather8_py(X, plan, k, a0, a1, a2, a3, a4, a5, a6, a7):
+    b = _row(X, plan, 0, a0)
+    if b < 0 and k > 1:
+        b = _row(X, plan, 1, a1)
+    if b < 0 and k > 2:
+        b = _row(X, plan, 2, a2)
+    if b < 0 and k > 3:
+        b = _row(X, plan, 3, a3)
+    if b < 0 and k > 4:
+        b = _row(X, plan, 4, a4)
+    if b < 0 and k > 5:
+        b = _row(X, plan, 5, a5)
+    if b < 0 and k > 6:
+        b = _row(X, plan, 6, a6)
+    if b < 0 and k > 7:
+        b = _row(X, plan, 7, a7)
+    return b
+
+
+def _gather16_py(X, plan, k, a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, a10, a11, a12, a13, a14, a15):
+    b = _row(X, plan, 0, a0)
+    if b < 0 and k > 1:
+        b = _row(X, plan, 1, a1)
+    if b < 0 and k > 2:
+        b = _row(X, plan, 2, a2)
+    if b < 0 and k > 3:
+        b = _row(X, plan, 3, a3)
+    if b < 0 and k > 4:
+        b = _row(X, plan, 4, a4)
+    if b < 0 and k > 5:
+        b = _row(X, plan, 5, a5)
+    if b < 0 and k > 6:
+        b = _row(X, plan, 6, a6)
+    if b < 0 and k > 7:
+        b = _row(X, plan, 7, a7)
+    if b < 0 and k > 8:
+        b = _row(X, plan, 8, a8)
+    if b < 0 and k > 9:
+        b = _row(X, plan, 9, a9)
+    if b < 0 and k > 10:
+        b = _row(X, plan, 10, a10)
+    if b < 0 and k > 11:
+        b = _row(X, plan, 11, a11)
+    if b < 0 and k > 12:
+        b = _row(X, plan, 12, a12)
+    if b < 0 and k > 13:
+        b = _row(X, plan, 13, a13)
+    if b < 0 and k > 14:
+        b = _row(X, plan, 14, a14)
+    if b < 0 and k > 15:
+        b = _row(X, plan, 15, a15)
+    return b
+
+
+def _gather32_py(X, plan, k, a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, a10, a11, a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23, a24, a25, a26, a27, a28, a29, a30, a31):
+    b = _row(X, plan, 0, a0)
+    if b < 0 and k > 1:
+        b = _row(X, plan, 1, a1)
+    if b < 0 and k > 2:
+        b = _row(X, plan, 2, a2)
+    if b < 0 and k > 3:
+        b = _row(X, plan, 3, a3)
+    if b < 0 and k > 4:
+        b = _row(X, plan, 4, a4)
+    if b < 0 and k > 5:
+        b = _row(X, plan, 5, a5)
+    if b < 0 and k > 6:
+        b = _row(X, plan, 6, a6)
+    if b < 0 and k > 7:
+        b = _row(X, plan, 7, a7)
+    if b < 0 and k > 8:
+        b = _row(X, plan, 8, a8)
+    if b < 0 and k > 9:
+        b = _row(X, plan, 9, a9)
+    if b < 0 and k > 10:
+        b = _row(X, plan, 10, a10)
+    if b < 0 and k > 11:
+        b = _row(X, plan, 11, a11)
+    if b < 0 and k > 12:
+        b = _row(X, plan, 12, a12)
+    if b < 0 and k > 13:
+        b = _row(X, plan, 13, a13)
+    if b < 0 and k > 14:
+        b = _row(X, plan, 14, a14)
+    if b < 0 and k > 15:
+        b = _row(X, plan, 15, a15)
+    if b < 0 and k > 16:
+        b = _row(X, plan, 16, a16)
+    if b < 0 and k > 17:
+        b = _row(X, plan, 17, a17)
+    if b < 0 and k > 18:
+        b = _row(X, plan, 18, a18)
+    if b < 0 and k > 19:
+        b = _row(X, plan, 19, a19)
+    if b < 0 and k > 20:
+        b = _row(X, plan, 20, a20)
+    if b < 0 and k > 21:
+        b = _row(X, plan, 21, a21)
+    if b < 0 and k > 22:
+        b = _row(X, plan, 22, a22)
+    if b < 0 and k > 23:
+        b = _row(X, plan, 23, a23)
+    if b < 0 and k > 24:
+        b = _row(X, plan, 24, a24)
+    if b < 0 and k > 25:
+        b = _row(X, plan, 25, a25)
+    if b < 0 and k > 26:
+        b = _row(X, plan, 26, a26)
+    if b < 0 and k > 27:
+        b = _row(X, plan, 27, a27)
+    if b < 0 and k > 28:
+        b = _row(X, plan, 28, a28)
+    if b < 0 and k > 29:
+        b = _row(X, plan, 29, a29)
+    if b < 0 and k > 30:
+        b = _row(X, plan, 30, a30)
+    if b < 0 and k > 31:
+        b = _row(X, plan, 31, a31)
+    return b
+
+
+_row = _gather4 = _gather8 = _gather16 = _gather32 = None      # their compiled dispatchers, set by _gather()
+
+
+def _gather(width: int):
+    """The compiled gather for ``width`` inputs. Compiled on first call for the dtypes it is given
+    (one specialisation per combination, kept in Numba's cache); the four functions call each other
+    through this module's globals, which therefore hold the compiled dispatchers before any call."""
+    f = _COMPILED.get(width)
+    if f is None:
+        from numba import njit
+        g = globals()
+        for name in ("_row",) + tuple(f"_gather{w}" for w in _WIDTHS):
+            g[name] = njit(cache=True, nogil=True)(g[name + "_py"])
+        _COMPILED.update({w: g[f"_gather{w}"] for w in _WIDTHS})
+        f = _COMPILED[width]
+    return f
 
 
 def _csr_ok(m: "Messages", n: int) -> bool:
