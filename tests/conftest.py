@@ -91,6 +91,33 @@ def check_golden(path: Path, text: str, update: bool) -> None:
     assert text == path.read_text(), f"{path.name} changed; rerun with --update-golden if intended"
 
 
+def edit(text: str, **replace) -> str:
+    """``text`` with each ``old=new`` replacement made; each ``old`` must be there (a fixture text
+    that changed under a test fails here, not as a test that quietly tests nothing)."""
+    for old, new in replace.items():
+        assert old in text, old
+        text = text.replace(old, new)
+    return text
+
+
+def no_traceback(*texts) -> None:
+    """No Python traceback in any of the outputs (stdout, stderr, a log)."""
+    for t in texts:
+        assert "Traceback" not in t, t[-2000:]
+
+
+def sql(path, *statements) -> None:
+    """Run SQL statements on an SQLite file and commit (to damage a results database on purpose)."""
+    import sqlite3
+    con = sqlite3.connect(path)
+    try:
+        for s in statements:
+            con.execute(s)
+        con.commit()
+    finally:
+        con.close()
+
+
 def run_cli(*args, input=None):
     """Run the CLI in-process through click's runner; returns (exit code, stdout, stderr)."""
     from click.testing import CliRunner

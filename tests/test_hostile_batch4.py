@@ -17,8 +17,7 @@ import time
 
 import pytest
 
-from conftest import ROOT, run_cli
-from endocrine.lab import experiment as X
+from conftest import ROOT, edit, no_traceback, run_cli, sql as _sql
 from endocrine.sim import scenario as S
 
 SLEEP = ROOT / "models" / "ch4" / "sleep.endo"
@@ -40,18 +39,6 @@ place = [[0.5, 0.5, 3.5, 2.5]]
 count = 2
 start = [0.5, 3.2, 3.5, 3.8]
 '''
-
-
-def edit(text: str, **replace) -> str:
-    for old, new in replace.items():
-        assert old in text, old
-        text = text.replace(old, new)
-    return text
-
-
-def no_traceback(*texts):
-    for t in texts:
-        assert "Traceback" not in t, t[-2000:]
 
 
 # ---- scenario numbers and geometry ---------------------------------------------------------------
@@ -262,14 +249,6 @@ def db(tmp_path_factory):
     code, out, err = run_cli("experiment", p, "--out", d / "out", "-q")
     assert code == 0, err
     return p, d / "out" / "results.sqlite"
-
-
-def _sql(path, *statements):
-    con = sqlite3.connect(path)
-    for s in statements:
-        con.execute(s)
-    con.commit()
-    con.close()
 
 
 def _tables(path) -> list[str]:

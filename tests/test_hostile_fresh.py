@@ -14,7 +14,7 @@ import time
 
 import pytest
 
-from conftest import ROOT, run_cli
+from conftest import ROOT, edit, no_traceback, run_cli, sql as _sql
 from endocrine.lab import experiment as X
 from endocrine.sim import scenario as S
 
@@ -23,16 +23,7 @@ OCTAGON = (ROOT / "models" / "ch4" / "scenarios" / "octagon.toml").read_text()
 
 
 def octagon(**replace) -> str:
-    text = OCTAGON
-    for old, new in replace.items():
-        assert old in text, old
-        text = text.replace(old, new)
-    return text
-
-
-def no_traceback(*texts):
-    for t in texts:
-        assert "Traceback" not in t, t[-2000:]
+    return edit(OCTAGON, **replace)
 
 
 # ---- scenario files ------------------------------------------------------------------------------
@@ -208,14 +199,6 @@ def db(tmp_path_factory):
     code, out, err = run_cli("experiment", p, "--out", d / "out", "-q")
     assert code == 0, err
     return p, d / "out" / "results.sqlite"
-
-
-def _sql(path, *statements):
-    con = sqlite3.connect(path)
-    for s in statements:
-        con.execute(s)
-    con.commit()
-    con.close()
 
 
 DAMAGED = {
