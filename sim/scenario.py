@@ -18,9 +18,6 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
-TICK_S = 0.1
-
-
 # ---- limits: what one machine can hold, each named in the message that refuses a value ----
 MAX_ROBOTS = 100_000          # robots in a run, with every add_robots event counted
 MAX_ITEMS = 1_000_000         # items in all (count, groups and per_region)

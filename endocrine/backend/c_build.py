@@ -18,7 +18,7 @@ from endocrine.backend.c import CPrinter, error_sites, generate_c
 from endocrine.backend.lowering import count_ops, lower
 from endocrine.backend.names import cname
 from endocrine.backend.registry import Target
-from endocrine.backend.layout import check_family_size, layout_of
+from endocrine.backend.layout import KE, KERR, check_family_size, layout_of
 from endocrine.backend.runtime import Controller
 
 CFLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2"]
@@ -50,10 +50,11 @@ def adapter_source(m: ir.Model, header_name: str) -> str:
     for k in range(len(L.consts)):
         lines.append(f"    p.c{k} = P[{len(m.params) + k}];")
     for f, k in fam_index.items():
-        lines.append(f"    if (fam[{k}] != {g.K(f)}) {{ err[3] = 4; err[2] = fam[{k}]; return 0; }}")
+        lines.append(f"    if (fam[{k}] != {g.K(f)}) {{ err[{KE['kind']}] = {KERR['families']}; "
+                     f"err[{KE['value']}] = fam[{k}]; return 0; }}")
     lines += ["    int64_t most = 0;", "    for (int64_t r = 0; r < n; ++r) if (mo[r + 1] - mo[r] > most) most = mo[r + 1] - mo[r];",
               f"    {p}_received *buf = ({p}_received *)malloc((size_t)(most > 0 ? most : 1) * sizeof({p}_received));",
-              "    if (!buf) { err[3] = 5; return 0; }",
+              f"    if (!buf) {{ err[{KE['kind']}] = {KERR['memory']}; return 0; }}",
               "    for (int64_t r = 0; r < n; ++r) {",
               f"        {p}_state s; {p}_inputs in; {p}_outputs out; {p}_message em;",
               "        (void)in; (void)em;"]
@@ -94,7 +95,8 @@ def adapter_source(m: ir.Model, header_name: str) -> str:
     lines += ["            buf[cnt].distance = md[e];", "            buf[cnt].bearing = mb[e];", "            cnt += 1;",
               "            (void)src;", "        }",
               f"        int line = {p}_step(&s, &p, &in, buf, (size_t)cnt, tick, &out, &em);",
-              "        if (line != 0) { err[0] = r; err[1] = tick; err[2] = line; err[3] = 3; free(buf); return line; }"]
+              f"        if (line != 0) {{ err[{KE['robot']}] = r; err[{KE['tick']}] = tick; err[{KE['value']}] = line; "
+              f"err[{KE['kind']}] = {KERR['division']}; free(buf); return line; }}"]
     lines += pack
     for s in L.O:
         lines.append(f"        O[{s.index} * n + r] = (double)out.{cname(s.name)};")
@@ -154,12 +156,12 @@ def c_controller(m: ir.Model, families: dict[str, int] | None = None, params=Non
                 ptr(np.ascontiguousarray(fam), ip), ptr(np.ascontiguousarray(mo), ip), ptr(np.ascontiguousarray(ms), ip),
                 ptr(np.ascontiguousarray(md), dp), ptr(np.ascontiguousarray(mb), dp), ptr(err, ip)]
         fn(*args)
-        if err[3] == 3:
-            sp = sites[int(err[2]) - 1]
+        if err[KE["kind"]] == KERR["division"]:
+            sp = sites[int(err[KE["value"]]) - 1]
             raise ZeroDivisionError(f"{sp.file}:{sp.line}:{sp.col}: division by zero")
-        if err[3] == 4:
+        if err[KE["kind"]] == KERR["families"]:
             raise ValueError(f"the C kernel was compiled for other family sizes ({sizes}); got {list(fam)}")
-        if err[3] == 5:
+        if err[KE["kind"]] == KERR["memory"]:
             raise MemoryError("the C adapter could not allocate its message buffer")
 
     ctl = Controller(m, kernel, "c", params)

@@ -28,6 +28,7 @@ import numpy as np
 from endocrine._version import __version__
 
 from endocrine.lang import ir
+from endocrine.backend.layout import KE, KERR
 from endocrine.backend.lowering import Decl, DivGuard, Finite, If, Lit, MsgLoop, Program, Set, Sym, lower, walk, where
 from endocrine.backend.names import py
 from endocrine.backend.numba import ROW_PREFIX, NumbaPrinter, prelude
@@ -144,7 +145,8 @@ class JaxPrinter(NumbaPrinter):
         hit = f"jnp.logical_and(jnp.logical_not(jnp.isfinite({v})), chk == 0)"
         if self.pred is not None:
             hit = f"jnp.logical_and({self.pred}, {hit})"
-        return [f"chk = jnp.where({hit}, jnp.where(jnp.isnan({v}), {4 * s.vid + 5}, {4 * s.vid + 6}), chk)"]
+        code = 4 * (s.vid + 1)             # the value's id and the kind in one number (kinds are below 4)
+        return [f"chk = jnp.where({hit}, jnp.where(jnp.isnan({v}), {code + KERR['nan']}, {code + KERR['inf']}), chk)"]
 
     def s_msgloop(self, s: MsgLoop):
         declared = {(x.target.kind, x.target.name) for x in walk(s.body)
@@ -251,7 +253,7 @@ class JaxKernel:
         if chk.any():
             r = int(np.nonzero(chk)[0][0])
             code = int(chk[r])
-            err[:] = (r, tick, code // 4 - 1, code % 4)      # kind 1: NaN, 2: infinite
+            err[KE["robot"]], err[KE["tick"]], err[KE["value"]], err[KE["kind"]] = r, tick, code // 4 - 1, code % 4
             return
         F[:] = np.asarray(Fn)
         I[:] = np.asarray(In)

@@ -19,6 +19,21 @@ from endocrine.lang.builtins import PURE
 
 PARAM_ONLY_FUNCS = PURE
 
+#: the model kernel's error record (``err``, int64 (4,)), which every target writes the same way:
+#: its fields, and the kinds of error (``err[KE["kind"]]``; 0: none). The NaN and infinity checks
+#: are the kernels' (``endocrine check``'s finite-value guards); the last three only the C target's.
+#: The simulator's slot constants ``KE_*`` and ``KERR_*`` are made from these.
+KERNEL_ERROR_FIELDS = (("robot", "the robot"), ("tick", "the tick"),
+                       ("value", "the value's id (the model's spans), the C division's site + 1, or the family size"),
+                       ("kind", "a KERR_ kind"))
+KERNEL_ERRORS = (("none", "no error"), ("nan", "a value became NaN"), ("inf", "a value became infinite"),
+                 ("division", "the C target: division by zero"),
+                 ("families", "the C target: compiled for other family sizes"),
+                 ("memory", "the C target: its message buffer could not be allocated"))
+#: field name -> index in ``err``; kind name -> the number in ``err[KE["kind"]]``
+KE = {name: k for k, (name, _) in enumerate(KERNEL_ERROR_FIELDS)}
+KERR = {name: k for k, (name, _) in enumerate(KERNEL_ERRORS)}
+
 
 # ---- what is where -----------------------------------------------------------------------
 @dataclass(frozen=True)

@@ -21,6 +21,7 @@ from endocrine._version import __version__
 
 from endocrine.lang import ir
 from endocrine.backend.cache import cache_dir
+from endocrine.backend.layout import KE, KERR
 from endocrine.backend.lowering import Decl, DivGuard, Finite, Sym, lower, where
 from endocrine.backend.names import py
 from endocrine.backend.printer import PythonPrinter, indent
@@ -70,7 +71,8 @@ class NumbaPrinter(PythonPrinter):
     def s_finite(self, s: Finite):
         v = self.expr(s.value)
         return [f"if not np.isfinite({v}):",
-                f"    err[0] = r; err[1] = tick; err[2] = {s.vid}; err[3] = 1 if {v} != {v} else 2",
+                f"    err[{KE['robot']}] = r; err[{KE['tick']}] = tick; err[{KE['value']}] = {s.vid}; "
+                f"err[{KE['kind']}] = {KERR['nan']} if {v} != {v} else {KERR['inf']}",
                 "    return"]
 
     def scratch(self, d: Decl) -> str:

@@ -30,7 +30,7 @@ from typing import Callable, Mapping
 
 import numpy as np
 
-from endocrine.backend.layout import Layout, Slot, check_family_size, layout_of
+from endocrine.backend.layout import KE, KERR, Layout, Slot, check_family_size, layout_of
 from endocrine.lang import ir
 from endocrine.lang.analysis import const_value, param_values
 from endocrine.lang.builtins import replicate_seed, robot_seeds  # noqa: F401  (public: the one seed derivation)
@@ -509,7 +509,7 @@ class Controller:
         P = self._P if self._P is not None else self._param_vector()
         self.kernel(state.n, state.tick, P, state.F, state.I, X, O, state.EP, state.EN,
                     state.off, fam, msgs.offsets, msgs.sender, msgs.distance, msgs.bearing, err)
-        if err[3]:
+        if err[_KIND]:
             e = err.copy()
             err[:] = 0
             self.raise_kernel_error(e, state)
@@ -519,11 +519,11 @@ class Controller:
     def raise_kernel_error(self, err, state: State):
         """Raise the :class:`KernelError` a checked kernel's error row ``err`` (robot, tick, value,
         kind: 1 NaN, 2 infinite) describes, with the value's .endo location; for a host that runs
-        the kernel itself (the simulator's loop) and finds ``err[3] != 0``."""
-        robot, tick, vid, kind = (int(x) for x in err)
+        the kernel itself (the simulator's loop) and finds ``err[KE["kind"]] != 0``."""
+        robot, tick, vid, kind = (int(err[KE[f]]) for f in ("robot", "tick", "value", "kind"))
         what, name, span = self.spans[vid] if 0 <= vid < len(self.spans) else ("value", "?", None)
         loc = f"{span.file}:{span.line}:{span.col}" if span else self.model.name
-        raise KernelError(f"{loc}: {what} '{name}' became {'NaN' if kind == 1 else 'infinite'} "
+        raise KernelError(f"{loc}: {what} '{name}' became {'NaN' if kind == KERR['nan'] else 'infinite'} "
                           f"at tick {tick} for robot {robot}")
 
 
@@ -564,6 +564,7 @@ def _csr_ok_py(off, src, dist, bear, n):
     return True
 
 
+_KIND = KE["kind"]
 _NDARRAY = frozenset({np.ndarray})
 _DTYPE = operator.attrgetter("dtype")
 _FAST_DTYPES = frozenset(np.dtype(t) for t in (np.bool_, np.int8, np.int16, np.int32, np.int64, np.uint8, np.uint16,

@@ -36,6 +36,7 @@ from typing import TYPE_CHECKING, Iterable
 
 from endocrine._version import __version__
 from endocrine.progress import VERBOSE, status
+from endocrine.style import SIM_TICK_S
 
 if TYPE_CHECKING:      # pragma: no cover
     import pandas as pd
@@ -44,7 +45,7 @@ __all__ = ["EndocrineError", "RunResult", "ExperimentResult", "ReproduceResult",
            "simulate", "experiment", "reproduce", "load_results", "TICK_SECONDS"]
 
 #: the length of one simulator tick in seconds (the engine's dt)
-TICK_SECONDS = 0.1
+TICK_SECONDS = SIM_TICK_S      # seconds per tick (the one declaration: endocrine.style)
 
 
 class EndocrineError(ValueError):

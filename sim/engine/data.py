@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from endocrine.backend.layout import KERNEL_ERROR_FIELDS, KERNEL_ERRORS
 from endocrine.style import SIM_TICK_S
 from ..host import BEHAVIOURS, HOST_INPUTS, HOST_OUTPUTS
 
@@ -133,16 +134,8 @@ COUNTERS = (
 )
 MAX_AREAS = 16
 
-#: the model kernel's error record (``err``, int64 (4,)), which every target writes the same way:
-#: its fields, and the kinds of error (``err[KE_KIND]``; 0: none). The NaN and infinity checks are
-#: the kernels' (``endocrine check``'s finite-value guards); the last three only the C target's.
-KERNEL_ERROR_FIELDS = (("robot", "the robot"), ("tick", "the tick"),
-                       ("value", "the value's id (the model's spans), the C division's site + 1, or the family size"),
-                       ("kind", "a KERR_ kind"))
-KERNEL_ERRORS = (("none", "no error"), ("nan", "a value became NaN"), ("inf", "a value became infinite"),
-                 ("division", "the C target: division by zero"),
-                 ("families", "the C target: compiled for other family sizes"),
-                 ("memory", "the C target: its message buffer could not be allocated"))
+# the model kernel's error record (its fields KE_*, its kinds KERR_*): declared with the kernel
+# interface, in endocrine.backend.layout
 
 
 @dataclass(frozen=True)
