@@ -424,7 +424,8 @@ def test_in_a_real_browser(tmp_path):
             page.wait_for_function("window.viewer.selected !== null", timeout=5000)
             page.keyboard.press("Escape")
             page.wait_for_function("window.viewer.selected === null", timeout=5000)
-            assert page.evaluate("window.viewer.frame.sel === undefined")
+            # the frames after it carry no selection (one already on its way may: wait for the next)
+            page.wait_for_function("window.viewer.frame.sel === undefined", timeout=5000)
             assert failed == []                                                      # no 404 (favicon)
             browser.close()
     finally:
