@@ -99,7 +99,9 @@ def test_readings_run_beside_the_default_and_fill_the_table(tmp_path, monkeypatc
     rs = [R.Reading(name="default", default=True, about="a", text="t", why="w"),
           R.Reading(name="ties_literal", about="ties", text="t", why="w", params={"ties_stimulate": 0.0}),
           R.Reading(name="nothing_here", about="x", text="t", why="w", params={"nonexistent": 1.0})]
-    monkeypatch.setattr(R, "of_chapter", lambda ch: rs)
+    # a fresh list of fresh objects at every call, as reading the file gives (the plan and the table
+    # must match readings by name: by identity no reading ever ran)
+    monkeypatch.setattr(R, "of_chapter", lambda ch: [r.model_copy() for r in rs])
     flags: list = []
     rt, secs, lines, dbs, res = run_readings("ch3", [st], cmps, tmp_path, 1, None, None, None, False, flags)
     assert rt > 0 and [d.name for d in dbs] == ["obst@ties_literal.sqlite"]

@@ -661,7 +661,7 @@ def run_readings(ch: str, studies: list, comparisons: list, out: Path, workers: 
         if r.default:
             continue
         cmps: list = []
-        for st, _, exp in [p for p in plan if p[1] is r]:
+        for st, _, exp in [p for p in plan if p[1].name == r.name]:     # by name: each load makes new objects
             db = folder / f"{st.name}@{r.name}.sqlite"
             dbs.append(db)
             if report_only and not db.exists():
