@@ -172,7 +172,7 @@ class Controller:
         self._x_hi = np.array([s.hi if s.lo is not None and s.hi is not None else np.inf for s in X], dtype=np.float64)
         self._x_family = [s.dtype[6:] if s.dtype.startswith("index:") else None for s in X]
         # the fast input path: every input fetched in one C call, then checked and copied into X by
-        # one compiled call (padded to 4, 8, 16 or 32 arguments; more inputs take the slow path)
+        # one compiled call (padded to 4, 8 or 16 arguments; more inputs take the slow path)
         self._x_get = operator.itemgetter(*self._x_names) if self._x_names else None
         width = next((w for w in _WIDTHS if len(X) <= w), None)
         self._x_pad = (_PAD,) * (width - len(X)) if width else None
@@ -570,7 +570,9 @@ _DTYPE = operator.attrgetter("dtype")
 _FAST_DTYPES = frozenset(np.dtype(t) for t in (np.bool_, np.int8, np.int16, np.int32, np.int64, np.uint8, np.uint16,
                                                 np.uint32, np.uint64, np.float32, np.float64))
 _PAD = np.zeros(1)
-_WIDTHS = (4, 8, 16, 32)                   # the compiled gathers; a model with more inputs takes the slow path
+#: the compiled gathers; a model with more inputs takes the slow path (a host profile of this
+#: package offers at most 12 inputs)
+_WIDTHS = (4, 8, 16)
 
 
 def _row_py(X, plan, k, a):
@@ -662,74 +664,7 @@ def _gather16_py(X, plan, k, a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, a10, a11, a
     return b
 
 
-def _gather32_py(X, plan, k, a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, a10, a11, a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23, a24, a25, a26, a27, a28, a29, a30, a31):
-    b = _row(X, plan, 0, a0)
-    if b < 0 and k > 1:
-        b = _row(X, plan, 1, a1)
-    if b < 0 and k > 2:
-        b = _row(X, plan, 2, a2)
-    if b < 0 and k > 3:
-        b = _row(X, plan, 3, a3)
-    if b < 0 and k > 4:
-        b = _row(X, plan, 4, a4)
-    if b < 0 and k > 5:
-        b = _row(X, plan, 5, a5)
-    if b < 0 and k > 6:
-        b = _row(X, plan, 6, a6)
-    if b < 0 and k > 7:
-        b = _row(X, plan, 7, a7)
-    if b < 0 and k > 8:
-        b = _row(X, plan, 8, a8)
-    if b < 0 and k > 9:
-        b = _row(X, plan, 9, a9)
-    if b < 0 and k > 10:
-        b = _row(X, plan, 10, a10)
-    if b < 0 and k > 11:
-        b = _row(X, plan, 11, a11)
-    if b < 0 and k > 12:
-        b = _row(X, plan, 12, a12)
-    if b < 0 and k > 13:
-        b = _row(X, plan, 13, a13)
-    if b < 0 and k > 14:
-        b = _row(X, plan, 14, a14)
-    if b < 0 and k > 15:
-        b = _row(X, plan, 15, a15)
-    if b < 0 and k > 16:
-        b = _row(X, plan, 16, a16)
-    if b < 0 and k > 17:
-        b = _row(X, plan, 17, a17)
-    if b < 0 and k > 18:
-        b = _row(X, plan, 18, a18)
-    if b < 0 and k > 19:
-        b = _row(X, plan, 19, a19)
-    if b < 0 and k > 20:
-        b = _row(X, plan, 20, a20)
-    if b < 0 and k > 21:
-        b = _row(X, plan, 21, a21)
-    if b < 0 and k > 22:
-        b = _row(X, plan, 22, a22)
-    if b < 0 and k > 23:
-        b = _row(X, plan, 23, a23)
-    if b < 0 and k > 24:
-        b = _row(X, plan, 24, a24)
-    if b < 0 and k > 25:
-        b = _row(X, plan, 25, a25)
-    if b < 0 and k > 26:
-        b = _row(X, plan, 26, a26)
-    if b < 0 and k > 27:
-        b = _row(X, plan, 27, a27)
-    if b < 0 and k > 28:
-        b = _row(X, plan, 28, a28)
-    if b < 0 and k > 29:
-        b = _row(X, plan, 29, a29)
-    if b < 0 and k > 30:
-        b = _row(X, plan, 30, a30)
-    if b < 0 and k > 31:
-        b = _row(X, plan, 31, a31)
-    return b
-
-
-_row = _gather4 = _gather8 = _gather16 = _gather32 = None      # their compiled dispatchers, set by _gather()
+_row = _gather4 = _gather8 = _gather16 = None      # their compiled dispatchers, set by _gather()
 
 
 def _gather(width: int):
