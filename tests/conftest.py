@@ -91,6 +91,20 @@ def check_golden(path: Path, text: str, update: bool) -> None:
     assert text == path.read_text(), f"{path.name} changed; rerun with --update-golden if intended"
 
 
+#: an experiment file of one condition: Chapter 4's sleep model, 2 robots, 5 ticks (the hostile batches
+#: edit it into what they refuse)
+ONE_CONDITION_EXP = f'''name = "e"
+replicates = 1
+seed = 1
+[[conditions]]
+name = "c"
+model = "{ROOT / "models" / "ch4" / "sleep.endo"}"
+scenario = "ch4/octagon"
+robots = [2]
+ticks = 5
+'''
+
+
 def edit(text: str, **replace) -> str:
     """``text`` with each ``old=new`` replacement made; each ``old`` must be there (a fixture text
     that changed under a test fails here, not as a test that quietly tests nothing)."""

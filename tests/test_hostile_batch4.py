@@ -17,7 +17,7 @@ import time
 
 import pytest
 
-from conftest import ROOT, edit, no_traceback, run_cli, sql as _sql
+from conftest import ONE_CONDITION_EXP, ROOT, edit, no_traceback, run_cli, sql as _sql
 from endocrine.sim import scenario as S
 
 SLEEP = ROOT / "models" / "ch4" / "sleep.endo"
@@ -152,16 +152,7 @@ def test_a_robot_radius_wider_than_the_arena_is_refused_naming_the_scenario(tmp_
 
 
 # ---- experiment files and sweeps -----------------------------------------------------------------
-EXP = f'''name = "e"
-replicates = 1
-seed = 1
-[[conditions]]
-name = "c"
-model = "{SLEEP}"
-scenario = "ch4/octagon"
-robots = [2]
-ticks = 5
-'''
+EXP = ONE_CONDITION_EXP
 SWEEP = f'''name = "e"
 replicates = 1
 [[sweeps]]

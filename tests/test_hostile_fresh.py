@@ -14,7 +14,7 @@ import time
 
 import pytest
 
-from conftest import ROOT, edit, no_traceback, run_cli, sql as _sql
+from conftest import ONE_CONDITION_EXP, ROOT, edit, no_traceback, run_cli, sql as _sql
 from endocrine.lab import experiment as X
 from endocrine.sim import scenario as S
 
@@ -107,16 +107,7 @@ def test_odd_but_valid_scenarios_run(tmp_path, text):
 
 
 # ---- experiment files ----------------------------------------------------------------------------
-EXP = f'''name = "e"
-replicates = 1
-seed = 1
-[[conditions]]
-name = "c"
-model = "{SLEEP}"
-scenario = "ch4/octagon"
-robots = [2]
-ticks = 5
-'''
+EXP = ONE_CONDITION_EXP
 SWEEP = f'''name = "e"
 replicates = 1
 [[sweeps]]
