@@ -322,6 +322,45 @@ def test_the_compiled_input_path_takes_what_the_slow_path_takes_and_refuses_the_
         np.testing.assert_array_equal(first[k], snapshot[k])
 
 
+
+def test_messages_of_any_layout_step_as_contiguous_ones_and_step_agrees_with_raw_step():
+    """The kernel takes contiguous int64 and float64 messages: messages given strided, as float32
+    or int32, give the same tick as the same messages contiguous (a strided float64 distance
+    once ended in a TypeError from the dispatcher), and every tick of ``step`` equals
+    ``raw_step``'s, also after the state's F was replaced."""
+    ctl = compile_model(HIBAS)
+    n = 4
+    base = ctl.init(n, seed=2, families={"area": 2})
+    rng = np.random.default_rng(1)
+    inputs = {s.name: (rng.integers(0, 2, n) if s.dtype.startswith("index:") else rng.random(n) < 0.5)
+              for s in ctl.layout.inputs}
+    off, src = np.array([0, 1, 2, 2, 3]), np.array([1, 2, 0])
+    dist, bear = np.array([40.0, 120.0, 300.0]), np.array([0.5, -1.0, 2.0])
+    good = endocrine.Messages(off, src, dist, bear)
+    layouts = {
+        "strided": endocrine.Messages(np.repeat(off, 2)[::2], np.repeat(src, 2)[::2], np.repeat(dist, 2)[::2],
+                                      np.repeat(bear, 2)[::2]),
+        "float32 and int32": endocrine.Messages(off.astype(np.int32), src.astype(np.int32), dist.astype(np.float32),
+                                                bear.astype(np.float32)),
+    }
+    want = base.copy()
+    ctl.step(want, inputs, good)
+    for what, m in layouts.items():
+        got = base.copy()
+        ctl.step(got, inputs, m)
+        np.testing.assert_allclose(got.F, want.F, rtol=1e-6, err_msg=what)
+        np.testing.assert_array_equal(got.I, want.I, err_msg=what)
+    a, b = base.copy(), base.copy()
+    for t in range(6):
+        if t == 3:
+            a.F = a.F.copy()          # a state whose arrays were replaced steps alike
+        ctl.step(a, inputs, good)
+        O = np.empty((len(ctl.output_names), n))
+        ctl.raw_step(b, ctl.inputs_array(b, inputs), O, ctl.messages_arrays(b, good))
+        np.testing.assert_array_equal(a.F, b.F)
+        np.testing.assert_array_equal(a.I, b.I)
+    assert a.tick == b.tick == 6
+
 def test_a_constant_dividing_by_zero_names_its_line(tmp_path):
     p = tmp_path / "k.endo"
     p.write_text("model k host foraging\nparam w = 2\ninput demand: float\nlet y = demand * (1 / w)\noutput speed = y\n")
@@ -329,3 +368,30 @@ def test_a_constant_dividing_by_zero_names_its_line(tmp_path):
     with pytest.raises(ZeroDivisionError, match=r"k.endo:4:23: division by zero"):
         ctl.set_params({"w": 0})
         ctl.step(ctl.init(1), {"demand": np.array([1.0])})
+
+
+def test_hostile_controller_calls_are_value_errors_that_name_what_is_wrong():
+    """What a host can hand ``init`` and ``step`` that is not what they take: a ValueError that
+    names the argument, never a bare TypeError from inside, and no NaN carried into the kernel."""
+    ctl = compile_model(HIBAS)
+    st = ctl.init(3, families={"area": 2})
+    inputs = {s.name: np.zeros(3) for s in ctl.layout.inputs}
+
+    def msgs(dist, bear):
+        return Messages(np.array([0, 1, 1, 1]), np.array([1]), np.array(dist), np.array(bear))
+    calls = {
+        "seed -1": (lambda: ctl.init(3, seed=-1, families={"area": 2}), "seed must be a whole number >= 0"),
+        "seed NaN": (lambda: ctl.init(3, seed=float("nan"), families={"area": 2}), "seed must be"),
+        "seed 1.5": (lambda: ctl.init(3, seed=1.5, families={"area": 2}), "seed must be"),
+        "inputs None": (lambda: ctl.step(st, None), "inputs must be a mapping"),
+        "inputs a list": (lambda: ctl.step(st, [0, 1]), "inputs must be a mapping"),
+        "NaN distance": (lambda: ctl.step(st, inputs, msgs([np.nan], [0.0])), "messages.distance must be finite"),
+        "infinite bearing": (lambda: ctl.step(st, inputs, msgs([5.0], [-np.inf])), "messages.bearing must be finite"),
+        "text distance": (lambda: ctl.step(st, inputs, msgs(["a"], [0.0])), "messages.distance must be finite"),
+    }
+    for what, (call, message) in calls.items():
+        with pytest.raises(ValueError, match=message):
+            call()
+    assert st.tick == 0                            # nothing refused advanced the state
+    ctl.step(st, inputs, msgs([5.0], [0.0]))
+    assert st.tick == 1

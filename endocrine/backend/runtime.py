@@ -24,6 +24,7 @@ F and I are updated in place. :class:`Controller` wraps a kernel for plain-Pytho
 """
 from __future__ import annotations
 
+import math
 import operator
 from dataclasses import dataclass
 from typing import Callable, Mapping
@@ -334,6 +335,8 @@ class Controller:
             raise ValueError(f"n_robots must be a whole number >= 1, got {n_robots!r}")
         if not isinstance(replicates, (int, np.integer)) or replicates < 1:
             raise ValueError(f"replicates must be a whole number >= 1, got {replicates!r}")
+        if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ValueError(f"seed must be a whole number >= 0, got {seed!r}")
         sizes = self.family_sizes(families)
         n = int(n_robots) * int(replicates)
         off, nf, ni, ne = self.layout.rows(sizes)
@@ -373,6 +376,8 @@ class Controller:
     def _inputs_fast(self, state: State, inputs: Mapping[str, object], X) -> np.ndarray | None:
         """X (the given buffer, or a new one) from the fast path, or None for the slow path."""
         k = self._x_k
+        if type(inputs) is not dict and not isinstance(inputs, Mapping):
+            return None                       # the slow path says what is wrong
         if len(inputs) != k or self._x_width is None:
             return None if k or len(inputs) else np.empty((0, state.n))
         try:
@@ -406,6 +411,10 @@ class Controller:
 
     def _inputs_array_slow(self, state: State, inputs: Mapping[str, object]) -> np.ndarray:
         n = state.n
+        if not isinstance(inputs, Mapping):
+            raise ValueError(f"inputs must be a mapping of input name -> array of shape ({n},), got "
+                             f"{type(inputs).__name__}; this model's inputs are "
+                             f"{', '.join(s.name for s in self.layout.X) or 'none'}")
         X = np.empty((len(self.layout.X), n))
         names = {s.name for s in self.layout.X}
         for k in inputs:
@@ -462,10 +471,16 @@ class Controller:
             a = np.asarray(getattr(messages, name))
             if a.shape != (nnz,):
                 raise ValueError(f"messages.{name} must have shape ({nnz},) (offsets[-1]), got {a.shape}")
+            if name != "sender" and (a.dtype.kind not in "biuf" or not np.all(np.isfinite(a))):
+                raise ValueError(f"messages.{name} must be finite numbers" +
+                                 (" (cm)" if name == "distance" else " (radians)") + f", got {a.dtype} values"
+                                 + (" with NaN or infinity" if a.dtype.kind in "biuf" else ""))
         if src.dtype.kind not in "iu" or (nnz and (src.min() < 0 or src.max() >= n)):
             raise ValueError(f"messages.sender must be robot indices 0..{n - 1}")
-        return Messages(off.astype(np.int64), src.astype(np.int64), np.asarray(messages.distance, np.float64),
-                        np.asarray(messages.bearing, np.float64))
+        # contiguous copies of the kernel's types (a strided float64 view is not one)
+        return Messages(np.ascontiguousarray(off, np.int64), np.ascontiguousarray(src, np.int64),
+                        np.ascontiguousarray(messages.distance, np.float64),
+                        np.ascontiguousarray(messages.bearing, np.float64))
 
     def step(self, state: State, inputs: Mapping[str, object], messages=None) -> dict[str, np.ndarray]:
         """Advance every robot one tick. Returns the outputs by name, and "state"."""
@@ -559,7 +574,7 @@ def _csr_ok_py(off, src, dist, bear, n):
     if src.shape[0] != m:
         return False
     for j in range(m):
-        if src[j] < 0 or src[j] >= n:
+        if src[j] < 0 or src[j] >= n or not (math.isfinite(dist[j]) and math.isfinite(bear[j])):
             return False
     return True
 
