@@ -73,6 +73,27 @@ EXPLANATIONS = [
      "Both systems meet the target in every replicate (target_pct = 100: a run stops when its target is met), "
      "so the share of the target met cannot tell them apart at this target (checked in a 2-replicate run of "
      "every target: each such pair was 100 on both sides)."),
+    ("ch6", r"^\w+: \w+=\d+ vs \w+=\d+ \(target_pct, \d+ robots\): zero variance in [ab] \(all 100\)$", "any",
+     "That side met the target in every replicate and stopped there (target_pct = 100: a run stops when its "
+     "target is met), while the other side varies: it missed the target in some replicates, or met it with an item "
+     "or more to spare (two robots depositing in the tick the target was met: 110 % of target 10). Checked in the "
+     "full run of 2026-12-24: in the square arena the speed hormone met targets 50-100 in all 36 replicates, where "
+     "the engineered system reached 55-85 % of targets 80-100; in the funnels the engineered system met targets "
+     "30 and 40 in all 36, the speed hormone 100-103 %."),
+    ("ch6", r"^combinations_\w+: (pref_sleep|amalgamation)=10 vs preference=10 \(food_per_energy, \d+ robots\): "
+            r"identical samples", "any",
+     "At target 10 the swarm delivers its 10 items in the first 7-14 s (stop ticks 74-138 in all 20 replicates "
+     "of both arenas, full run of 2026-12-24), before any robot's avoidance passes its hunger: no robot retreats "
+     "or rests (time:retreat = time:rest = 0 in every replicate), so the sleep system changes nothing, and the "
+     "speed hormone stays at 0 (negative demand, as for preference + speed): the same runs as preference alone. "
+     "From target 20 on robots do rest (up to 5 % of the time) and the samples differ."),
+    ("ch6", r"^reading sleep_sat_100: every comparison gives exactly the default's numbers", "any",
+     "Saturating avoidance, sleep and hunger at 100 instead of 250 changes no decision: in a trace of all 20 robots "
+     "(sleep system, square, target 150, seed 6, replicate 0) 17 robots' sleep hormone never passes 97 and "
+     "hunger never passes 56; the 3 whose sleep passes 100 (ticks 545, 1070, 2143) are resting then and rest to "
+     "the end of the run under either bound (their sleep stays above their hunger: at least 18-77 against at most "
+     "17-32 under the bound of 100); every robot's state is the same at every tick under both bounds, so the clamp "
+     "only changes values no transition reads."),
     ("ch6", r"^speed_\w+: speed=\d+ vs engineered=\d+ .*jam in b: median \d+% of robots carrying at the end", "any",
      "The engineered system steps its speed down on every return while the swarm is ahead of schedule and ends the "
      "run at 5-15 cm/s (docs/fidelity/ch6.md), so when a run ends at 500 s many robots are still on their way home "
@@ -101,16 +122,17 @@ def result_flags(va, vb, rows_a, rows_b, ticks_a: int | None = None, ticks_b: in
     >>> result_flags([1, 2], [1, 2], [], [])
     ['identical samples']
     >>> result_flags([1, 1], [1, 2], [], [])
-    ['zero variance in a']
+    ['zero variance in a (all 1)']
     """
     flags = []
     if sorted(va) == sorted(vb):
         flags.append("identical samples")
     else:
+        # the value of a side without variance is named: an explanation can then say which it is
         if len(va) > 1 and len(set(va)) == 1:
-            flags.append("zero variance in a")
+            flags.append(f"zero variance in a (all {va[0]:g})")
         if len(vb) > 1 and len(set(vb)) == 1:
-            flags.append("zero variance in b")
+            flags.append(f"zero variance in b (all {vb[0]:g})")
     for side, rows, ticks in (("a", rows_a, ticks_a), ("b", rows_b, ticks_b)):
         carrying = [r.get("carrying_end_pct") for r in rows if r.get("carrying_end_pct") is not None
                     and (ticks is None or r.get("stop_tick") is None or r["stop_tick"] >= ticks)]
