@@ -162,8 +162,11 @@ def prepare(model, scenario, params: Mapping[str, float] | None = None, robots: 
     robot, tick, value and .endo line. The controller's ``input_files`` lists the files read."""
     from endocrine.sim.runner import ScenarioMismatch, Simulation
     for name, v in (("robots", robots), ("ticks", ticks)):
-        if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
-            raise EndocrineError(f"{name} must be a whole number >= 1, got {v!r}", usage=True)
+        if v is not None:
+            _check_count(name, v, high=LIMITS[name])
+    if params is not None and not isinstance(params, Mapping):
+        raise EndocrineError(f"params are a dict of parameter name -> number, got {type(params).__name__}",
+                             usage=True)
     sc = _scenario(scenario, ticks, set)
     ctl, files = _controller(model, dict(params or {}), checked)
     if ctl.target != "numba":
@@ -205,8 +208,8 @@ def run(model, scenario, robots: int | None = None, trials: int = 1, params: Map
     ...     print(e)
     set: scenario 'octagon': sensors.contact_range = -1: Input should be greater than 0
     """
-    _check_count("trials", trials)
-    _check_count("workers", workers)
+    _check_count("trials", trials, high=LIMITS["trials"])
+    _check_count("workers", workers, high=LIMITS["workers"])
     _check_count("seed", seed, low=0)
     ctl, sim = prepare(model, scenario, params, robots, ticks, checked, set=set)
     set_reporters(sim, reporters, "run(reporters=...)")
@@ -259,9 +262,15 @@ def _trace_replicates(reps, trials: int, where: str) -> list[int]:
     return out
 
 
-def _check_count(name, v, low=1):
+#: the largest counts a run takes, as `endocrine run` does (its --robots, --trials, --ticks, --workers)
+LIMITS = {"robots": 100_000, "trials": 100_000, "ticks": 10_000_000, "workers": 256}
+
+
+def _check_count(name, v, low=1, high=None):
     if isinstance(v, bool) or not isinstance(v, int) or v < low:
         raise EndocrineError(f"{name} must be a whole number >= {low}, got {v!r}", usage=True)
+    if high is not None and v > high:
+        raise EndocrineError(f"{name} must be at most {high:,}, got {v:,}", usage=True)
 
 
 def simulate(sim, seed: int = 0, trials: int = 1, workers: int = 1, trace_robots: Iterable[int] = (),

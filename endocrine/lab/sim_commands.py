@@ -12,6 +12,7 @@ from pathlib import Path
 import click
 import numpy as np
 
+from endocrine.lab.api import LIMITS
 from endocrine.outputs import InputPath, OutputPath, force_option
 from endocrine.backend.runtime import KernelError
 
@@ -196,15 +197,15 @@ def series(sim, r) -> dict:
 @click.command()
 @click.argument("model", type=click.Path())
 @click.option("--scenario", "scenario", required=True, help="a scenario name (e.g. ch4/octagon) or a TOML file")
-@click.option("--robots", type=click.IntRange(1, 100_000), default=None, help="swarm size (default: the scenario's)")
-@click.option("--trials", type=click.IntRange(1, 100_000), default=1, show_default=True, help="replicates")
+@click.option("--robots", type=click.IntRange(1, LIMITS["robots"]), default=None, help="swarm size (default: the scenario's)")
+@click.option("--trials", type=click.IntRange(1, LIMITS["trials"]), default=1, show_default=True, help="replicates")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
 @click.option("--param", "params", multiple=True, metavar="NAME=VALUE", help="override a model parameter")
 @click.option("--params-file", type=InputPath(), default=None,
               help="parameters from a TOML [params] table (what `endocrine tune` writes); --param wins")
 @SET_OPTION
-@click.option("--ticks", type=click.IntRange(1, 10_000_000), default=None, help="default: the scenario's")
-@click.option("--workers", type=click.IntRange(1, 256), default=1, show_default=True, help="threads over replicates")
+@click.option("--ticks", type=click.IntRange(1, LIMITS["ticks"]), default=None, help="default: the scenario's")
+@click.option("--workers", type=click.IntRange(1, LIMITS["workers"]), default=1, show_default=True, help="threads over replicates")
 @click.option("--json", "as_json", is_flag=True, help="one JSON object: config and every metric per replicate")
 @click.option("--trace", type=OutputPath(), default=None,
               help="CSV of chosen robots' values every tick (replicate 0, or --trace-replicates)")
