@@ -77,9 +77,10 @@ EXPLANATIONS = [
      "That side met the target in every replicate and stopped there (target_pct = 100: a run stops when its "
      "target is met), while the other side varies: it missed the target in some replicates, or met it with an item "
      "or more to spare (two robots depositing in the tick the target was met: 110 % of target 10). Checked in the "
-     "full run of 2026-12-24: in the square arena the speed hormone met targets 50-100 in all 36 replicates, where "
-     "the engineered system reached 55-85 % of targets 80-100; in the funnels the engineered system met targets "
-     "30 and 40 in all 36, the speed hormone 100-103 %."),
+     "full run of 2026-12-24: in the square arena the speed hormone met every target from 50 to 100 in all 36 "
+     "replicates (at 60 and 70 some with an item to spare, so no flag), where the engineered system reached 55-85 % "
+     "of targets 80-100; in the funnels the engineered system met targets 30 and 40 in all 36, the speed hormone "
+     "100-103 %."),
     ("ch6", r"^combinations_\w+: (pref_sleep|amalgamation)=10 vs preference=10 \(food_per_energy, \d+ robots\): "
             r"identical samples", "any",
      "At target 10 the swarm delivers its 10 items in the first 7-14 s (stop ticks 74-138 in all 20 replicates "
