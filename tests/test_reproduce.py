@@ -1,11 +1,13 @@
 """`endocrine reproduce --quick`: the report, the figures and results.json against its schema."""
 import json
+import re
 import sqlite3
 
 import jsonschema
 import pytest
 
-from endocrine.lab.reproduce import RESULTS_SCHEMA
+from endocrine.lab.experiment import ExperimentError
+from endocrine.lab.reproduce import GA_QUICK, RESULTS_SCHEMA, saved_tuning, tuned_timer
 from conftest import run_cli
 
 
@@ -160,8 +162,9 @@ def test_a_tuned_timer_that_does_not_hold_beyond_its_trials_is_flagged(tmp_path)
     from endocrine.lab.reproduce import chapter4
     studies, _ = chapter4(True, None, tmp_path, 1)
     octagon = studies[0]
-    (tmp_path / "tuned_timer_octagon_5.json").write_text(json.dumps({"fitness": 0.4}))
-    (tmp_path / "tuned_timer_octagon_10.json").write_text(json.dumps({"fitness": 0.3}))
+    for n, fit in ((5, 0.4), (10, 0.3)):         # what tuned_timer saves, with the winner's GA fitness
+        (tmp_path / f"tuned_timer_octagon_{n}.json").write_text(json.dumps(
+            {"settings": {}, "best": {"Th_A": 100.0, "Th_S": 200.0}, "generations": 1, "fitness": fit}))
     rows = [{"condition": "timer_n5", "energy_efficiency": v} for v in (0.39, 0.41, 0.40)] + \
            [{"condition": "timer_n10", "energy_efficiency": v} for v in (0.01, 0.02, 0.0)]
     flags = octagon.checks(tmp_path, rows)
@@ -213,3 +216,24 @@ def test_over_time_states_the_ticks_asked_for():
     assert "m at tick 100, a vs b: median 4.5 against 4.5, p = 1, A = 0.50, better: neither." in text
     assert "m at tick 400, a vs b: median 34.5 against 4.5" in text and "better: a." in text
     assert "m at tick 700, a vs b: not sampled." in text
+
+
+@pytest.mark.parametrize("text, why", [
+    ('{"best": ', "JSONDecodeError"),
+    ("[1, 2]", "a JSON list, not an object"),
+    ('{"best": {"Th_A": "x", "Th_S": 1}, "settings": {}, "generations": 1}', "finite Th_A and Th_S"),
+    ('{"best": {"Th_A": NaN, "Th_S": 1}, "settings": {}, "generations": 1}', "finite Th_A and Th_S"),
+    ('{"best": {"Th_A": 1, "Th_S": 1}, "generations": 1}', "no 'settings' object"),
+    ('{"best": {"Th_A": 1, "Th_S": 1}, "settings": {}, "generations": -1}', "'generations'"),
+    ('{"best": {"Th_A": 1, "Th_S": 1}, "settings": {}, "generations": 1, "ga_fitness": "high"}', "'ga_fitness'"),
+    ('{"best": {"Th_A": 1, "Th_S": 1}, "settings": {}, "generations": 1, "reevaluation": [{}]}', "'reevaluation'"),
+])
+def test_a_saved_ga_tuning_that_is_not_one_is_refused_naming_the_file_and_left_alone(tmp_path, text, why):
+    """A reproduction folder's tuned_timer_*.json (cut short by a full disk, or edited) stops
+    the chapter with one line naming the file, before any GA runs, and is not overwritten."""
+    f = tmp_path / "tuned_timer_octagon_5.json"
+    f.write_text(text)
+    with pytest.raises(ExperimentError, match=f"tuned_timer_octagon_5.json: not a GA tuning .*{re.escape(why)}"):
+        tuned_timer(tmp_path, "octagon", 5, 100, GA_QUICK, 1)
+    assert f.read_text() == text
+    assert saved_tuning(tmp_path / "absent.json") is None

@@ -18,7 +18,7 @@ import numpy as np
 from endocrine._resources import models_dir
 from endocrine.lab.stats import a_test, compare, magnitude
 
-from endocrine.lab.experiment import Condition, Experiment, Range, Store, Sweep, run_study
+from endocrine.lab.experiment import Condition, Experiment, ExperimentError, Range, Store, Sweep, run_study
 
 RESULTS_SCHEMA = {
     "$schema": "https://json-schema.org/draft/2020-12/schema",
@@ -303,9 +303,9 @@ def chapter4(quick: bool, reps: int | None, out: Path, workers: int, tune_budget
             for n in sizes:
                 f = folder / f"tuned_timer_{arena}_{n}.json"
                 vals = [r["energy_efficiency"] for r in rows if r["condition"] == f"timer_n{n}"]
-                if not f.exists() or not vals:
+                saved = saved_tuning(f)
+                if saved is None or not vals:
                     continue
-                saved = json.loads(f.read_text())
                 # the winner's score on the GA's own trials (in sample), against the experiment
                 fit = saved.get("ga_fitness", saved.get("fitness"))
                 med = float(np.median(vals))
@@ -341,6 +341,43 @@ def chapter4(quick: bool, reps: int | None, out: Path, workers: int, tune_budget
     return studies, decisions
 
 
+def saved_tuning(f: Path) -> dict | None:
+    """The GA tuning :func:`tuned_timer` saved in ``f``, or None when there is none. A file that
+    is not one (unreadable, not JSON, or without finite thresholds, its settings, generations and
+    fitness) is an :class:`ExperimentError` naming it and what is wrong; it is left as it is."""
+    import math
+    if not f.exists():
+        return None
+
+    def bad(why):
+        return ExperimentError(f"{f}: not a GA tuning this version wrote ({why}); delete it to tune again")
+    try:
+        d = json.loads(f.read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as e:
+        raise bad(f"{type(e).__name__}: {e}") from None
+    if not isinstance(d, dict):
+        raise bad(f"a JSON {type(d).__name__}, not an object")
+
+    def number(v):
+        return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+    best = d.get("best")
+    if not isinstance(best, dict) or set(best) != {"Th_A", "Th_S"} or not all(map(number, best.values())):
+        raise bad("'best' must hold finite Th_A and Th_S")
+    if not isinstance(d.get("settings"), dict):
+        raise bad("no 'settings' object")
+    gens = d.get("generations")
+    if isinstance(gens, bool) or not isinstance(gens, int) or gens < 0:
+        raise bad("'generations' must be a whole number >= 0")
+    for k in ("fitness", "ga_fitness"):
+        if d.get(k) is not None and not number(d[k]):
+            raise bad(f"'{k}' must be a finite number")
+    re_ = d.get("reevaluation")
+    if re_ is not None and (not isinstance(re_, list) or
+                            not all(isinstance(r, dict) and number(r.get("median")) for r in re_)):
+        raise bad("'reevaluation' must be a list of objects with a finite median")
+    return d
+
+
 def tuned_timer(folder: Path, arena: str, n: int, ticks: int, ga: dict, workers: int, progress=None,
                 label: str = "GA") -> tuple[dict, int, int]:
     """The GA-tuned timer thresholds for one arena and swarm size, kept in FOLDER (and tuned
@@ -355,10 +392,9 @@ def tuned_timer(folder: Path, arena: str, n: int, ticks: int, ga: dict, workers:
     f = folder / f"tuned_timer_{arena}_{n}.json"
     settings = {**ga, "bounds": {"Th_A": [0.0, float(ticks)], "Th_S": [0.0, float(ticks)]}, "ticks": ticks,
                 "objective": "energy_efficiency", "seed": n}
-    if f.exists():
-        saved = json.loads(f.read_text())
-        if saved.get("settings") == settings:
-            return saved["best"], saved["generations"], 0
+    saved = saved_tuning(f)
+    if saved is not None and saved["settings"] == settings:
+        return saved["best"], saved["generations"], 0
     ctl = endocrine.compile_model(M("ch4/timer.endo"))
     sim = Simulation(ctl, load(f"ch4/{arena}"), robots=n, ticks=ticks)
     step = None
