@@ -322,7 +322,6 @@ def test_the_compiled_input_path_takes_what_the_slow_path_takes_and_refuses_the_
         np.testing.assert_array_equal(first[k], snapshot[k])
 
 
-
 def test_messages_of_any_layout_step_as_contiguous_ones_and_step_agrees_with_raw_step():
     """The kernel takes contiguous int64 and float64 messages: messages given strided, as float32
     or int32, give the same tick as the same messages contiguous (a strided float64 distance
@@ -360,6 +359,7 @@ def test_messages_of_any_layout_step_as_contiguous_ones_and_step_agrees_with_raw
         np.testing.assert_array_equal(a.F, b.F)
         np.testing.assert_array_equal(a.I, b.I)
     assert a.tick == b.tick == 6
+
 
 def test_a_constant_dividing_by_zero_names_its_line(tmp_path):
     p = tmp_path / "k.endo"

@@ -10,6 +10,7 @@ expected outcome. Where the spec leaves a protocol open, the choice is written i
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -345,7 +346,6 @@ def saved_tuning(f: Path) -> dict | None:
     """The GA tuning :func:`tuned_timer` saved in ``f``, or None when there is none. A file that
     is not one (unreadable, not JSON, or without finite thresholds, its settings, generations and
     fitness) is an :class:`ExperimentError` naming it and what is wrong; it is left as it is."""
-    import math
     if not f.exists():
         return None
 
