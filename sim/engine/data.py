@@ -64,7 +64,6 @@ FLOAT_FIELDS = (
     _f("near_wall_y", "the nearest wall point (sensing), m"),
     _f("near_wall_d", "distance to the nearest wall from the body, m"),
     _f("near_rob_d", "distance to the nearest robot's body from the body, m"),
-    _f("near_rob_b", "bearing of the nearest robot in the robot's frame, rad"),
     _f("diff_x", "the diffusion vector in the robot's frame (ahead)"),
     _f("diff_y", "the diffusion vector in the robot's frame (left)"),
     _f("near_obst_d", "min(near_wall_d, near_rob_d), m"),
@@ -73,6 +72,8 @@ FLOAT_FIELDS = (
     _f("max_dist", "the furthest the robot got from the nest, m"),
     _f("cos_th", "the cosine of the heading at sensing this tick (the behaviours and a move without a turn reuse it)"),
     _f("sin_th", "the sine of the heading at sensing this tick"),
+    _f("trig_th", "the heading cos_th and sin_th hold the cosine and sine of (act leaves them for the next "
+                  "tick's sensing when it has them for the heading it ends at; NaN: none)", math.nan),
 )
 #: int64 per robot (rows of ``R.i``)
 INT_FIELDS = (

@@ -51,6 +51,9 @@ ARGS = (
 )
 Args = namedtuple("Args", [a[0] for a in ARGS])
 LOOP_TICKS, LOOP_STOP_RULE, LOOP_MODEL_ERROR = 0, 1, 2
+#: m: the clearance left after a move, beyond which act() takes free_in's answer as given (the
+#: distances' rounding errors are some 1e-15 m in arenas of metres)
+CLEAR_MARGIN = 1e-9
 
 
 @njit(**JIT)
@@ -59,7 +62,7 @@ def act(W, S, R, tick, O, omap, state, bmap):
     pick-up or deposit, energy and wear, and the jam figures."""
     f, ri, rb = R.f, R.i, R.b
     r_x, r_y, r_th = f[RF_X], f[RF_Y], f[RF_TH]
-    r_cos_th, r_sin_th = f[RF_COS_TH], f[RF_SIN_TH]
+    r_cos_th, r_sin_th, r_trig_th = f[RF_COS_TH], f[RF_SIN_TH], f[RF_TRIG_TH]
     r_active = rb[RB_ACTIVE]
     n = r_x.shape[0]
     dt = S[S_DT]
@@ -100,6 +103,10 @@ def act(W, S, R, tick, O, omap, state, bmap):
     speed = S[S_SPEED]
     nareas = int(S[S_NAREAS])
     C = Ctx(S, f, ri, rb, R.item_f, W.area_center, O, omap, R.seed[0])
+    r_near_obst_d = f[RF_NEAR_OBST_D]
+    avoid_range = S[S_AVOID_RANGE]
+    # the longest step a robot has made so far this tick (the robots after i have not moved yet)
+    max_step = 0.0
     for i in range(n):
         if not r_active[i]:
             continue
@@ -145,6 +152,11 @@ def act(W, S, R, tick, O, omap, state, bmap):
             # each other, as a physics engine would; without it two touching robots can stand
             # for ever, one trying to pass the other)
             side = -1.0 if r_diff_y[i] > 0 else 1.0
+            # sensing's clearance (body to body, exact below the avoidance range and at least it
+            # above) less this step and the longest step another robot has made since: if that
+            # leaves a margin, no wall and no robot can be within reach of the new place, and
+            # free_in would say so (its answer, without its tests)
+            clear = min(r_near_obst_d[i], avoid_range) - v - max_step
             for k in range(3):
                 a_k = k * 0.5235987755982988
                 step = v * math.cos(a_k)
@@ -152,13 +164,19 @@ def act(W, S, R, tick, O, omap, state, bmap):
                     c_k, s_k = r_cos_th[i], r_sin_th[i]
                 else:
                     c_k, s_k = math.cos(th + side * a_k), math.sin(th + side * a_k)
+                    if k == 0:
+                        # th + 0 is th: the next tick's sensing takes these (trig_th)
+                        r_cos_th[i], r_sin_th[i], r_trig_th[i] = c_k, s_k, th
                 nxp = r_x[i] + step * c_k
                 nyp = r_y[i] + step * s_k
-                if free_in(w_walls, r_wall_on, w_wall_box, r_x, r_y, r_active, r_rcell_start, r_rcell_items, radius,
-                           fcell, fnx, fny, bx0, by0, i, nxp, nyp, 1):
+                if (k == 0 and clear > CLEAR_MARGIN) or \
+                        free_in(w_walls, r_wall_on, w_wall_box, r_x, r_y, r_active, r_rcell_start, r_rcell_items,
+                                radius, fcell, fnx, fny, bx0, by0, i, nxp, nyp, 1):
                     r_x[i], r_y[i] = nxp, nyp
                     moved = True
                     v = step
+                    if step > max_step:
+                        max_step = step
                     if r_carry[i] >= 0:
                         item_x[r_carry[i]], item_y[r_carry[i]] = nxp, nyp
                     break

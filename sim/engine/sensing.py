@@ -59,10 +59,10 @@ def sense(W, S, R, tick, need_msgs):
     r_delivered_ev = rb[RB_DELIVERED_EV]
     r_picked_ev = rb[RB_PICKED_EV]
     r_diff_x, r_diff_y = f[RF_DIFF_X], f[RF_DIFF_Y]
-    r_near_obst_d, r_near_rob_b, r_near_rob_d = f[RF_NEAR_OBST_D], f[RF_NEAR_ROB_B], f[RF_NEAR_ROB_D]
+    r_near_obst_d, r_near_rob_d = f[RF_NEAR_OBST_D], f[RF_NEAR_ROB_D]
     r_near_wall_d, r_near_wall_x, r_near_wall_y = f[RF_NEAR_WALL_D], f[RF_NEAR_WALL_X], f[RF_NEAR_WALL_Y]
     r_speed_now = f[RF_SPEED_NOW]
-    r_cos_th, r_sin_th = f[RF_COS_TH], f[RF_SIN_TH]
+    r_cos_th, r_sin_th, r_trig_th = f[RF_COS_TH], f[RF_SIN_TH], f[RF_TRIG_TH]
     r_vis_item = ri[RI_VIS_ITEM]
     w_reg_rect, w_reg_kind, w_reg_area = W.reg_rect, W.reg_kind, W.reg_area
     n_active = float(counters[CT_ACTIVE])
@@ -76,9 +76,13 @@ def sense(W, S, R, tick, need_msgs):
             r_vis_item[i] = -1
             continue
         xi, yi, ti = xs[i], ys[i], ths[i]
-        # the heading's cosine and sine, kept for act (the behaviours, and a move without a turn)
-        ci, si = math.cos(ti), math.sin(ti)
-        r_cos_th[i], r_sin_th[i] = ci, si
+        # the heading's cosine and sine, kept for act (the behaviours, and a move without a turn);
+        # act left them if it had them for the heading it ended the last tick at (the same values)
+        if r_trig_th[i] == ti and ti != 0.0:      # (0 and -0 compare equal; their sines do not)
+            ci, si = r_cos_th[i], r_sin_th[i]
+        else:
+            ci, si = math.cos(ti), math.sin(ti)
+            r_cos_th[i], r_sin_th[i], r_trig_th[i] = ci, si, ti
         vx, vy = 0.0, 0.0            # the diffusion vector, in the robot's frame
         touch = False
         wd, wx, wy = 1e9, 0.0, 0.0
@@ -101,9 +105,8 @@ def sense(W, S, R, tick, need_msgs):
                     w = 1.0 - max(d, 0.0) / rng
                     vx += w * fx / L
                     vy += w * fy / L
-        # the nearest robot: its distance, and (once, after the search) its bearing
-        rd, rb_ = 1e9, 0.0
-        near_fx, near_fy, near_found = 0.0, 0.0, False
+        # the nearest robot's distance
+        rd = 1e9
         _, _, gx0, gx1, gy0, gy1 = around(bx0, by0, xi, yi, cell, nx, ny)
         for gy in range(gy0, gy1):
             for gx in range(gx0, gx1):
@@ -121,15 +124,13 @@ def sense(W, S, R, tick, need_msgs):
                             touch = True
                         fx, fy = ex * ci + ey * si, -ex * si + ey * ci
                         if d < rd:
-                            rd, near_fx, near_fy, near_found = d, fx, fy, True
+                            rd = d
                         if cd > 0 and (all_cone or abs(math.atan2(fy, fx)) <= cone):
                             w = 1.0 - max(d, 0.0) / rng
                             vx += w * fx / cd
                             vy += w * fy / cd
-        if near_found:
-            rb_ = math.atan2(near_fy, near_fx)
         r_near_wall_d[i], r_near_wall_x[i], r_near_wall_y[i] = wd, wx, wy
-        r_near_rob_d[i], r_near_rob_b[i] = rd, rb_
+        r_near_rob_d[i] = rd
         r_diff_x[i], r_diff_y[i] = vx, vy
         r_near_obst_d[i] = min(wd, rd)
         # item camera: the nearest free item in range with line of sight
