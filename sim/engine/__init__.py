@@ -25,7 +25,7 @@ _EXPORTS = {
     "events": ("apply_events", "place_robot"),
     "metrics": ("METRIC_INFO", "finished", "record", "record_point", "metrics_markdown"),
     "physics": ("free_in", "inside_arena", "respawn_item", "wheels"),
-    "sensing": ("sense", "messages", "nearest_item", "gather_inputs", "area_demand"),
+    "sensing": ("sense", "messages", "nearest_item", "camera_holds", "gather_inputs", "area_demand"),
     "loop": ("act", "run", "compiled_loop", "Args", "ARGS", "LOOP_TICKS", "LOOP_STOP_RULE", "LOOP_MODEL_ERROR"),
 }
 _WHERE = {name: mod for mod, names in _EXPORTS.items() for name in names}

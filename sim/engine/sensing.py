@@ -52,7 +52,7 @@ def sense(W, S, R, tick, need_msgs):
     reach = rng + r
     wbox = W.wall_box
     los_walls = W.los_walls
-    r_cam_x, r_cam_y, r_cam_ver = f[RF_CAM_X], f[RF_CAM_Y], ri[RI_CAM_VER]
+    r_cam_x, r_cam_y, r_cam_lb, r_cam_ver = f[RF_CAM_X], f[RF_CAM_Y], f[RF_CAM_LB], ri[RI_CAM_VER]
     items_ver = counters[CT_ITEMS_VERSION]
     r_avoid_flag = rb[RB_AVOID_FLAG]
     r_carry = ri[RI_CARRY]
@@ -135,13 +135,15 @@ def sense(W, S, R, tick, need_msgs):
         r_near_obst_d[i] = min(wd, rd)
         # item camera: the nearest free item in range with line of sight
         best = -1
-        if cam > 0 and r_cam_ver[i] == items_ver and r_cam_x[i] == xi and r_cam_y[i] == yi:
-            best = r_vis_item[i]          # it has not moved and nothing it could see changed
-        elif cam > 0:
-            best = nearest_item(istart, iitems, item_x, item_y, item_state, walls, wall_on, wbox,
-                                los_walls, icell, inx, iny, bx0, by0, xi, yi, cam)
+        if cam > 0:
+            if r_cam_ver[i] == items_ver and camera_holds(item_x, item_y, walls, wall_on, wbox, los_walls, xi, yi,
+                                                         r_cam_x[i], r_cam_y[i], r_cam_lb[i], r_vis_item[i], cam):
+                best = r_vis_item[i]
+            else:
+                best, lb = nearest_item(istart, iitems, item_x, item_y, item_state, walls, wall_on, wbox,
+                                        los_walls, icell, inx, iny, bx0, by0, xi, yi, cam)
+                r_cam_x[i], r_cam_y[i], r_cam_ver[i], r_cam_lb[i] = xi, yi, items_ver, lb
         r_vis_item[i] = best
-        r_cam_x[i], r_cam_y[i], r_cam_ver[i] = xi, yi, items_ver
         area_reg = region_in(w_reg_rect, w_reg_kind, xi, yi, REG_AREA) if nareas > 0 else -1
         HX[I_AVOIDING, i] = 1.0 if r_avoid_flag[i] else 0.0
         HX[I_COLLISION, i] = 1.0 if touch else 0.0
@@ -161,21 +163,59 @@ def sense(W, S, R, tick, need_msgs):
                  R.msg_off, R.msg_src, R.msg_dist, R.msg_bear, R.los_pair, counters)
 
 
+#: m: the margin by which the camera's bounds must hold before a search is skipped (the
+#: distances' rounding errors are some 1e-15 m)
+CAM_MARGIN = 1e-9
+#: m: how far past the nearest item the camera's search looks (rings of cells), so that the bound it
+#: leaves (``cam_lb``) lets the answer stand for some ticks of driving
+CAM_SLACK = 0.25
+
+
+@njit(**JIT)
+def camera_holds(ix, iy, walls, wall_on, wbox, los_walls, xi, yi, ax, ay, lb, best, cam):
+    """Would :func:`nearest_item` from (xi, yi) give ``best`` again, the items unchanged since it
+    gave it from (ax, ay) with the bound ``lb`` (every other free item at least ``lb`` from
+    there, line of sight or not)? Every other item is at least ``lb - moved`` away now; ``best``
+    holds if it is in range, in sight and nearer than that by :data:`CAM_MARGIN`; no item, if
+    that is beyond the camera's range. Exact: the search's own answer, without its search."""
+    if xi == ax and yi == ay:
+        return True                    # not moved: the search's answer
+    if not lb == lb:
+        return False                   # NaN: found by the line-of-sight search, no bound kept
+    ex, ey = xi - ax, yi - ay
+    far = lb - math.sqrt(ex * ex + ey * ey) - CAM_MARGIN
+    if best < 0:
+        return far > cam
+    dx, dy = ix[best] - xi, iy[best] - yi
+    d2 = dx * dx + dy * dy
+    if not (d2 < cam * cam) or not (math.sqrt(d2) < far):
+        return False
+    return clear_boxed(walls, wall_on, wbox, los_walls, xi, yi, ix[best], iy[best])
+
+
 @njit(**JIT)
 def nearest_item(istart, iitems, ix, iy, istate, walls, wall_on, wbox, los_walls, icell, inx, iny, x0, y0, xi, yi, cam):
-    """The nearest free item within ``cam`` of (xi, yi) with line of sight, or -1. Line of sight
-    is tested for the nearest item alone, and only if that fails is every candidate tested
-    (the same answer, far fewer tests). Rings of cells outward from the robot's own, in a fixed
-    order, the first strictly nearest kept; the search stops once a ring cannot hold anything
-    nearer than the best so far (or than the camera's range)."""
+    """(the nearest free item within ``cam`` of (xi, yi) with line of sight, or -1; a lower bound
+    on the distance of every other free item, or NaN). Line of sight is tested for the nearest
+    item alone, and only if that fails is every candidate tested (the same answer, far fewer
+    tests). Rings of cells outward from the robot's own, in a fixed order, the first strictly
+    nearest kept; the search stops once a ring cannot hold anything nearer than the best so far
+    (or than the camera's range) plus :data:`CAM_SLACK`. The bound (:func:`camera_holds`) is the
+    distance of the second nearest item seen, or of the first ring not searched; NaN when the
+    line-of-sight search was needed."""
     need_los = False
     ix0 = int((xi - x0) / icell)
     iy0 = int((yi - y0) / icell)
     while True:
         best, best_d2 = -1, cam * cam
+        sec_d2 = math.inf                # the second nearest item looked at (in range or not)
+        ring_lb = math.inf               # the nearest any item in a ring not searched can be
         for k in range(max(inx, iny)):
-            if k >= 1 and ((k - 1) * icell) ** 2 >= best_d2:
-                break
+            if k >= 1:
+                reach = math.sqrt(best_d2) + CAM_SLACK
+                if ((k - 1) * icell) ** 2 >= best_d2 and (k - 1) * icell >= reach:
+                    ring_lb = (k - 1) * icell
+                    break
             for gy in range(iy0 - k, iy0 + k + 1):
                 if gy < 0 or gy >= iny:
                     continue
@@ -192,10 +232,16 @@ def nearest_item(istart, iitems, ix, iy, istate, walls, wall_on, wbox, los_walls
                             d2 = dx * dx + dy * dy
                             if d2 < best_d2 and (not need_los or clear_boxed(walls, wall_on, wbox, los_walls, xi, yi,
                                                                              ix[it], iy[it])):
+                                if best >= 0 and best_d2 < sec_d2:
+                                    sec_d2 = best_d2
                                 best, best_d2 = it, d2
+                            elif d2 < sec_d2:
+                                sec_d2 = d2
                     gx += 1 if (edge or k == 0) else 2 * k
-        if need_los or best < 0 or clear_boxed(walls, wall_on, wbox, los_walls, xi, yi, ix[best], iy[best]):
-            return best
+        if need_los:
+            return best, math.nan
+        if best < 0 or clear_boxed(walls, wall_on, wbox, los_walls, xi, yi, ix[best], iy[best]):
+            return best, min(math.sqrt(sec_d2), ring_lb)
         need_los = True
 
 
