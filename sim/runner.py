@@ -380,6 +380,7 @@ class Simulation:
             msg_off=np.zeros(n + 1, np.int64), msg_src=np.zeros(cap, np.int64), msg_dist=np.zeros(cap),
             msg_bear=np.zeros(cap), los_pair=np.zeros((n, n) if self.uses_messages and n <= LOS_PAIR_MAX else (0, 0),
                                                       np.uint8),
+            nb_j=np.zeros(n, np.int64), nb_f=np.zeros((3, n)),
             state_t=np.zeros((len(D.STATE_FIELDS), n_st), np.int64))
         R.x[:], R.y[:], R.th[:], R.typ[:] = X, Y, th, typ
         R.active[:] = np.arange(n) < n0

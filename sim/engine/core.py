@@ -169,11 +169,13 @@ def build_grid(x0, y0, xs, ys, use, cell, nx, ny, start, items):
             start[cell_of(x0, y0, xs[i], ys[i], cell, nx, ny) + 1] += 1
     for c in range(nx * ny):
         start[c + 1] += start[c]
-    fill = np.empty(nx * ny, dtype=np.int64)
-    for c in range(nx * ny):
-        fill[c] = start[c]
+    # each point at its cell's next free place, start[c] counting up as the cell fills (no scratch
+    # array to allocate every tick); start[c] ends at the next cell's start, so shift them back
     for i in range(xs.shape[0]):
         if use[i]:
             c = cell_of(x0, y0, xs[i], ys[i], cell, nx, ny)
-            items[fill[c]] = i
-            fill[c] += 1
+            items[start[c]] = i
+            start[c] += 1
+    for c in range(nx * ny, 0, -1):
+        start[c] = start[c - 1]
+    start[0] = 0

@@ -240,6 +240,8 @@ REP_FIELDS = (
     ("msg_off", "messages (CSR): offsets per receiver"), ("msg_src", "sender"), ("msg_dist", "cm"),
     ("msg_bear", "rad"),
     ("los_pair", "uint8 (n, n) or (0, 0): line of sight between robots i < j, found at i's turn, read at j's"),
+    ("nb_j", "int64 (n,): scratch of the messages: the receiver's robots in range"),
+    ("nb_f", "float64 (3, n): their offsets x, y from the receiver and squared distances"),
     ("state_t", "int64 (len(STATE_FIELDS), states)"),
 )
 

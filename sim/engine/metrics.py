@@ -39,6 +39,12 @@ def metrics_markdown() -> str:
     return "\n".join(rows)
 
 
+#: MAP_CELL squared, less and plus a relative 1e-9 (the squared distance's rounding error is a
+#: few 1e-16 of it, hypot's one unit in the last place)
+MAP_CELL2_LO = MAP_CELL * MAP_CELL * (1.0 - 1e-9)
+MAP_CELL2_HI = MAP_CELL * MAP_CELL * (1.0 + 1e-9)
+
+
 @njit(**JIT)
 def record_point(S, x0, y0, map_head, map_next, map_x, map_y, counters, px, py):
     """Count a mapped point unless a counted one is within 15 cm (the Chapter 3 metric); the map
@@ -49,7 +55,11 @@ def record_point(S, x0, y0, map_head, map_next, map_x, map_y, counters, px, py):
         for gx in range(gx0, gx1):
             q = map_head[gy * nx + gx]
             while q >= 0:
-                if math.hypot(map_x[q] - px, map_y[q] - py) < MAP_CELL:
+                # hypot(dx, dy) < MAP_CELL, its answer: the squared distance decides it but within
+                # a relative 1e-9 of the limit, where hypot itself is asked
+                dx, dy = map_x[q] - px, map_y[q] - py
+                d2 = dx * dx + dy * dy
+                if d2 < MAP_CELL2_LO or (d2 <= MAP_CELL2_HI and math.hypot(dx, dy) < MAP_CELL):
                     return False
                 q = map_next[q]
     k = counters[CT_NMAP]

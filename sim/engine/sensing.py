@@ -160,7 +160,7 @@ def sense(W, S, R, tick, need_msgs):
         HX[I_SWARM_SIZE, i] = n_active
     if need_msgs:
         messages(S, walls, wall_on, wbox, los_walls, W.bbox, xs, ys, ths, active, R.ccell_start, R.ccell_items,
-                 R.msg_off, R.msg_src, R.msg_dist, R.msg_bear, R.los_pair, counters)
+                 R.msg_off, R.msg_src, R.msg_dist, R.msg_bear, R.los_pair, counters, R.nb_j, R.nb_f)
 
 
 #: m: the margin by which the camera's bounds must hold before a search is skipped (the
@@ -247,7 +247,7 @@ def nearest_item(istart, iitems, ix, iy, istate, walls, wall_on, wbox, los_walls
 
 @njit(**JIT)
 def messages(S, walls, wall_on, wbox, los_walls, bbox, xs, ys, ths, active, cstart, citems, msg_off, msg_src,
-             msg_dist, msg_bear, pair, counters):
+             msg_dist, msg_bear, pair, counters, nb, nb_f):
     """Range-and-bearing: active robots within range with line of sight, as a CSR list; at
     most ``max_msgs`` per robot per tick (the host's max_neighbours), the rest counted.
 
@@ -278,11 +278,8 @@ def messages(S, walls, wall_on, wbox, los_walls, bbox, xs, ys, ths, active, csta
     cap = msg_src.shape[0]
     occlude = S[S_RAB_ROBOTS] != 0.0
     r2 = S[S_RADIUS] * S[S_RADIUS]
-    # the receiver's robots in range, in the grid's order (the order of its messages)
-    nb = np.empty(n, dtype=np.int64)
-    nb_x = np.empty(n)
-    nb_y = np.empty(n)
-    nb_d2 = np.empty(n)
+    # the receiver's robots in range, in the grid's order (the order of its messages): R's scratch
+    nb_x, nb_y, nb_d2 = nb_f[0], nb_f[1], nb_f[2]
     # walls in blocks only for large swarms (at 10 robots one by one was faster, the bounding boxes
     # of short segments missing most walls at once)
     wall_blocks = los_walls.shape[0] >= BLOCK and n >= BLOCKS_FROM
