@@ -139,7 +139,7 @@ def _robots_clear_main(nb_x, nb_y, nb_d2, m, a, ex, ey, d2, r2):
 
 @njit(cache=False)
 def _repeat_main(reps, S, walls, wall_on, wbox, los_walls, bbox, xs, ys, ths, active, cstart, citems, msg_off, msg_src,
-                 msg_dist, msg_bear, pair, counters, nb, nb_f):
+                 msg_dist, msg_bear, pair, counters, nb, nb_f, mode, cos_th, sin_th):
     for _ in range(reps):
         messages_main(S, walls, wall_on, wbox, los_walls, bbox, xs, ys, ths, active, cstart, citems, msg_off,
                       msg_src, msg_dist, msg_bear, pair, counters)
@@ -147,10 +147,10 @@ def _repeat_main(reps, S, walls, wall_on, wbox, los_walls, bbox, xs, ys, ths, ac
 
 @njit(cache=False)
 def _repeat(reps, S, walls, wall_on, wbox, los_walls, bbox, xs, ys, ths, active, cstart, citems, msg_off, msg_src,
-            msg_dist, msg_bear, pair, counters, nb, nb_f):
+            msg_dist, msg_bear, pair, counters, nb, nb_f, mode, cos_th, sin_th):
     for _ in range(reps):
         sensing.messages(S, walls, wall_on, wbox, los_walls, bbox, xs, ys, ths, active, cstart, citems, msg_off,
-                         msg_src, msg_dist, msg_bear, pair, counters, nb, nb_f)
+                         msg_src, msg_dist, msg_bear, pair, counters, nb, nb_f, mode, cos_th, sin_th)
 
 
 def state_after(case, ticks):
@@ -183,9 +183,9 @@ def main(argv):
     reps = int(argv[2]) if len(argv) > 2 else 2000
     W, S, R = state_after(case, ticks)
     f = R.f
-    from endocrine.sim.engine.data import RF_TH, RF_X, RF_Y, RB_ACTIVE
+    from endocrine.sim.engine.data import RF_COS_TH, RF_SIN_TH, RF_TH, RF_X, RF_Y, RB_ACTIVE
     args = (S, W.walls, R.wall_on, W.wall_box, W.los_walls, W.bbox, f[RF_X], f[RF_Y], f[RF_TH], R.b[RB_ACTIVE],
-            R.ccell_start, R.ccell_items, R.msg_off, R.msg_src, R.msg_dist, R.msg_bear, R.los_pair, R.counters, R.nb_j, R.nb_f)
+            R.ccell_start, R.ccell_items, R.msg_off, R.msg_src, R.msg_dist, R.msg_bear, R.los_pair, R.counters, R.nb_j, R.nb_f, 1, R.f[RF_COS_TH], R.f[RF_SIN_TH])
     dig, best = {}, {}
     for name, fn in (("main", _repeat_main), ("this", _repeat)):
         fn(1, *args)

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from endocrine.lang.ir import reads_messages
+from endocrine.lang.ir import bearing_sign_only, reads_bearing, reads_messages
 from endocrine.backend.runtime import Controller, replicate_seed, robot_seeds
 from endocrine.sim import engine as E
 from endocrine.sim.engine import data as D
@@ -111,9 +111,23 @@ class Simulation:
             if f.members is not None:
                 self.families.pop(f.name, None)
         self.uses_messages = bool(L.E) or reads_messages(self.ctl.model)
+        #: the engine computes the messages' bearings (an atan2 each) only for a model that reads them,
+        #: and only their sign where that is all the model looks at (D.MSGS_BEARING_SIGN)
+        self.uses_bearing = reads_bearing(self.ctl.model)
+        self.bearing_sign_only = self.uses_bearing and bearing_sign_only(self.ctl.model)
         #: the declared reporters (a :class:`sim.reporters.ReporterSet`), or None
         self.reporters = None
         self._static()
+
+    @property
+    def message_mode(self) -> int:
+        """What the engine's messages compute for this model: 0 (none), ``D.MSGS`` (all),
+        ``D.MSGS_NO_BEARING`` or ``D.MSGS_BEARING_SIGN``."""
+        if not self.uses_messages:
+            return 0
+        if not self.uses_bearing:
+            return D.MSGS_NO_BEARING
+        return D.MSGS_BEARING_SIGN if self.bearing_sign_only else D.MSGS
 
     # -- can this scenario serve the model? --
     def check_compatible(self):
@@ -464,7 +478,7 @@ class Simulation:
             omap=np.asarray([next((s.index for s in L.O if s.name == o), -1) for o in D.HOST_OUTPUTS], dtype=np.int64),
             bmap=np.asarray([D.BEHAVIOURS.index(b) for b in L.behaviours] or [0], dtype=np.int64),
             state_row=np.int64(st.off[L.I[0].index]), n_states=np.int64(max(1, len(L.states))),
-            need_msgs=np.int64(self.uses_messages), err=np.zeros(4, dtype=np.int64), ev=self.events,
+            need_msgs=np.int64(self.message_mode), err=np.zeros(4, dtype=np.int64), ev=self.events,
             start_rect=self.start_rect, sample_every=np.int64(self.scenario.sample_every),
             samples=np.zeros((0, len(D.METRICS) + max(1, len(L.states)))),
             trace_ids=np.zeros(0, dtype=np.int64), trace=np.zeros((1, 1, 1)), path_every=np.int64(0),

@@ -120,3 +120,65 @@ def test_sensed_clearance_never_exceeds_the_true_clearance(model, scenario, robo
             checked += 1
             near += true < rng
     assert checked == robots * 1500 and near > 100
+
+
+_SIGN_MODELS = {
+    "m.bearing > 0": True,
+    "0 >= m.bearing": True,
+    "m.bearing != 0": True,
+    "m.bearing > 0.5": False,
+    "abs(m.bearing) < 1": False,
+    "m.bearing * 2 > 0": False,
+}
+
+
+@pytest.mark.parametrize("cond,sign_only", list(_SIGN_MODELS.items()))
+def test_a_bearing_is_read_for_its_sign_only_where_it_is_compared_with_0(cond, sign_only):
+    from endocrine.lang.frontend import check_text
+    from endocrine.lang.ir import bearing_sign_only, reads_bearing
+    text = ("model t\nhost mapping\nemit present = 1\n"
+            f"let n = count(m in received where {cond})\n"
+            "output left_wheel = if n > 0 then 1 else 0\n"
+            "states {\n    go: hormone_steer\n}\ninitial go\n")
+    res = check_text(text)
+    assert res.ok, [d.message for d in res.errors]
+    assert reads_bearing(res.model) and bearing_sign_only(res.model) is sign_only
+
+
+def _states(sim, need_msgs, ticks):
+    """Positions, headings and the model's state after ``ticks`` ticks of replicate 0 (seed 5), the
+    messages computed as ``need_msgs`` says."""
+    R, st, _ = sim._replicate_arrays(0, 5)
+    A = sim.loop_args(st)._replace(need_msgs=np.int64(need_msgs))
+    E.run(runner_module(sim.ctl), sim.W, sim.S, R, A, 0, ticks)
+    return np.concatenate([R.x, R.y, R.th, st.F.ravel(), st.I.ravel().astype(float)])
+
+
+@pytest.mark.parametrize("model,scenario,robots,mode", [
+    ("ch3/system1.endo", "ch3/maze", 10, D.MSGS_BEARING_SIGN),
+    ("ch3/system2.endo", "ch3/obstacles", 30, D.MSGS_BEARING_SIGN),
+    ("ch5/hibas.endo", "ch5/two_area", 20, D.MSGS_NO_BEARING)])
+def test_messages_without_full_bearings_change_nothing_the_model_does(model, scenario, robots, mode):
+    """The engine picks the cheaper message mode from the IR (ch3: bearings compared with 0;
+    HIBAS: no bearing read); every robot ends where, and in the state, it ends with full
+    bearings, bit for bit."""
+    sim = _simulation(str(models_dir() / model), scenario, robots, 1)
+    assert sim.message_mode == mode
+    full, cheap = _states(sim, D.MSGS, 3000), _states(sim, mode, 3000)
+    assert np.array_equal(full, cheap, equal_nan=True)
+    assert not np.array_equal(full, _states(sim, D.MSGS, 2999), equal_nan=True)   # the comparison can fail
+
+
+def test_sign_bearings_are_the_bearings_signs():
+    """In MSGS_BEARING_SIGN the bearings are +1, -1 or the bearing itself, of the bearing's sign."""
+    sim = _simulation(str(models_dir() / "ch3/system1.endo"), "ch3/maze", 10, 1)
+    R, st, _ = sim._replicate_arrays(0, 2)
+    A = sim.loop_args(st)
+    E.run(runner_module(sim.ctl), sim.W, sim.S, R, A, 0, 500)
+    E.sense(sim.W, sim.S, R, 500, np.int64(D.MSGS))
+    k = int(R.counters[D.CT_NMSG])
+    full = R.msg_bear[:k].copy()
+    E.sense(sim.W, sim.S, R, 500, np.int64(D.MSGS_BEARING_SIGN))
+    sign = R.msg_bear[:k]
+    assert k > 20 and np.array_equal(np.sign(full), np.sign(sign))
+    assert set(np.abs(sign[(sign != full)])) == {1.0}

@@ -325,6 +325,38 @@ def reads_messages(m: Model) -> bool:
                for _, _, top in model_exprs(m) for e in walk(top))
 
 
+def reads_bearing(m: Model) -> bool:
+    """Whether any expression of the model reads a received message's ``bearing`` (a host that
+    computes bearings may skip them for a model that never reads one).
+
+    >>> import endocrine
+    >>> reads_bearing(endocrine.load_model("models/ch3/system1.endo")), reads_bearing(endocrine.load_model("models/ch5/hibas.endo"))
+    (True, False)
+    """
+    return any(isinstance(e, Field_) and e.name == "bearing" for _, _, top in model_exprs(m) for e in walk(top))
+
+
+def bearing_sign_only(m: Model) -> bool:
+    """Whether the model reads received bearings only by comparing them with 0 (``m.bearing > 0``,
+    ``0 >= m.bearing`` ...), so that a host may hand it any number of the same sign (and 0 where
+    the bearing is 0) in place of a bearing far from 0 and from pi.
+
+    >>> import endocrine
+    >>> bearing_sign_only(endocrine.load_model("models/ch3/system1.endo"))
+    True
+    """
+    reads, compared = [], set()
+    for _, _, top in model_exprs(m):
+        for e in walk(top):
+            if isinstance(e, Field_) and e.name == "bearing":
+                reads.append(e)
+            elif isinstance(e, Binary) and e.op in ("<", "<=", ">", ">=", "==", "!="):
+                for a, b in ((e.left, e.right), (e.right, e.left)):
+                    if isinstance(a, Field_) and a.name == "bearing" and isinstance(b, Num) and b.value == 0.0:
+                        compared.add(id(a))
+    return bool(reads) and all(id(e) in compared for e in reads)
+
+
 def model_exprs(m: Model):
     """(owner, role, expr) for every top-level expression in a model."""
     for p in m.params:

@@ -37,6 +37,12 @@ from ..host import BEHAVIOURS, HOST_INPUTS, HOST_OUTPUTS
 TICK_S = SIM_TICK_S
 #: the 15 cm rule of the Chapter 3 mapping metric (m)
 MAP_CELL = 0.15
+#: what the tick loop's ``need_msgs`` asks of the messages: none (0), all of them, all but the
+#: bearings (NaN), which a model that never reads ``m.bearing`` does not need (an atan2 each), or
+#: bearings of the right sign for a model that only compares them with 0 (ir.bearing_sign_only):
+#: +1 or -1 where the sender is clearly left or right of the heading, the bearing itself within
+#: a relative 1e-9 of straight ahead or behind (sensing.messages)
+MSGS, MSGS_NO_BEARING, MSGS_BEARING_SIGN = 1, 2, 3
 
 
 @dataclass(frozen=True)
@@ -321,6 +327,6 @@ N_COUNTERS = CT_AREA_DELIVERED + MAX_AREAS  # noqa: F821  (bound just above)
 RS_STRIDE = 2                                 # per attempt of place_* and respawn_*
 assert all(s.stride in (0, RS_STRIDE) for s in RANDOM_SITES)
 
-__all__ = sorted(_SLOTS) + ["TICK_S", "MAP_CELL", "MAX_AREAS", "N_COUNTERS", "RS_STRIDE", "World", "Rep",
+__all__ = sorted(_SLOTS) + ["TICK_S", "MAP_CELL", "MSGS", "MSGS_NO_BEARING", "MSGS_BEARING_SIGN", "MAX_AREAS", "N_COUNTERS", "RS_STRIDE", "World", "Rep",
                             "Settings", "SETTING_NAMES", "INT_SETTINGS", "METRICS", "STOP_RULES", "settings_vector",
                             "robot_tables", "HOST_INPUTS", "HOST_OUTPUTS", "BEHAVIOURS"]

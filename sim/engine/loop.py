@@ -40,7 +40,7 @@ ARGS = (
     ("off", "the layout's row offsets"), ("fam", "family sizes"), ("P", "the parameter vector"),
     ("xmap", "input row -> its HOST_INPUTS row"), ("omap", "O_ slot -> the output's row, or -1"),
     ("bmap", "state -> behaviour id (B_ slot)"), ("state_row", "the row of I holding the state"),
-    ("n_states", "states"), ("need_msgs", "1: the model uses messages"), ("err", "the kernel's error record"),
+    ("n_states", "states"), ("need_msgs", "0, MSGS (the model uses messages) or MSGS_NO_BEARING (and reads no bearing)"), ("err", "the kernel's error record"),
     ("ev", "events: rows of (tick, EV_ kind, a, b)"), ("start_rect", "where added robots are placed"),
     ("sample_every", "ticks per sample"), ("samples", "sample rows (METRICS, then occupancy)"),
     ("trace_ids", "robots traced"), ("trace", "(ticks, traced, columns)"),
@@ -233,7 +233,7 @@ def _run(kernel, W, S, R, A, t0, t1):
     W, S, R, A = borrowed(W), borrowed(S), borrowed(R), borrowed(A)
     F, I, X, O, EP, EN = A.F, A.I, A.X, A.O, A.EP, A.EN
     off, fam, P, xmap, omap, bmap = A.off, A.fam, A.P, A.xmap, A.omap, A.bmap
-    state_row, n_states, need_msgs, err = A.state_row, A.n_states, A.need_msgs != 0, A.err
+    state_row, n_states, need_msgs, err = A.state_row, A.n_states, A.need_msgs, A.err
     ev, start_rect, sample_every, samples = A.ev, A.start_rect, A.sample_every, A.samples
     trace_ids, trace, path_every, paths = A.trace_ids, A.trace, A.path_every, A.paths
     snap_src, snap, hist, hist_t, status = A.snap_src, A.snap, A.hist, A.hist_t, A.status

@@ -19,7 +19,8 @@ from .data import *  # noqa: F401,F403  (the slot constants)
 
 @njit(**JIT)
 def sense(W, S, R, tick, need_msgs):
-    """Every active robot's proximity, camera and host inputs (``R.HX``); then the messages."""
+    """Every active robot's proximity, camera and host inputs (``R.HX``); then the messages
+    (``need_msgs``: 0 none, ``MSGS`` (or True), ``MSGS_NO_BEARING`` without bearings, NaN)."""
     f, ri, rb = R.f, R.i, R.b
     xs, ys, ths = f[RF_X], f[RF_Y], f[RF_TH]
     active = rb[RB_ACTIVE]
@@ -160,7 +161,8 @@ def sense(W, S, R, tick, need_msgs):
         HX[I_SWARM_SIZE, i] = n_active
     if need_msgs:
         messages(S, walls, wall_on, wbox, los_walls, W.bbox, xs, ys, ths, active, R.ccell_start, R.ccell_items,
-                 R.msg_off, R.msg_src, R.msg_dist, R.msg_bear, R.los_pair, counters, R.nb_j, R.nb_f)
+                 R.msg_off, R.msg_src, R.msg_dist, R.msg_bear, R.los_pair, counters, R.nb_j, R.nb_f,
+                 int(need_msgs), r_cos_th, r_sin_th)
 
 
 #: m: the margin by which the camera's bounds must hold before a search is skipped (the
@@ -247,9 +249,12 @@ def nearest_item(istart, iitems, ix, iy, istate, walls, wall_on, wbox, los_walls
 
 @njit(**JIT)
 def messages(S, walls, wall_on, wbox, los_walls, bbox, xs, ys, ths, active, cstart, citems, msg_off, msg_src,
-             msg_dist, msg_bear, pair, counters, nb, nb_f):
+             msg_dist, msg_bear, pair, counters, nb, nb_f, mode, cos_th, sin_th):
     """Range-and-bearing: active robots within range with line of sight, as a CSR list; at
-    most ``max_msgs`` per robot per tick (the host's max_neighbours), the rest counted.
+    most ``max_msgs`` per robot per tick (the host's max_neighbours), the rest counted. The
+    bearings (an ``atan2`` each) as ``mode`` says (:data:`MSGS`, :data:`MSGS_NO_BEARING`,
+    :data:`MSGS_BEARING_SIGN`; ``cos_th``, ``sin_th``: the receivers' headings' cosines and sines,
+    sensing's).
 
     Line of sight: no wall crosses the segment between the two robots' centres and, with
     ``S_RAB_ROBOTS`` (scenario ``sensors.rab_occluded_by_robots``, the default), no third robot's
@@ -329,7 +334,22 @@ def messages(S, walls, wall_on, wbox, los_walls, bbox, xs, ys, ths, active, csta
                         continue
                     msg_src[k] = j
                     msg_dist[k] = math.sqrt(d2) * 100.0   # cm
-                    msg_bear[k] = wrap(math.atan2(ey, ex) - ths[i])
+                    if mode == MSGS_NO_BEARING:
+                        msg_bear[k] = math.nan
+                    elif mode == MSGS_BEARING_SIGN:
+                        # the sender's side of the heading (sine of the bearing x distance): far
+                        # from 0 it is the bearing's sign (the rounding errors of both are some
+                        # 1e-15 of the distance); near it (ahead or behind) the bearing itself
+                        side = cos_th[i] * ey - sin_th[i] * ex
+                        lim = 1e-9 * math.sqrt(d2)
+                        if side > lim:
+                            msg_bear[k] = 1.0
+                        elif side < -lim:
+                            msg_bear[k] = -1.0
+                        else:
+                            msg_bear[k] = wrap(math.atan2(ey, ex) - ths[i])
+                    else:
+                        msg_bear[k] = wrap(math.atan2(ey, ex) - ths[i])
                     k += 1
                     got += 1
         msg_off[i + 1] = k
