@@ -20,7 +20,8 @@ from .data import *  # noqa: F401,F403  (the slot constants)
 @njit(**JIT)
 def sense(W, S, R, tick, need_msgs):
     """Every active robot's proximity, camera and host inputs (``R.HX``); then the messages
-    (``need_msgs``: 0 none, ``MSGS`` (or True), ``MSGS_NO_BEARING`` without bearings, NaN)."""
+    (``need_msgs``: 0 none, else their mode, :data:`MSGS` (or True), :data:`MSGS_NO_BEARING` or
+    :data:`MSGS_BEARING_SIGN`: see :func:`messages`)."""
     f, ri, rb = R.f, R.i, R.b
     xs, ys, ths = f[RF_X], f[RF_Y], f[RF_TH]
     active = rb[RB_ACTIVE]
