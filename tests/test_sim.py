@@ -219,6 +219,32 @@ def test_mapped_points_fifteen_cm_rule(tmp_path):
     assert R2.counters[E.CT_NMAP] == 3
 
 
+def test_two_robots_never_carry_one_item():
+    """Robots act in turn: two that reach one item in the same tick do not both take it (before
+    2026-12-25 both did, and replicates 1 and 2 of seed 1 delivered 101 of the octagon's 100 items)."""
+    from endocrine._resources import models_dir
+    from endocrine.lab.experiment import _simulation
+    from endocrine.sim.engine import data as D
+    from endocrine.sim.runner import runner_module
+    sim = _simulation(str(models_dir() / "ch4/timer.endo"), "ch4/octagon", 20, 15000)
+    kernel = runner_module(sim.ctl)
+    races = 0
+    for rep in (1, 2):
+        R, st, _ = sim._replicate_arrays(rep, 1)
+        A = sim.loop_args(st)
+        for t in range(15000):
+            before = int((R.item_state == D.ITEM_FREE).sum())
+            wanted = np.count_nonzero((R.vis_item >= 0) & (R.carry < 0))
+            if E.run(kernel, sim.W, sim.S, R, A, t, t + 1) < t + 1:
+                break
+            held = R.carry[R.carry >= 0]
+            assert len(held) == len(set(held.tolist())), f"replicate {rep}, tick {t}: an item carried twice"
+            assert (R.item_state == D.ITEM_CARRIED).sum() == len(held)
+            races += wanted > 1 and before > int((R.item_state == D.ITEM_FREE).sum())
+        assert R.counters[D.CT_DELIVERED] == (R.item_state == D.ITEM_DELIVERED).sum() <= 100
+    assert races > 0
+
+
 @pytest.mark.slow
 def test_energy_efficiency_definition(tmp_path):
     ctl = controller(IDLE, tmp_path)

@@ -83,10 +83,16 @@ def free_in(walls, wall_on, wbox, xs, ys, active, rstart, ritems, r, cell, nx, n
 
 @njit(**JIT)
 def pick_up(R, i, it):
+    """Robot i takes item ``it`` if it is still free; returns whether it did. Robots act in turn,
+    so two that saw the same item at sensing may both reach for it in one tick: the second finds
+    it taken (before 2026-12-25 both took it, and the item was delivered twice)."""
+    if it < 0 or R.item_i[II_STATE, it] != ITEM_FREE:
+        return False
     R.i[RI_CARRY, i] = it
     R.item_i[II_STATE, it] = ITEM_CARRIED
     R.b[RB_PICKED_EV, i] = True
     R.counters[CT_ITEMS_VERSION] += 1
+    return True
 
 
 @njit(**JIT)
