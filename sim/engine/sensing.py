@@ -183,7 +183,7 @@ def camera_holds(ix, iy, walls, wall_on, wbox, los_walls, xi, yi, ax, ay, lb, be
     that is beyond the camera's range. Exact: the search's own answer, without its search."""
     if xi == ax and yi == ay:
         return True                    # not moved: the search's answer
-    if not lb == lb:
+    if math.isnan(lb):
         return False                   # NaN: found by the line-of-sight search, no bound kept
     ex, ey = xi - ax, yi - ay
     far = lb - math.sqrt(ex * ex + ey * ey) - CAM_MARGIN
@@ -215,8 +215,7 @@ def nearest_item(istart, iitems, ix, iy, istate, walls, wall_on, wbox, los_walls
         ring_lb = math.inf               # the nearest any item in a ring not searched can be
         for k in range(max(inx, iny)):
             if k >= 1:
-                reach = math.sqrt(best_d2) + CAM_SLACK
-                if ((k - 1) * icell) ** 2 >= best_d2 and (k - 1) * icell >= reach:
+                if ((k - 1) * icell) ** 2 >= best_d2 and (k - 1) * icell >= math.sqrt(best_d2) + CAM_SLACK:
                     ring_lb = (k - 1) * icell
                     break
             for gy in range(iy0 - k, iy0 + k + 1):
@@ -334,7 +333,8 @@ def messages(S, walls, wall_on, wbox, los_walls, bbox, xs, ys, ths, active, csta
                         dropped += 1
                         continue
                     msg_src[k] = j
-                    msg_dist[k] = math.sqrt(d2) * 100.0   # cm
+                    dist = math.sqrt(d2)
+                    msg_dist[k] = dist * 100.0   # cm
                     if mode == MSGS_NO_BEARING:
                         msg_bear[k] = math.nan
                     elif mode == MSGS_BEARING_SIGN:
@@ -342,7 +342,7 @@ def messages(S, walls, wall_on, wbox, los_walls, bbox, xs, ys, ths, active, csta
                         # from 0 it is the bearing's sign (the rounding errors of both are some
                         # 1e-15 of the distance); near it (ahead or behind) the bearing itself
                         side = cos_th[i] * ey - sin_th[i] * ex
-                        lim = 1e-9 * math.sqrt(d2)
+                        lim = 1e-9 * dist
                         if side > lim:
                             msg_bear[k] = 1.0
                         elif side < -lim:
